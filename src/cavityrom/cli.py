@@ -1,0 +1,71 @@
+"""The ``cavityrom`` command: ``geometry | modes | table2 | rom | control | run``.
+
+Each sub-command lives in its stage (``cavityrom.<stage>.command``), which provides
+``add_arguments(parser)`` for its own options and ``run(args, config, out)`` for the work.
+Bad input exits with code 2 and one line that names the parameter; nothing is written then.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from pathlib import Path
+
+from .errors import InputError, SolverError
+
+__all__ = ["main", "COMMANDS"]
+
+#: sub-command -> (module that implements it, one-line help)
+COMMANDS = {
+    "geometry": ("cavityrom.geometry.command", "build the cavity profile and its Gmsh mesh"),
+    "modes": ("cavityrom.fem.command", "Fourier-harmonic axisymmetric modal analysis"),
+    "table2": ("cavityrom.compare.command", "compare the modes with the paper's Table 2 and the measured lines"),
+    "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
+    "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
+    "run": ("cavityrom.pipeline", "the whole job: geometry -> modes -> table2 -> rom -> control -> report"),
+}
+
+
+def _parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
+    from . import __version__
+
+    parser = argparse.ArgumentParser(prog="cavityrom", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"cavityrom {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    modules = {}
+    for name, (modname, help_) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.add_argument("--config", metavar="FILE", help="TOML file (default: built-in TESLA cavity)")
+        p.add_argument("--out", metavar="DIR", default=f"out/{name}", help="output folder (default: %(default)s)")
+        p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                       help="override a config key, e.g. geometry.wall_thickness_mm=3.0 (repeatable)")
+        p.add_argument("--quiet", action="store_true", help="no progress messages")
+        module = importlib.import_module(modname)
+        module.add_arguments(p)
+        modules[name] = module
+    return parser, modules
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``cavityrom`` console script; returns the exit code."""
+    from ._progress import set_quiet
+    from .config import load_config
+
+    parser, modules = _parser()
+    args = parser.parse_args(argv)
+    set_quiet(args.quiet)
+    try:
+        config = load_config(args.config, args.set)
+        modules[args.command].run(args, config, Path(args.out))
+    except InputError as exc:
+        print(f"cavityrom {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except SolverError as exc:
+        print(f"cavityrom {args.command}: solver error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

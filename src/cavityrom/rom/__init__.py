@@ -1,0 +1,1 @@
+"""cavityrom.rom stage."""

@@ -1,0 +1,218 @@
+"""The modal reduced-order model artifact: diagonal M, K, D with input vector b and sensor row c.
+
+The model is the paper's eq. (25) with modal damping,
+
+    M δ'' + D δ' + K δ = b u,    y = c δ + d_static u,
+
+M = diag(m_i), K = diag(k_i) = diag(ω_i² m_i), D = diag(2 ζ_i ω_i m_i). ``u`` is the tuner force
+(N) as DESIGN.md defines it per support, ``y`` the mean axial displacement of the left end face
+(m). ``d_static`` is the optional residual flexibility of the omitted modes (m/N).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._io import read_json, write_json
+from ..errors import InputError
+
+__all__ = ["ModalROM", "ROM_SCHEMA"]
+
+ROM_SCHEMA = "cavityrom.rom/1"
+
+
+@dataclass
+class ModalROM:
+    """Diagonal modal model of the longitudinal modes (paper eqs. 18-38, plus damping).
+
+    Parameters
+    ----------
+    bc : str
+        Support the modes belong to (``free-free``, ``fixed-free`` or ``mid-fixed``).
+    normalisation : str
+        ``"mass"`` (m_i = 1) or ``"sensor"`` (c_i = 1, as eq. 30).
+    frequencies_hz, modal_mass_kg, damping_ratio, b, c : array_like, shape (k,)
+        Natural frequencies, modal masses, modal damping ratios, actuator vector (eq. 24) and
+        sensor row (eq. 29, 30).
+    feedthrough_m_per_n : float
+        Static correction: residual flexibility of the omitted modes (0 = none).
+    source : dict
+        Where the model came from (``"fem"`` or ``"analytic-rod"``, config, code version ...).
+    mode_info : list of dict
+        Per-mode notes (FE mode index, family evidence, pair membership ...).
+
+    Examples
+    --------
+    >>> rom = ModalROM(bc="fixed-free", normalisation="sensor", frequencies_hz=[10.0, 30.0],
+    ...                modal_mass_kg=[2.0, 2.0], damping_ratio=[0.01, 0.01], b=[1.0, 1.0],
+    ...                c=[1.0, 1.0])
+    >>> rom.modal_stiffness_n_per_m.round(1)
+    array([ 7895.7, 71061.1])
+    """
+
+    bc: str
+    normalisation: str
+    frequencies_hz: np.ndarray
+    modal_mass_kg: np.ndarray
+    damping_ratio: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    feedthrough_m_per_n: float = 0.0
+    source: dict[str, Any] = field(default_factory=dict)
+    mode_info: list[dict[str, Any]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        for name in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
+            setattr(self, name, np.atleast_1d(np.asarray(getattr(self, name), dtype=float)))
+        self.feedthrough_m_per_n = float(self.feedthrough_m_per_n)
+        self.validate()
+
+    # ---------------------------------------------------------------- checks
+    def validate(self) -> None:
+        """Shapes, finiteness, positive masses and stiffnesses; raises :class:`InputError`."""
+        k = self.frequencies_hz.size
+        if k == 0:
+            raise InputError("rom.frequencies_hz", "the ROM has no modes")
+        for name in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
+            arr = getattr(self, name)
+            if arr.ndim != 1 or arr.size != k:
+                raise InputError(f"rom.{name}", f"must have {k} entries (one per mode), got shape {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise InputError(f"rom.{name}", "must be finite numbers")
+        if np.any(self.frequencies_hz <= 0):
+            raise InputError("rom.frequencies_hz", "must be > 0 Hz (rigid modes are not part of a ROM)")
+        if np.any(self.modal_mass_kg <= 0):
+            raise InputError("rom.modal_mass_kg", "must be > 0")
+        if np.any(self.damping_ratio < 0) or np.any(self.damping_ratio >= 1):
+            raise InputError("rom.damping_ratio", "must lie in [0, 1)")
+        if not np.isfinite(self.feedthrough_m_per_n):
+            raise InputError("rom.feedthrough_m_per_n", "must be a finite number")
+        if self.normalisation not in ("mass", "sensor"):
+            raise InputError("rom.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}")
+
+    # ---------------------------------------------------------------- derived
+    @property
+    def n_modes(self) -> int:
+        return int(self.frequencies_hz.size)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Natural angular frequencies ω_i (rad/s)."""
+        return 2 * np.pi * self.frequencies_hz
+
+    @property
+    def modal_stiffness_n_per_m(self) -> np.ndarray:
+        """k_i = ω_i² m_i."""
+        return self.omega**2 * self.modal_mass_kg
+
+    @property
+    def modal_damping_n_s_per_m(self) -> np.ndarray:
+        """d_i = 2 ζ_i ω_i m_i."""
+        return 2 * self.damping_ratio * self.omega * self.modal_mass_kg
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Diagonal ``(M, D, K)`` as dense arrays."""
+        return (np.diag(self.modal_mass_kg), np.diag(self.modal_damping_n_s_per_m),
+                np.diag(self.modal_stiffness_n_per_m))
+
+    def state_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, B, C, D)`` of eqs. (35)-(38), (54)-(55) with damping; state Δ = [δ; δ']."""
+        k = self.n_modes
+        m = self.modal_mass_kg
+        A = np.zeros((2 * k, 2 * k))
+        A[:k, k:] = np.eye(k)
+        A[k:, :k] = np.diag(-self.modal_stiffness_n_per_m / m)
+        A[k:, k:] = np.diag(-self.modal_damping_n_s_per_m / m)
+        B = np.concatenate([np.zeros(k), self.b / m])[:, None]
+        C = np.concatenate([self.c, np.zeros(k)])[None, :]
+        D = np.array([[self.feedthrough_m_per_n]])
+        return A, B, C, D
+
+    def to_statespace(self):
+        """python-control ``StateSpace`` (input: tuner force in N, output: end displacement in m)."""
+        import control
+
+        A, B, C, D = self.state_matrices()
+        return control.ss(A, B, C, D, inputs=["u"], outputs=["y"],
+                          states=[f"delta{i+1}" for i in range(self.n_modes)]
+                          + [f"ddelta{i+1}" for i in range(self.n_modes)])
+
+    def frequency_response(self, frequencies_hz: np.ndarray) -> np.ndarray:
+        """Complex Y/U (m/N) at the given frequencies, eq. (33) with damping and feedthrough."""
+        w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float)[:, None]
+        den = self.modal_stiffness_n_per_m - w**2 * self.modal_mass_kg + 1j * w * self.modal_damping_n_s_per_m
+        return (self.c * self.b / den).sum(axis=1) + self.feedthrough_m_per_n
+
+    # ---------------------------------------------------------------- files
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "schema": ROM_SCHEMA,
+            "bc": self.bc,
+            "normalisation": self.normalisation,
+            "frequencies_hz": self.frequencies_hz,
+            "modal_mass_kg": self.modal_mass_kg,
+            "modal_stiffness_n_per_m": self.modal_stiffness_n_per_m,
+            "damping_ratio": self.damping_ratio,
+            "b": self.b,
+            "c": self.c,
+            "feedthrough_m_per_n": self.feedthrough_m_per_n,
+            "units": {
+                "frequencies_hz": "Hz",
+                "modal_mass_kg": "kg" if self.normalisation == "sensor" else "1 (mass-normalised)",
+                "modal_stiffness_n_per_m": "N/m" if self.normalisation == "sensor" else "rad^2/s^2",
+                "b": "1 (N of modal force per N of tuner force)" if self.normalisation == "sensor"
+                     else "m/(N*sqrt(kg)) scaled mode shape times force",
+                "c": "1 (m of end displacement per m of modal coordinate)" if self.normalisation == "sensor"
+                     else "m per unit modal coordinate",
+                "u": "N (tuner force)",
+                "y": "m (mean axial displacement of the left end face)",
+                "feedthrough_m_per_n": "m/N",
+            },
+            "source": self.source,
+            "mode_info": self.mode_info,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "rom") -> "ModalROM":
+        """Build from a ``rom.json`` dict, checking the schema and every field."""
+        if not isinstance(data, dict):
+            raise InputError(where, "must be a JSON object")
+        if data.get("schema") != ROM_SCHEMA:
+            raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r}, got {data.get('schema')!r}")
+        required = ("bc", "normalisation", "frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c")
+        for key in required:
+            if key not in data:
+                raise InputError(f"{where}.{key}", "missing")
+        kwargs = {key: data[key] for key in required}
+        try:
+            rom = cls(**kwargs, feedthrough_m_per_n=data.get("feedthrough_m_per_n", 0.0),
+                      source=data.get("source", {}), mode_info=data.get("mode_info", []))
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(where, f"bad field values: {exc}") from None
+        if "modal_stiffness_n_per_m" in data:
+            k_file = np.asarray(data["modal_stiffness_n_per_m"], dtype=float)
+            if k_file.shape != rom.modal_stiffness_n_per_m.shape or not np.allclose(
+                k_file, rom.modal_stiffness_n_per_m, rtol=1e-9
+            ):
+                raise InputError(f"{where}.modal_stiffness_n_per_m",
+                                 "disagrees with (2 pi frequencies_hz)^2 * modal_mass_kg")
+        return rom
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``rom.json`` (atomically)."""
+        return write_json(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ModalROM":
+        """Read and validate a ``rom.json``; a corrupted or truncated file gives :class:`InputError`."""
+        return cls.from_dict(read_json(path), where=str(path))
+
+    def replace(self, **changes: Any) -> "ModalROM":
+        return dataclasses.replace(self, **changes)

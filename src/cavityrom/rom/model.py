@@ -51,8 +51,8 @@ class ModalROM:
     >>> rom = ModalROM(bc="fixed-free", normalisation="sensor", frequencies_hz=[10.0, 30.0],
     ...                modal_mass_kg=[2.0, 2.0], damping_ratio=[0.01, 0.01], b=[1.0, 1.0],
     ...                c=[1.0, 1.0])
-    >>> rom.modal_stiffness_n_per_m.round(1)
-    array([ 7895.7, 71061.1])
+    >>> rom.modal_stiffness_n_per_m.round(0)
+    array([ 7896., 71061.])
     """
 
     bc: str

@@ -27,13 +27,18 @@ COMMANDS = {
 }
 
 
-def _parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
+def _parser(command: str | None) -> tuple[argparse.ArgumentParser, object]:
+    """The argument parser; only the chosen command's module is imported (keeps --help fast)."""
     from . import __version__
 
-    parser = argparse.ArgumentParser(prog="cavityrom", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="cavityrom",
+        description="Mechanical modes, reduced-order model and vibration control of SRF cavities.",
+        epilog="Each command takes --config FILE, --out DIR and --set KEY=VALUE; see COMMAND --help.",
+    )
     parser.add_argument("--version", action="version", version=f"cavityrom {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    modules = {}
+    module = None
     for name, (modname, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
         p.add_argument("--config", metavar="FILE", help="TOML file (default: built-in TESLA cavity)")
@@ -41,10 +46,10 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
         p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                        help="override a config key, e.g. geometry.wall_thickness_mm=3.0 (repeatable)")
         p.add_argument("--quiet", action="store_true", help="no progress messages")
-        module = importlib.import_module(modname)
-        module.add_arguments(p)
-        modules[name] = module
-    return parser, modules
+        if name == command:
+            module = importlib.import_module(modname)
+            module.add_arguments(p)
+    return parser, module
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,12 +57,14 @@ def main(argv: list[str] | None = None) -> int:
     from ._progress import set_quiet
     from .config import load_config
 
-    parser, modules = _parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser, module = _parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)
     set_quiet(args.quiet)
     try:
         config = load_config(args.config, args.set)
-        modules[args.command].run(args, config, Path(args.out))
+        module.run(args, config, Path(args.out))
     except InputError as exc:
         print(f"cavityrom {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -81,7 +81,12 @@ class HalfCellConfig:
 
 @dataclass(frozen=True)
 class StiffeningRingsConfig:
-    """Optional annular plates joining neighbouring cells at the iris (off by default)."""
+    """Optional annular plates joining neighbouring cells at the iris (off by default).
+
+    One plate at every iris between two cells (``cells - 1`` plates): ``thickness_mm`` along z,
+    centred on the iris plane, from inside the wall up to ``outer_radius_mm``. Whether the sizes
+    fit the cells is checked by :func:`cavityrom.geometry.build_geometry`.
+    """
 
     enabled: bool = False
     outer_radius_mm: float = 54.0
@@ -94,7 +99,12 @@ class StiffeningRingsConfig:
 
 @dataclass(frozen=True)
 class GeometryConfig:
-    """Cavity shape: cell count, wall, beam pipes and the three half-cell shapes."""
+    """Cavity shape: cell count, wall, beam pipes and the three half-cell shapes.
+
+    Only range checks live here; the geometric feasibility (a tangent wall exists, the offset wall
+    does not self-intersect, half-cells join) is checked by
+    :func:`cavityrom.geometry.build_geometry`, which raises :class:`InputError` naming the key.
+    """
 
     cells: int
     wall_thickness_mm: float
@@ -214,22 +224,35 @@ class RomConfig:
 
 @dataclass(frozen=True)
 class ControlConfig:
-    """Observer-based Lyapunov controller and its closed-loop simulation."""
+    """Observer-based Lyapunov controller and its closed-loop simulation (paper Sections 4-5).
+
+    ``gamma`` is the velocity-feedback gain of u = -gamma b^T d(delta)/dt in N s/m per unit of
+    b^T d(delta)/dt; 0 selects the smallest gain for which the observer-based loop on the design
+    ROM attenuates every kept mode's resonance by ``target_attenuation_db``. Default observer
+    poles: each mode's pair at damping ratio ``observer_damping_ratio`` and natural frequency
+    ``observer_frequency_ratio`` times the mode's own; ``observer_poles`` overrides them, one
+    ``[re, im]`` (rad/s) per pole, a non-real pole standing for itself and its conjugate.
+    ``sensor_noise_m`` (rms) and ``disturbance_force_n`` tune the Kalman filter (``observer =
+    "kalman"``). ``duration_s = 0`` picks a simulated time long enough for the slowest transient.
+    """
 
     gamma: float = 0.0
-    target_damping_ratio: float = 0.2
+    target_attenuation_db: float = 24.0
     observer: str = "place"
     observer_damping_ratio: float = 0.7
+    observer_frequency_ratio: float = 4.0
+    observer_poles: tuple[tuple[float, float], ...] = ()
+    sensor_noise_m: float = 1e-9
     disturbance_force_n: float = 1.0
-    duration_s: float = 20.0
+    duration_s: float = 0.0
     spillover_fmax_hz: float = 5000.0
 
     def validate(self, prefix: str) -> None:
         if self.gamma < 0:
-            raise InputError(f"{prefix}.gamma", f"must be > 0 (or 0 = automatic), got {self.gamma}")
-        if self.gamma == 0 and not 0 < self.target_damping_ratio < 1:
+            raise InputError(f"{prefix}.gamma", f"must be > 0 N s/m (or 0 = automatic), got {self.gamma}")
+        if self.gamma == 0 and not 0 < self.target_attenuation_db <= 80:
             raise InputError(
-                f"{prefix}.target_damping_ratio", f"must lie in (0, 1), got {self.target_damping_ratio}"
+                f"{prefix}.target_attenuation_db", f"must lie in (0, 80] dB, got {self.target_attenuation_db}"
             )
         if self.observer not in ("place", "kalman"):
             raise InputError(f"{prefix}.observer", f"must be 'place' or 'kalman', got {self.observer!r}")
@@ -238,9 +261,22 @@ class ControlConfig:
                 f"{prefix}.observer_damping_ratio",
                 f"must lie in (0, 1), got {self.observer_damping_ratio}",
             )
+        if not 0 < self.observer_frequency_ratio <= 100:
+            raise InputError(
+                f"{prefix}.observer_frequency_ratio",
+                f"must lie in (0, 100], got {self.observer_frequency_ratio}",
+            )
+        for i, (re, im) in enumerate(self.observer_poles):
+            if not re < 0:
+                raise InputError(
+                    f"{prefix}.observer_poles",
+                    f"pole {i} = {re}{im:+}j rad/s is not in the open left half-plane (real part must be < 0)",
+                )
+        _positive(f"{prefix}.sensor_noise_m", self.sensor_noise_m, "m")
         if self.disturbance_force_n < 0:
             raise InputError(f"{prefix}.disturbance_force_n", f"must be >= 0 N, got {self.disturbance_force_n}")
-        _positive(f"{prefix}.duration_s", self.duration_s, "s")
+        if not self.duration_s >= 0:
+            raise InputError(f"{prefix}.duration_s", f"must be >= 0 s (0 = automatic), got {self.duration_s}")
         _positive(f"{prefix}.spillover_fmax_hz", self.spillover_fmax_hz, "Hz")
 
 

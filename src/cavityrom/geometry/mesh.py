@@ -1,0 +1,476 @@
+"""Gmsh OCC model and second-order mesh of the cavity wall in the r-z half plane.
+
+Gmsh coordinates: x = r, y = z, in mm while meshing; the :class:`CavityMesh` holds metres.
+The inner contour is built from exact OCC ellipse/circle arcs and lines; the outer contour is
+the exact normal offset of each segment (lines offset as lines, arcs as splines through
+offset points with the exact offset tangents). Rings are fused to the wall; a radial line in the
+mid-plane is fragmented into the wall so that ``mid`` is an interior mesh line.
+
+Boundary curves are classified geometrically after the OCC booleans (end faces by z, ``mid`` by
+z and being shared by two surfaces, ``inner`` by zero distance to the inner contour, the rest
+``outer``), and the names are kept by reading elements straight from the Gmsh API -- skfem's
+meshio reader drops the physical curve groups of second-order meshes (scikit-fem #1179, #1203).
+
+Examples
+--------
+>>> from cavityrom.config import default_config
+>>> from cavityrom._progress import set_quiet
+>>> set_quiet(True)
+>>> cfg = default_config().geometry
+>>> import dataclasses
+>>> from cavityrom.geometry import build_geometry
+>>> tube = build_geometry(dataclasses.replace(cfg, cells=0))
+>>> mesh = mesh_geometry(tube, size_mm=2.0)
+>>> sorted(mesh.boundaries)
+['end_left', 'end_right', 'inner', 'mid', 'outer']
+>>> skmesh, facets = mesh.to_skfem()
+>>> type(skmesh).__name__, len(facets["mid"]) > 0
+('MeshTri2', True)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import numbers
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .._io import atomic_path
+from .._progress import progress, step
+from ..errors import InputError, SolverError
+from .cavity import CavityGeometry
+from .contour import EllipseArc, Line
+
+if TYPE_CHECKING:  # pragma: no cover
+    import meshio
+    import skfem
+
+__all__ = ["CavityMesh", "mesh_geometry", "outer_offset_error", "BOUNDARY_NAMES", "gmsh_session"]
+
+#: Named boundary lines of every cavity mesh (physical curve groups in the .msh file).
+BOUNDARY_NAMES = ("end_left", "end_right", "mid", "inner", "outer")
+_MM = 1e-3
+_TRIANGLE6 = 9  # gmsh element type codes
+_LINE3 = 8
+
+
+@contextlib.contextmanager
+def gmsh_session() -> Iterator[object]:
+    """Initialise gmsh if needed (quiet), start a fresh model, finalise afterwards if we started it."""
+    import gmsh
+
+    started = not gmsh.isInitialized()
+    if started:
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("cavityrom")
+    try:
+        yield gmsh
+    finally:
+        try:
+            gmsh.model.remove()
+        finally:
+            if started:
+                gmsh.finalize()
+
+
+@dataclass
+class CavityMesh:
+    """Second-order triangle mesh of the wall, [r, z] in metres.
+
+    Attributes
+    ----------
+    nodes : (N, 2) array
+        Node coordinates [r, z] in m, corner and mid-side nodes.
+    triangles : (M, 6) int array
+        triangle6 connectivity (gmsh/meshio order: 3 corners counter-clockwise, then the mid-side
+        nodes of edges 0-1, 1-2, 2-0).
+    boundaries : dict
+        name -> (K, 3) line3 connectivity (2 end nodes, then the mid node); names
+        ``end_left``, ``end_right``, ``mid``, ``inner``, ``outer``.
+    size_mm : float
+        Target element size the mesh was made with.
+    """
+
+    nodes: np.ndarray
+    triangles: np.ndarray
+    boundaries: dict[str, np.ndarray] = field(default_factory=dict)
+    size_mm: float = float("nan")
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.nodes.shape[0])
+
+    @property
+    def n_elements(self) -> int:
+        return int(self.triangles.shape[0])
+
+    # ------------------------------------------------------------------ scikit-fem
+    def to_skfem(self) -> tuple["skfem.MeshTri2", dict[str, np.ndarray]]:
+        """The mesh as ``skfem.MeshTri2`` (p[0] = r, p[1] = z, m) and facet indices per name.
+
+        Returns
+        -------
+        mesh : skfem.MeshTri2
+            With the named boundaries attached as well (``mesh.boundaries[name]``).
+        facets : dict
+            name -> sorted array of facet indices of ``mesh`` (``mid`` is an interior line).
+        """
+        from skfem import MeshTri2
+
+        mesh = MeshTri2(np.ascontiguousarray(self.nodes.T), np.ascontiguousarray(self.triangles.T))
+        # MeshTri2 renumbers the corner nodes to 0..nvertices-1 in sorted order of their old index
+        corners = np.unique(self.triangles[:, :3])
+        vertex_of = np.full(self.n_nodes, -1, dtype=np.int64)
+        vertex_of[corners] = np.arange(corners.size)
+        nv = corners.size
+        f = np.sort(mesh.facets, axis=0).astype(np.int64)
+        keys = f[0] * nv + f[1]
+        order = np.argsort(keys)
+        facets = {}
+        for name, lines in self.boundaries.items():
+            a = vertex_of[lines[:, 0]]
+            b = vertex_of[lines[:, 1]]
+            if np.any(a < 0) or np.any(b < 0):
+                raise SolverError(f"boundary {name!r} has nodes that are not triangle corners")
+            k = np.minimum(a, b) * nv + np.maximum(a, b)
+            pos = np.searchsorted(keys, k, sorter=order)
+            pos = np.clip(pos, 0, keys.size - 1)
+            idx = order[pos]
+            if np.any(keys[idx] != k):
+                raise SolverError(f"boundary {name!r} has lines that are not mesh facets")
+            facets[name] = np.sort(idx).astype(np.int32)
+        mesh = mesh.with_boundaries(facets)
+        return mesh, facets
+
+    # ------------------------------------------------------------------ integrals
+    def mass_kg(self, density_kg_m3: float) -> float:
+        """Mass of the body of revolution, ``2 pi rho ∫ r dA``, exact for the curved P2 elements."""
+        from skfem.quadrature import get_quadrature
+        from skfem.refdom import RefTri
+
+        X, W = get_quadrature(RefTri, 6)
+        x, y = X
+        l1 = 1 - x - y
+        # P2 shape functions (gmsh order) and their derivatives on the reference triangle
+        N = np.array([l1 * (2 * l1 - 1), x * (2 * x - 1), y * (2 * y - 1), 4 * l1 * x, 4 * x * y, 4 * y * l1])
+        dNx = np.array([-(4 * l1 - 1), 4 * x - 1, 0 * x, 4 * (l1 - x), 4 * y, -4 * y])
+        dNy = np.array([-(4 * l1 - 1), 0 * x, 4 * y - 1, -4 * x, 4 * x, 4 * (l1 - y)])
+        P = self.nodes[self.triangles]  # (M, 6, 2)
+        r = np.einsum("mk,kq->mq", P[:, :, 0], N)
+        J11 = np.einsum("mk,kq->mq", P[:, :, 0], dNx)
+        J12 = np.einsum("mk,kq->mq", P[:, :, 0], dNy)
+        J21 = np.einsum("mk,kq->mq", P[:, :, 1], dNx)
+        J22 = np.einsum("mk,kq->mq", P[:, :, 1], dNy)
+        det = np.abs(J11 * J22 - J12 * J21)
+        return float(2 * np.pi * density_kg_m3 * np.sum(r * det * W))
+
+    def boundary_nodes(self, name: str) -> np.ndarray:
+        """Indices of all nodes (corners and mid-side) on a named boundary."""
+        return np.unique(self.boundaries[name])
+
+    # ------------------------------------------------------------------ files
+    def to_meshio(self) -> "meshio.Mesh":
+        """meshio.Mesh with the triangles and one line3 block per boundary, physical names kept."""
+        import meshio
+
+        pts = np.column_stack([self.nodes, np.zeros(self.n_nodes)])
+        cells = [("triangle6", self.triangles)]
+        phys = [np.full(self.n_elements, 1, dtype=np.int32)]
+        field_data = {"wall": np.array([1, 2])}
+        for i, name in enumerate(BOUNDARY_NAMES):
+            if name not in self.boundaries:
+                continue
+            lines = self.boundaries[name]
+            cells.append(("line3", lines))
+            phys.append(np.full(lines.shape[0], 10 + i, dtype=np.int32))
+            field_data[name] = np.array([10 + i, 1])
+        return meshio.Mesh(
+            pts, cells,
+            cell_data={"gmsh:physical": phys, "gmsh:geometrical": [p.copy() for p in phys]},
+            field_data=field_data,
+        )
+
+    def save(self, msh_path: str | Path, vtu_path: str | Path | None = None) -> Path:
+        """Write the mesh as Gmsh ``.msh`` (format 2.2, physical names kept), optionally ``.vtu``."""
+        import meshio
+
+        m = self.to_meshio()
+        with atomic_path(msh_path) as tmp:
+            meshio.write(tmp, m, file_format="gmsh22", binary=False)
+        if vtu_path is not None:
+            v = meshio.Mesh(
+                m.points, m.cells,
+                cell_data={"physical": m.cell_data["gmsh:physical"]},
+            )
+            with atomic_path(vtu_path) as tmp:
+                meshio.write(tmp, v, file_format="vtu")
+        return Path(msh_path)
+
+    @classmethod
+    def load(cls, msh_path: str | Path) -> "CavityMesh":
+        """Read a ``.msh`` written by :meth:`save` (or by gmsh with the same physical names)."""
+        import meshio
+
+        path = Path(msh_path)
+        if not path.is_file():
+            raise InputError(str(path), "no such file")
+        try:
+            m = meshio.read(path)
+        except Exception as exc:  # meshio raises many types for corrupt files
+            raise InputError(str(path), f"cannot be read as a Gmsh mesh: {exc}") from None
+        names = {int(v[0]): k for k, v in m.field_data.items() if int(v[1]) == 1}
+        tri = [c.data for c in m.cells if c.type == "triangle6"]
+        if not tri:
+            raise InputError(str(path), "holds no second-order triangles (triangle6)")
+        triangles = np.vstack(tri).astype(np.int64)
+        boundaries: dict[str, list[np.ndarray]] = {}
+        phys = m.cell_data.get("gmsh:physical")
+        if phys is None:
+            raise InputError(str(path), "has no physical groups (boundary names)")
+        for block, tags in zip(m.cells, phys):
+            if block.type != "line3":
+                continue
+            for tag in np.unique(tags):
+                if int(tag) in names:
+                    boundaries.setdefault(names[int(tag)], []).append(block.data[tags == tag])
+        # keep only the nodes used by triangles (gmsh may store extra geometry points)
+        used = np.unique(triangles)
+        new = np.full(m.points.shape[0], -1, dtype=np.int64)
+        new[used] = np.arange(used.size)
+        return cls(
+            nodes=np.ascontiguousarray(m.points[used, :2]),
+            triangles=new[triangles],
+            boundaries={k: new[np.vstack(v).astype(np.int64)] for k, v in boundaries.items()},
+        )
+
+
+# ---------------------------------------------------------------------------- gmsh model
+
+
+def _arc_points_per_offset(seg: EllipseArc, spacing_mm: float) -> int:
+    return int(max(9, np.ceil(seg.length() / spacing_mm) + 1))
+
+
+def _build_occ(gmsh, geom: CavityGeometry, size_mm: float) -> None:
+    """OCC surfaces of the wall (mm, x = r, y = z), rings fused, mid line fragmented in."""
+    occ = gmsh.model.occ
+    t = geom.wall_thickness_mm
+    segs = geom.segments_mm
+    # junction points, inner and outer (offset along the common normal: exact at joints)
+    inner_pts = [segs[0].start] + [s.end for s in segs]
+    outer_pts = [tuple(segs[0].offset_point(np.array([0.0]), t)[0])] + [
+        tuple(s.offset_point(np.array([1.0]), t)[0]) for s in segs
+    ]
+    ip = [occ.addPoint(r, z, 0.0) for r, z in inner_pts]
+    op = [occ.addPoint(r, z, 0.0) for r, z in outer_pts]
+    inner_curves, outer_curves = [], []
+    spacing = min(0.5, size_mm / 2)
+    for k, s in enumerate(segs):
+        if isinstance(s, Line):
+            inner_curves.append(occ.addLine(ip[k], ip[k + 1]))
+            outer_curves.append(occ.addLine(op[k], op[k + 1]))
+            continue
+        c = occ.addPoint(s.center[0], s.center[1], 0.0)
+        if abs(s.semi_r - s.semi_z) <= 1e-12 * s.semi_r:
+            inner_curves.append(occ.addCircleArc(ip[k], c, ip[k + 1]))
+        else:
+            if s.semi_r > s.semi_z:
+                major = occ.addPoint(s.center[0] + s.semi_r, s.center[1], 0.0)
+            else:
+                major = occ.addPoint(s.center[0], s.center[1] + s.semi_z, 0.0)
+            inner_curves.append(occ.addEllipseArc(ip[k], c, major, ip[k + 1]))
+        n = _arc_points_per_offset(s, spacing)
+        u = np.linspace(0.0, 1.0, n)
+        q = s.offset_point(u, t)
+        # tangent of the offset curve: (1 - kappa t) times the curve tangent, per unit u
+        tan = s.derivative(u) * (1.0 - s.curvature(u) * t)[:, None]
+        tags = [op[k]] + [occ.addPoint(r, z, 0.0) for r, z in q[1:-1]] + [op[k + 1]]
+        tangents = np.column_stack([tan, np.zeros(n)]).ravel().tolist()
+        outer_curves.append(occ.addSpline(tags, tangents=tangents))
+    end_left = occ.addLine(op[0], ip[0])
+    end_right = occ.addLine(ip[-1], op[-1])
+    loop = occ.addCurveLoop(inner_curves + [end_right] + outer_curves[::-1] + [end_left])
+    wall = occ.addPlaneSurface([loop])
+    bodies = [(2, wall)]
+    if geom.rings:
+        tools = [
+            (2, occ.addRectangle(g.r_inner_mm, g.z_center_mm - g.thickness_mm / 2, 0.0,
+                                 g.r_outer_mm - g.r_inner_mm, g.thickness_mm))
+            for g in geom.rings
+        ]
+        bodies, _ = occ.fuse(bodies, tools)
+    # radial line across the wall (and a ring there) in the mid-plane
+    z_mid = geom.mid_plane_z_m / _MM
+    r_in = geom.inner_radius_at_mid_mm()
+    r_out = r_in + t
+    for g in geom.rings:
+        if abs(g.z_center_mm - z_mid) < 1e-9 * z_mid:
+            r_out = max(r_out, g.r_outer_mm)
+    a = occ.addPoint(r_in, z_mid, 0.0)
+    b = occ.addPoint(r_out, z_mid, 0.0)
+    mid_line = occ.addLine(a, b)
+    occ.fragment(bodies, [(1, mid_line)])
+    occ.removeAllDuplicates()
+    occ.synchronize()
+
+
+def _classify_curves(gmsh, geom: CavityGeometry) -> dict[str, list[int]]:
+    """Sort the boundary curves of the OCC model into the five named boundaries."""
+    z_mid = geom.mid_plane_z_m / _MM
+    z_end = geom.total_length_mm
+    tol = 1e-6 * max(z_end, 1.0)
+    groups: dict[str, list[int]] = {n: [] for n in BOUNDARY_NAMES}
+    dangling = []
+    walls: list[tuple[int, np.ndarray]] = []  # single-surface curves: inner or outer
+    for _, tag in gmsh.model.getEntities(1):
+        up, _ = gmsh.model.getAdjacencies(1, tag)
+        if len(up) == 0:
+            dangling.append(tag)
+            continue
+        lo, hi = gmsh.model.getParametrizationBounds(1, tag)
+        u = np.linspace(lo[0], hi[0], 7)
+        rz = np.asarray(gmsh.model.getValue(1, tag, u)).reshape(-1, 3)[:, :2]
+        if np.all(np.abs(rz[:, 1] - z_mid) < tol) and len(up) == 2:
+            groups["mid"].append(tag)
+        elif np.all(np.abs(rz[:, 1]) < tol):
+            groups["end_left"].append(tag)
+        elif np.all(np.abs(rz[:, 1] - z_end) < tol):
+            groups["end_right"].append(tag)
+        elif len(up) != 1:
+            continue  # interior curve between a ring and the wall: no boundary
+        else:
+            walls.append((tag, rz))
+    if walls:
+        d = geom.distance_to_inner(np.vstack([rz for _, rz in walls]) * _MM) / _MM
+        d = d.reshape(len(walls), -1).max(axis=1)
+        for (tag, _), dist in zip(walls, d):
+            groups["inner" if dist < 1e-5 * geom.wall_thickness_mm else "outer"].append(tag)
+    if dangling:
+        gmsh.model.occ.remove([(1, c) for c in dangling], recursive=True)
+        gmsh.model.occ.synchronize()
+    for name, tags in groups.items():
+        if not tags:
+            raise SolverError(f"gmsh model has no curve for boundary {name!r}")
+    return groups
+
+
+def _extract(gmsh, groups: dict[str, list[int]], size_mm: float) -> CavityMesh:
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    coords = coords.reshape(-1, 3)[:, :2] * _MM
+    index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+    index[tags.astype(np.int64)] = np.arange(tags.size)
+    _, tri_nodes = gmsh.model.mesh.getElementsByType(_TRIANGLE6)
+    tri = index[tri_nodes.astype(np.int64)].reshape(-1, 6)
+    boundaries = {}
+    for name, curves in groups.items():
+        blocks = []
+        for c in curves:
+            etypes, _, enodes = gmsh.model.mesh.getElements(1, c)
+            for et, en in zip(etypes, enodes):
+                if et != _LINE3:
+                    raise SolverError(f"unexpected element type {et} on curve {c}")
+                blocks.append(index[np.asarray(en, dtype=np.int64)].reshape(-1, 3))
+        boundaries[name] = np.vstack(blocks)
+    # compact the node numbering to the nodes of the triangles
+    used = np.unique(tri)
+    new = np.full(coords.shape[0], -1, dtype=np.int64)
+    new[used] = np.arange(used.size)
+    tri = new[tri]
+    nodes = coords[used]
+    boundaries = {k: new[v] for k, v in boundaries.items()}
+    # counter-clockwise corners (flip: 0,2,1 with mid nodes of 0-2, 2-1, 1-0)
+    p = nodes[tri[:, :3]]
+    area2 = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
+        p[:, 1, 1] - p[:, 0, 1]
+    )
+    flip = area2 < 0
+    tri[flip] = tri[flip][:, [0, 2, 1, 5, 4, 3]]
+    return CavityMesh(nodes=nodes, triangles=tri, boundaries=boundaries, size_mm=float(size_mm))
+
+
+def mesh_geometry(geom: CavityGeometry, size_mm: float) -> CavityMesh:
+    """Mesh the wall with Gmsh (OCC kernel): second-order triangles of target size ``size_mm``.
+
+    Parameters
+    ----------
+    geom : CavityGeometry
+    size_mm : float
+        Target element size in mm (config ``mesh.size_mm``); the default 1.4 mm gives two
+        quadratic elements through the 2.8 mm wall.
+
+    Returns
+    -------
+    CavityMesh
+        Nodes [r, z] in m (mid-side nodes on the exact curves), triangle6 elements, and the
+        named line3 boundaries ``end_left``, ``end_right``, ``mid`` (interior), ``inner``,
+        ``outer``.
+
+    Raises
+    ------
+    InputError
+        ``mesh.size_mm`` not > 0 or so small that the mesh would exceed ~5 million elements.
+    SolverError
+        Gmsh failed.
+    """
+    if isinstance(size_mm, bool) or not isinstance(size_mm, numbers.Real) or not size_mm > 0:
+        raise InputError("mesh.size_mm", f"must be a number > 0 mm, got {size_mm!r}")
+    t = geom.wall_thickness_mm
+    contour_mm = sum(s.length() for s in geom.segments_mm)
+    estimate = 2.3 * contour_mm * t / size_mm**2 + sum(
+        (g.r_outer_mm - g.r_inner_mm) * g.thickness_mm for g in geom.rings
+    ) * 2.3 / size_mm**2
+    if estimate > 5e6:
+        raise InputError(
+            "mesh.size_mm",
+            f"{size_mm:g} mm would give about {estimate:.2g} elements (limit 5e6); use a larger size",
+        )
+    if size_mm > t / 2:
+        progress(f"mesh: size {size_mm:g} mm gives fewer than 2 elements through the {t:g} mm wall")
+    with gmsh_session() as gmsh:
+        try:
+            with step(f"gmsh: OCC wall model ({len(geom.segments_mm)} contour segments, "
+                      f"{len(geom.rings)} rings)"):
+                _build_occ(gmsh, geom, size_mm)
+                groups = _classify_curves(gmsh, geom)
+                for i, name in enumerate(BOUNDARY_NAMES):
+                    gmsh.model.addPhysicalGroup(1, groups[name], tag=10 + i, name=name)
+                surfaces = [tag for _, tag in gmsh.model.getEntities(2)]
+                gmsh.model.addPhysicalGroup(2, surfaces, tag=1, name="wall")
+            opt = gmsh.option.setNumber
+            opt("Mesh.MeshSizeMax", size_mm)
+            opt("Mesh.MeshSizeMin", 0.0)
+            opt("Mesh.MeshSizeFromPoints", 0)
+            opt("Mesh.MeshSizeFromCurvature", 0)
+            opt("Mesh.MeshSizeExtendFromBoundary", 1)
+            opt("Mesh.Algorithm", 6)  # Frontal-Delaunay
+            opt("Mesh.ElementOrder", 2)
+            opt("Mesh.SecondOrderLinear", 0)  # mid-side nodes on the exact curves
+            opt("Mesh.SecondOrderIncomplete", 0)
+            with step(f"gmsh: meshing, size {size_mm:g} mm, second order"):
+                gmsh.model.mesh.generate(2)
+            mesh = _extract(gmsh, groups, size_mm)
+        except (InputError, SolverError):
+            raise
+        except Exception as exc:  # gmsh raises bare Exception with its last error message
+            raise SolverError(f"gmsh failed: {exc}") from exc
+    progress(f"mesh: {mesh.n_nodes} nodes, {mesh.n_elements} triangle6 elements")
+    return mesh
+
+
+def outer_offset_error(geom: CavityGeometry, mesh: CavityMesh) -> float:
+    """Largest ``|d - t| / t`` over the nodes of the ``outer`` boundary on the wall surface.
+
+    ``d`` is the exact distance of a node (corner or mid-side) to the inner contour and ``t`` the
+    wall thickness; nodes on the faces of stiffening rings (the plate slabs) are left out.
+    """
+    nodes = mesh.nodes[mesh.boundary_nodes("outer")]
+    keep = np.ones(nodes.shape[0], dtype=bool)
+    for g in geom.rings:
+        keep &= np.abs(nodes[:, 1] / _MM - g.z_center_mm) > g.thickness_mm / 2 * (1 + 1e-9)
+    d = geom.distance_to_inner(nodes[keep])
+    return float(np.max(np.abs(d / geom.wall_thickness_m - 1.0)))

@@ -202,8 +202,14 @@ class RomConfig:
     damping_ratio: float = 0.01
     normalisation: str = "mass"
     static_correction: bool = True
+    keep: str = "driven-observed"
 
     def validate(self, prefix: str) -> None:
+        if self.keep not in ("all", "driven", "observed", "driven-observed"):
+            raise InputError(
+                f"{prefix}.keep",
+                f"must be 'all', 'driven', 'observed' or 'driven-observed', got {self.keep!r}",
+            )
         if self.bc not in ACTUATED_SUPPORTS:
             raise InputError(
                 f"{prefix}.bc",

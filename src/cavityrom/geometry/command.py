@@ -22,7 +22,7 @@ from .cavity import build_geometry
 from .mesh import mesh_geometry, outer_offset_error
 from .plot import plot_profile
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "write_outputs"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,13 +56,8 @@ def _summary(geom, mesh, mass_mesh: float, mass_contour: float, offset_err: floa
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace, config: Config, out: Path) -> None:
-    """Build, mesh and export the cavity of ``config`` into ``out``."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} exists and is not a folder")
-    geom = build_geometry(config.geometry)  # validation first: no progress line before an error
-    mesh = mesh_geometry(geom, config.mesh.size_mm)  # validates mesh.size_mm first
+def write_outputs(out: Path, config: Config, geom, mesh) -> None:
+    """Write geometry.json, mesh.msh, mesh.vtu, profile.png and summary.md into ``out``."""
     rho = config.material.density_kg_m3
     mass_mesh = mesh.mass_kg(rho)
     mass_contour = geom.contour_mass_kg(rho)
@@ -83,5 +78,16 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
         )
         plot_profile(geom, mesh, out / "profile.png")
         write_text(out / "summary.md", _summary(geom, mesh, mass_mesh, mass_contour, offset_err, rho))
-    progress(f"geometry: {geom.cells} cells, active length {geom.active_length_mm:.3f} mm, mass {mass_mesh:.4f} kg, "
+    progress(f"geometry: active length {geom.active_length_mm:.3f} mm, mass {mass_mesh:.4f} kg, "
              f"{mesh.n_nodes} nodes -> {out}")
+
+
+def run(args: argparse.Namespace, config: Config, out: Path) -> None:
+    """Build, mesh and export the cavity of ``config`` into ``out``."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out} exists and is not a folder")
+    with step("geometry: half-cells, tangent walls, wall offset"):
+        geom = build_geometry(config.geometry)
+    mesh = mesh_geometry(geom, config.mesh.size_mm)  # validates mesh.size_mm first
+    write_outputs(out, config, geom, mesh)

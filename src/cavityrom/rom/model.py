@@ -21,9 +21,11 @@ import numpy as np
 from .._io import read_json, write_json
 from ..errors import InputError
 
-__all__ = ["ModalROM", "ROM_SCHEMA"]
+__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS"]
 
 ROM_SCHEMA = "cavityrom.rom/1"
+#: Supports a ROM can belong to (a clamped end cannot carry the tuner: no fixed-fixed ROM).
+ROM_BCS = ("free-free", "fixed-free", "mid-fixed")
 
 
 @dataclass
@@ -94,6 +96,15 @@ class ModalROM:
             raise InputError("rom.feedthrough_m_per_n", "must be a finite number")
         if self.normalisation not in ("mass", "sensor"):
             raise InputError("rom.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}")
+        if self.bc not in ROM_BCS:
+            raise InputError("rom.bc", f"must be one of {', '.join(ROM_BCS)} (a clamped end cannot be "
+                                       f"actuated, so fixed-fixed has no ROM), got {self.bc!r}")
+        if not isinstance(self.source, dict):
+            raise InputError("rom.source", "must be a JSON object")
+        if not isinstance(self.mode_info, list) or not all(isinstance(m, dict) for m in self.mode_info):
+            raise InputError("rom.mode_info", "must be a list of JSON objects (one per mode)")
+        if self.mode_info and len(self.mode_info) != k:
+            raise InputError("rom.mode_info", f"must have {k} entries (one per mode), got {len(self.mode_info)}")
 
     # ---------------------------------------------------------------- derived
     @property
@@ -182,6 +193,9 @@ class ModalROM:
         """Build from a ``rom.json`` dict, checking the schema and every field."""
         if not isinstance(data, dict):
             raise InputError(where, "must be a JSON object")
+        if not isinstance(data.get("schema"), str) or not data["schema"].startswith("cavityrom.rom/"):
+            raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r} (not a cavityrom ROM file?), "
+                                                f"got {data.get('schema')!r}")
         if data.get("schema") != ROM_SCHEMA:
             raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r}, got {data.get('schema')!r}")
         required = ("bc", "normalisation", "frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c")
@@ -189,15 +203,34 @@ class ModalROM:
             if key not in data:
                 raise InputError(f"{where}.{key}", "missing")
         kwargs = {key: data[key] for key in required}
+        for key in ("bc", "normalisation"):
+            if not isinstance(kwargs[key], str):
+                raise InputError(f"{where}.{key}", f"must be a string, got {kwargs[key]!r}")
+        for key in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
+            value = kwargs[key]
+            if not isinstance(value, list) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+            ):
+                raise InputError(f"{where}.{key}", "must be a list of numbers (one per mode)")
+        fd = data.get("feedthrough_m_per_n", 0.0)
+        if isinstance(fd, bool) or not isinstance(fd, (int, float)):
+            raise InputError(f"{where}.feedthrough_m_per_n", f"must be a number (m/N), got {fd!r}")
         try:
             rom = cls(**kwargs, feedthrough_m_per_n=data.get("feedthrough_m_per_n", 0.0),
                       source=data.get("source", {}), mode_info=data.get("mode_info", []))
+        except InputError as exc:
+            raise InputError(f"{where}: {exc.parameter}", exc.message) from None
         except (TypeError, ValueError) as exc:
-            if isinstance(exc, InputError):
-                raise
             raise InputError(where, f"bad field values: {exc}") from None
         if "modal_stiffness_n_per_m" in data:
-            k_file = np.asarray(data["modal_stiffness_n_per_m"], dtype=float)
+            k_list = data["modal_stiffness_n_per_m"]
+            if not isinstance(k_list, list) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in k_list
+            ):
+                raise InputError(f"{where}.modal_stiffness_n_per_m", "must be a list of numbers (one per mode)")
+            k_file = np.asarray(k_list, dtype=float)
+            if np.any(~np.isfinite(k_file)) or np.any(k_file <= 0):
+                raise InputError(f"{where}.modal_stiffness_n_per_m", "must be finite numbers > 0")
             if k_file.shape != rom.modal_stiffness_n_per_m.shape or not np.allclose(
                 k_file, rom.modal_stiffness_n_per_m, rtol=1e-9
             ):
@@ -208,6 +241,41 @@ class ModalROM:
     def save(self, path: str | Path) -> Path:
         """Write ``rom.json`` (atomically)."""
         return write_json(path, self.to_dict())
+
+    def to_mat_dict(self) -> dict[str, Any]:
+        """Variables of ``rom.mat``: M, K, D (modal matrices), b, c, d and A, B, C, Dss (state space).
+
+        Vectors are columns except ``c`` (a row, as eq. 30); strings are kept for ``bc``,
+        ``normalisation`` and ``schema``; ``source`` as a JSON string.
+        """
+        import json
+
+        from .._io import to_jsonable
+
+        M, D, K = self.matrices()
+        A, B, C, Dss = self.state_matrices()
+        return {
+            "schema": ROM_SCHEMA, "bc": self.bc, "normalisation": self.normalisation,
+            "frequencies_hz": self.frequencies_hz[:, None], "damping_ratio": self.damping_ratio[:, None],
+            "M": M, "K": K, "D": D, "b": self.b[:, None], "c": self.c[None, :],
+            "feedthrough_m_per_n": self.feedthrough_m_per_n,
+            "A": A, "B": B, "C": C, "Dss": Dss,
+            "source_json": json.dumps(to_jsonable(self.source)),
+        }
+
+    def save_mat(self, path: str | Path) -> Path:
+        """Write ``rom.mat`` for MATLAB users (scipy.io.savemat, atomically).
+
+        In MATLAB: ``S = load('rom.mat'); sys = ss(S.A, S.B, S.C, S.Dss);``.
+        """
+        import scipy.io
+
+        from .._io import atomic_path
+
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                scipy.io.savemat(fh, self.to_mat_dict(), do_compression=True, oned_as="column")
+        return Path(path)
 
     @classmethod
     def load(cls, path: str | Path) -> "ModalROM":

@@ -1,0 +1,192 @@
+"""Figures of the control stage, after the paper's Figs. 9-13, plus Bode, root locus, spillover.
+
+All written with the Agg backend, axes labelled with units. Time traces in µm, forces in N.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .._io import atomic_path  # noqa: E402
+from .closed_loop import open_loop  # noqa: E402
+from .disturbance import MEASURED_LINES_HZ  # noqa: E402
+
+__all__ = ["write_figures"]
+
+UM = 1e6
+
+
+def _save(fig, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        fig.tight_layout()
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+    return path
+
+
+def _mode_share(rom, r, i):
+    return rom.c[i] * r.states[i]
+
+
+def write_figures(study, out: Path) -> list[Path]:
+    """Write every figure of :data:`cavityrom.control.study.FIGURE_NAMES`; returns the paths."""
+    out = Path(out)
+    rom = study.rom
+    dist, init = study.disturbance, study.initial
+    t = dist["open"].t
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, dist["open"].y * UM, lw=0.7, color="tab:blue")
+    ax.set(xlabel="time (s)", ylabel="end displacement y (µm)",
+           title="Fig. 9: end displacement without control (measured microphonic lines)")
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "fig09_end_displacement_open.png"))
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, dist["open"].y * UM, lw=0.7, color="tab:blue", label="without control")
+    ax.plot(t, dist["closed"].y * UM, lw=0.7, color="tab:red", label="observer-based controller")
+    if "full_closed" in dist:
+        ax.plot(t, dist["full_closed"].y * UM, lw=0.6, ls="--", color="k", label="controller on the full model")
+    ax.set(xlabel="time (s)", ylabel="end displacement y (µm)",
+           title="Fig. 10: end displacement with the observer-based controller")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "fig10_end_displacement_closed.png"))
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, dist["open"].d, lw=0.5, color="0.6", label="disturbance force d")
+    ax.plot(t, dist["closed"].u, lw=0.7, color="tab:green", label="control force u")
+    ax.set(xlabel="time (s)", ylabel="force (N)", title="Fig. 11: control input (tuner force)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "fig11_control_force.png"))
+
+    ti = init["open"].t
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(ti, _mode_share(rom, init["open"], 0) * UM, color="tab:blue", lw=0.8, label="without control")
+    ax.plot(ti, _mode_share(rom, init["closed"], 0) * UM, color="tab:red", lw=0.8, label="with control")
+    ax.set(xlabel="time (s)", ylabel="end displacement of mode 1, c₁δ₁ (µm)",
+           title=f"Fig. 12: mode 1 ({rom.frequencies_hz[0]:.2f} Hz) from a 1 µm initial displacement")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "fig12_mode1.png"))
+
+    k = min(rom.n_modes, 3)
+    fig, axs = plt.subplots(k, 1, figsize=(8, 2.4 * k), sharex=True, squeeze=False)
+    for i in range(k):
+        a = axs[i, 0]
+        a.plot(ti, _mode_share(rom, init["open"], i) * UM, color="tab:blue", lw=0.8, label="without control")
+        a.plot(ti, _mode_share(rom, init["closed"], i) * UM, color="tab:red", lw=0.8, label="with control")
+        a.set_ylabel(f"mode {i + 1} (µm)")
+        a.set_title(f"mode {i + 1}: {rom.frequencies_hz[i]:.2f} Hz", fontsize=9)
+        a.grid(alpha=0.3)
+    axs[0, 0].legend(fontsize=8, loc="upper right")
+    axs[-1, 0].set_xlabel("time (s)")
+    fig.suptitle("Fig. 13: end displacement per mode, without (blue) and with (red) control", fontsize=10)
+    paths.append(_save(fig, out / "fig13_modes.png"))
+
+    fmax = float(rom.frequencies_hz.max())
+    if study.full_rom is not None:
+        fmax = max(fmax, float(study.full_rom.frequencies_hz.max()))
+    f = np.unique(np.concatenate([np.geomspace(max(1.0, 0.2 * MEASURED_LINES_HZ.min()), 1.3 * fmax, 1500),
+                                  rom.frequencies_hz]))
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    curves = [("open loop", study.open_loop, "tab:blue", "-"),
+              ("observer-based", study.closed_loop, "tab:red", "-"),
+              ("full-state", study.full_state, "tab:green", ":")]
+    if study.full_rom is not None and study.full_closed_loop is not None:
+        curves.append(("open loop, full model", open_loop(study.full_rom), "0.5", "--"))
+        if study.full_closed_loop.is_stable:
+            curves.append(("observer-based, full model", study.full_closed_loop, "k", "--"))
+    for name, loop, col, ls in curves:
+        h = loop.frequency_response(f, "y")
+        a1.loglog(f, np.abs(h), color=col, ls=ls, lw=0.9, label=name)
+        a2.semilogx(f, np.degrees(np.unwrap(np.angle(h))), color=col, ls=ls, lw=0.9)
+    for fl in MEASURED_LINES_HZ:
+        a1.axvline(fl, color="orange", lw=0.5, alpha=0.6)
+    a1.set(ylabel="|y/d| (m/N)", title="Bode: end displacement per N of disturbance (orange: measured lines)")
+    a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
+    a1.legend(fontsize=7)
+    a1.grid(alpha=0.3, which="both")
+    a2.grid(alpha=0.3, which="both")
+    paths.append(_save(fig, out / "bode.png"))
+
+    fk = np.geomspace(max(1.0, 0.2 * MEASURED_LINES_HZ.min()), 1.3 * fmax, 1200)
+    hk = study.design.controller.frequency_response(fk)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    a1.loglog(fk, np.abs(hk), color="tab:purple")
+    a2.semilogx(fk, np.degrees(np.unwrap(np.angle(hk))), color="tab:purple")
+    for fr in study.rom.frequencies_hz:
+        a1.axvline(fr, color="0.5", lw=0.6, ls=":")
+    a1.set(ylabel="|U/Y| (N/m)", title="Observer-based controller U(s)/Y(s) (eq. 77, evaluated in state-space form)")
+    a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
+    a1.grid(alpha=0.3, which="both")
+    a2.grid(alpha=0.3, which="both")
+    paths.append(_save(fig, out / "controller.png"))
+
+    from .study import root_locus
+
+    gam, fs, ob = root_locus(study.design)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    sc = None
+    for poles, mk in ((fs, "o"), (ob, ".")):
+        cols = np.repeat(np.log10(gam), poles.shape[1])
+        sc = ax.scatter(poles.real.ravel() / (2 * np.pi), poles.imag.ravel() / (2 * np.pi), c=cols,
+                        s=6 if mk == "." else 10, marker=mk, cmap="viridis")
+    dp = study.closed_loop.poles()
+    ax.plot(dp.real / (2 * np.pi), dp.imag / (2 * np.pi), "rx", ms=7, label="design gamma, observer-based")
+    ol = study.open_loop.poles()
+    ax.plot(ol.real / (2 * np.pi), ol.imag / (2 * np.pi), "ks", mfc="none", ms=6, label="open loop")
+    ax.axvline(0, color="k", lw=0.5)
+    left = 1.3 * min(float(dp.real.min()), float(ol.real.min())) / (2 * np.pi)
+    top = 1.3 * max(float(np.abs(dp.imag).max()), float(np.abs(ol.imag).max())) / (2 * np.pi)
+    ax.set_xlim(left, -0.08 * left)
+    ax.set_ylim(-top, top)
+    if sc is not None:
+        fig.colorbar(sc, ax=ax, label="log10 gamma (N s/m)")
+    ax.set(xlabel="Re s / 2π (Hz)", ylabel="Im s / 2π (Hz)",
+           title="Root locus over gamma/100 ... 100 gamma (o full-state, · observer-based)")
+    ax.legend(fontsize=7, loc="lower left")
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "root_locus.png"))
+
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(11, 4.5))
+    from .closed_loop import damping_ratios, full_state_loop
+
+    sets = []
+    if study.spillover is not None:
+        sets.append(("design on the full model", study.spillover.poles, "r", "."))
+        sets.append(("collocated velocity remedy",
+                     full_state_loop(study.full_rom, study.design.gamma).poles(), "g", "+"))
+        sets.append(("open loop, full model", open_loop(study.full_rom).poles(), "0.5", "s"))
+        ax.set_title(f"Spillover: closed-loop poles on the full model "
+                     f"({'stable' if study.spillover.stable else 'UNSTABLE'})", fontsize=10)
+    else:
+        sets.append(("design ROM", study.closed_loop.poles(), "r", "."))
+        ax.set_title("Closed-loop poles (no full model given: spillover not checked)", fontsize=10)
+    for name, p, col, mk in sets:
+        ax.plot(p.real / (2 * np.pi), np.abs(p.imag) / (2 * np.pi), mk, color=col, mfc="none" if mk == "s" else col,
+                ms=5, label=name)
+        q = p[p.imag > 0]
+        az.semilogy(np.abs(q) / (2 * np.pi), np.maximum(np.abs(damping_ratios(q)), 1e-6), mk, color=col,
+                    mfc="none" if mk == "s" else col, ms=5, label=name)
+        neg = q[q.real >= 0]
+        if neg.size:
+            az.semilogy(np.abs(neg) / (2 * np.pi), np.maximum(damping_ratios(neg) * -1, 1e-6), "kx", ms=8)
+    ax.axvline(0, color="k", lw=0.6)
+    ax.set(xlabel="Re s / 2π (Hz)", ylabel="|Im s| / 2π (Hz)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    az.set(xlabel="|s| / 2π (Hz)", ylabel="damping ratio ζ = −Re s/|s| (x: unstable, −ζ)",
+           title="damping of every oscillatory pole", )
+    az.title.set_fontsize(10)
+    az.grid(alpha=0.3, which="both")
+    paths.append(_save(fig, out / "spillover.png"))
+    return paths

@@ -1,0 +1,336 @@
+"""The whole control study on one ROM: design, closed loops, simulations, spillover, files.
+
+:func:`run_control_study` is what ``cavityrom control`` (and ``cavityrom run``) call;
+:meth:`ControlStudy.write` writes ``design.json``, ``response.csv``, ``summary.md`` and the
+figures into a folder.
+
+Examples
+--------
+>>> from cavityrom.rom.model import ModalROM
+>>> rom = ModalROM(bc="mid-fixed", normalisation="mass", frequencies_hz=[200.0],
+...                modal_mass_kg=[1.0], damping_ratio=[0.01], b=[0.7], c=[0.35])
+>>> st = run_control_study(rom)
+>>> bool(st.attenuation_modes_db[0] > 20)
+True
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._io import write_text
+from .._progress import step
+from ..config import ControlConfig
+from ..errors import SolverError
+from ..rom.model import ModalROM
+from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop
+from .compensator import observer_based_controller
+from .design import ControllerDesign, design_controller, kept_modes
+from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
+from .simulation import (ActuatorDemand, Response, actuator_demand, auto_duration, simulate,
+                         simulated_attenuation_db, time_grid)
+from .spillover import SpilloverResult, spillover_check
+
+__all__ = ["ControlStudy", "run_control_study", "root_locus"]
+
+#: initial condition: every mode displaced so that its share of the end displacement is 1 µm
+INITIAL_END_DISPLACEMENT_M = 1e-6
+
+
+def root_locus(design: ControllerDesign, decades: float = 2.0, n: int = 41
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closed-loop poles over γ = γ_design × 10^[−decades, decades]: (γ, full-state, observer-based)."""
+    gam = design.gamma * np.logspace(-decades, decades, n)
+    fs, ob = [], []
+    for g in gam:
+        fs.append(full_state_loop(design.rom, g).poles())
+        ob.append(close_loop(design.rom, observer_based_controller(design.rom, g, design.observer)).poles())
+    return gam, np.array(fs), np.array(ob)
+
+
+@dataclass
+class ControlStudy:
+    """Everything the control stage computed (see the module docstring)."""
+
+    design: ControllerDesign
+    config: ControlConfig
+    open_loop: ClosedLoop
+    closed_loop: ClosedLoop
+    full_state: ClosedLoop
+    attenuation_modes_db: np.ndarray
+    attenuation_modes_full_state_db: np.ndarray
+    attenuation_modes_simulated_db: np.ndarray
+    attenuation_lines_db: np.ndarray
+    disturbance: dict[str, Response]
+    initial: dict[str, Response]
+    demand: dict[str, ActuatorDemand]
+    spillover: SpilloverResult | None
+    full_rom: ModalROM | None
+    full_closed_loop: ClosedLoop | None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def rom(self) -> ModalROM:
+        return self.design.rom
+
+    def analysis_dict(self) -> dict[str, Any]:
+        """Blocks added to ``design.json`` next to the design itself."""
+        fk = self.rom.frequencies_hz
+        cl = self.closed_loop
+        out: dict[str, Any] = {
+            "closed_loop_poles_design": {"re": cl.poles().real, "im": cl.poles().imag},
+            "closed_loop_design": {"stable": cl.is_stable,
+                                   "spectral_abscissa_per_s": cl.spectral_abscissa,
+                                   "min_damping_ratio": cl.min_damping_ratio},
+            "attenuation_db": {
+                "modes": [{"mode": i + 1, "frequency_hz": float(fk[i]),
+                           "frequency_response": float(self.attenuation_modes_db[i]),
+                           "steady_state_simulation": float(self.attenuation_modes_simulated_db[i]),
+                           "full_state_feedback": float(self.attenuation_modes_full_state_db[i])}
+                          for i in range(fk.size)],
+                "measured_lines": [{"frequency_hz": float(f), "design_rom": float(a)}
+                                   for f, a in zip(MEASURED_LINES_HZ, self.attenuation_lines_db)],
+                "definition": "20 log10(|y_open| / |y_closed|), end displacement per unit "
+                              "disturbance force entering through b; > 0 dB = quieter",
+            },
+            "disturbance": {"lines_hz": MEASURED_LINES_HZ, "phases_rad": LINE_PHASES_RAD,
+                            "amplitude_n_each": self.config.disturbance_force_n,
+                            "enters": "as the tuner force: axial forces at the ends, modal force b d(t)",
+                            "source": "paper Section 5, Figure 4 (TRIUMF nine-cell cavity)"},
+            "actuator_demand": {k: v.to_dict() for k, v in self.demand.items()},
+            "simulation": {"duration_s": float(self.disturbance["open"].t[-1]),
+                           "samples": int(self.disturbance["open"].t.size),
+                           "initial_end_displacement_per_mode_m": INITIAL_END_DISPLACEMENT_M},
+            "spillover": None if self.spillover is None else self.spillover.to_dict(),
+            "notes": self.notes,
+        }
+        if self.full_closed_loop is not None and self.spillover is not None:
+            out["closed_loop_poles_full"] = out["spillover"]["closed_loop_poles_full"]
+            full_lines = self.spillover.design.attenuation_lines_db
+            full_modes = self.spillover.design.attenuation_modes_db
+            for j, row in enumerate(out["attenuation_db"]["measured_lines"]):
+                row["full_model"] = float(full_lines[j]) if full_lines else None
+            for i, row in enumerate(out["attenuation_db"]["modes"]):
+                row["full_model"] = float(full_modes[i]) if full_modes else None
+        return out
+
+    # ---------------------------------------------------------------- files
+    def response_csv(self) -> str:
+        r = self.disturbance
+        cols = {"t_s": r["open"].t, "d_n": r["open"].d, "y_open_m": r["open"].y,
+                "y_closed_m": r["closed"].y, "u_closed_n": r["closed"].u,
+                "stroke_closed_m": r["closed"].stroke}
+        if "full_closed" in r:
+            cols["y_full_open_m"] = r["full_open"].y
+            cols["y_full_closed_m"] = r["full_closed"].y
+            cols["u_full_closed_n"] = r["full_closed"].u
+        cols["y_ic_open_m"] = self.initial["open"].y
+        cols["y_ic_closed_m"] = self.initial["closed"].y
+        cols["u_ic_closed_n"] = self.initial["closed"].u
+        buf = io.StringIO()
+        np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",",
+                   header=",".join(cols), comments="", fmt="%.9e")
+        return buf.getvalue()
+
+    def summary_md(self) -> str:
+        d = self.design
+        rom = self.rom
+        lines = ["# Control stage: observer-based Lyapunov controller", ""]
+        lines.append(f"Design ROM: `{rom.bc}`, {rom.n_modes} modes at "
+                     + ", ".join(f"{f:.2f}" for f in rom.frequencies_hz) + " Hz, damping "
+                     + ", ".join(f"{z:g}" for z in rom.damping_ratio) + ".")
+        lines.append("")
+        lines.append("Control law: u = -gamma b^T d(delta)/dt with the velocity estimated by the "
+                     "observer (the paper's eqs. 46/52 print delta; displacement feedback adds no "
+                     "damping). V = 1/2 d'^T M d' + 1/2 d^T K d, dV/dt = -d'^T D d' - gamma (b^T d')^2 <= 0.")
+        lines.append("")
+        worst = float(np.min(self.attenuation_modes_db))
+        verdict = (f"**Verdict**: worst attenuation at a kept mode {worst:.1f} dB "
+                   f"(simulation {float(np.min(self.attenuation_modes_simulated_db)):.1f} dB); ")
+        if self.spillover is None:
+            verdict += "spillover not checked."
+        else:
+            verdict += ("stable on the full model" if self.spillover.stable else
+                        "**UNSTABLE on the full model** (see Spillover for remedies)") + \
+                f" ({self.spillover.full_modes} modes, margin {-self.spillover.design.spectral_abscissa_per_s:.4g} 1/s)."
+        lines += [verdict, ""]
+        lines.append(f"- gamma = {d.gamma:.6g} N s/m ({d.gamma_source})")
+        lines.append(f"- observer: {d.observer.kind}, poles (Hz, damping): "
+                     + ", ".join(f"{abs(p) / 2 / np.pi:.1f}/{-p.real / abs(p):.2f}"
+                                 for p in d.observer.poles if p.imag >= 0))
+        lines.append(f"- closed loop on the design ROM: {'stable' if self.closed_loop.is_stable else 'UNSTABLE'}, "
+                     f"slowest decay {-self.closed_loop.spectral_abscissa:.4g} 1/s")
+        lines += ["", "## Controllability and observability (modal + PBH tests)", "",
+                  "| mode | f (Hz) | b rel. | c rel. | PBH ctrb | PBH obsv | verdict |",
+                  "|---|---|---|---|---|---|---|"]
+        for m in d.controllability.modes:
+            lines.append(f"| {m.index} | {m.frequency_hz:.3f} | {m.b_relative:.3g} | {m.c_relative:.3g} | "
+                         f"{m.pbh_controllability:.2e} | {m.pbh_observability:.2e} | "
+                         f"{m.controllable}, {m.observable} |")
+        rep = d.controllability
+        lines += ["", f"Kalman rank (not used for the verdict): controllability {rep.kalman_ctrb_rank} "
+                  f"(condition {rep.kalman_ctrb_condition:.1e}), observability {rep.kalman_obsv_rank} "
+                  f"(condition {rep.kalman_obsv_condition:.1e}) of {2 * rom.n_modes}."]
+        lines += ["", "## Attenuation of the end displacement", "",
+                  "| mode | f (Hz) | observer-based (freq. resp.) | (simulation) | full-state |",
+                  "|---|---|---|---|---|"]
+        for i, f in enumerate(rom.frequencies_hz):
+            lines.append(f"| {i + 1} | {f:.3f} | {self.attenuation_modes_db[i]:.1f} dB | "
+                         f"{self.attenuation_modes_simulated_db[i]:.1f} dB | "
+                         f"{self.attenuation_modes_full_state_db[i]:.1f} dB |")
+        lines += ["", "| measured line (Hz) | attenuation, design ROM |" +
+                  (" full model |" if self.spillover and self.spillover.design.attenuation_lines_db else ""),
+                  "|---|---|" + ("---|" if self.spillover and self.spillover.design.attenuation_lines_db else "")]
+        for j, f in enumerate(MEASURED_LINES_HZ):
+            row = f"| {f:.3f} | {self.attenuation_lines_db[j]:.1f} dB |"
+            if self.spillover and self.spillover.design.attenuation_lines_db:
+                row += f" {self.spillover.design.attenuation_lines_db[j]:.1f} dB |"
+            lines.append(row)
+        lines += ["", "## Actuator demand (measured lines, "
+                  f"{self.config.disturbance_force_n:g} N each)", ""]
+        for k, v in self.demand.items():
+            lines.append(f"- {k}: peak force {v.force_peak_n:.3g} N (rms {v.force_rms_n:.3g} N), "
+                         f"peak stroke {v.stroke_peak_m * 1e6:.3g} um, peak stroke rate "
+                         f"{v.stroke_rate_peak_m_per_s * 1e3:.3g} mm/s, peak power {v.power_peak_w:.3g} W")
+        lines += ["", "## Spillover (design closed around the full model)", ""]
+        if self.spillover is None:
+            lines.append("Not checked: no full model given (`--full-rom FILE`, or `--bc NAME`).")
+        else:
+            s = self.spillover
+            lines.append(f"Full model: {s.full_modes} modes up to {s.full_fmax_hz:.1f} Hz.")
+            if s.lower_observer_bandwidth is None:
+                lines.append("- lower observer bandwidth: no stable scaling of the observer poles found (x 0.9 ... 0.2)")
+            if s.rolloff is None:
+                lines.append("- roll-off: no second-order low-pass with cut-off 1.5 ... 8 x the highest kept "
+                             "mode keeps this loop stable (its phase lag destabilises it)")
+            for fig in (s.design, s.lower_observer_bandwidth, s.rolloff, s.collocated):
+                if fig is None:
+                    continue
+                txt = (f"- **{fig.name}** ({fig.setting}): "
+                       f"{'stable' if fig.stable else 'UNSTABLE'}, spectral abscissa "
+                       f"{fig.spectral_abscissa_per_s:.4g} 1/s")
+                if fig.unstable_poles_hz:
+                    txt += ", unstable poles at " + ", ".join(f"{f:.1f}" for f in fig.unstable_poles_hz) + " Hz"
+                if fig.stable:
+                    txt += ", attenuation at the kept modes " + ", ".join(
+                        f"{a:.1f}" for a in fig.attenuation_modes_db) + " dB"
+                lines.append(txt)
+            if not s.stable:
+                lines.append("")
+                lines.append("The default design is **unstable on the full model** (spillover). "
+                             "Use one of the stable remedies above.")
+        if d.warnings or self.notes:
+            lines += ["", "## Warnings and notes", ""] + [f"- {w}" for w in d.warnings + self.notes]
+        lines += ["", "Figures: " + ", ".join(f"`{n}`" for n in FIGURE_NAMES), ""]
+        return "\n".join(lines)
+
+    def write(self, out: str | Path) -> list[Path]:
+        """Write design.json, response.csv, summary.md and the figures into ``out``."""
+        from .figures import write_figures
+
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [self.design.save(out / "design.json", extra=_finite(self.analysis_dict())),
+                 write_text(out / "response.csv", self.response_csv())]
+        with step("control figures"):
+            paths += write_figures(self, out)
+        paths.append(write_text(out / "summary.md", self.summary_md()))
+        return paths
+
+
+def _finite(obj: Any) -> Any:
+    """JSON has no infinity: non-finite numbers become None (an undamped open loop's resonance)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    if isinstance(obj, (float, np.floating)) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+FIGURE_NAMES = ("fig09_end_displacement_open.png", "fig10_end_displacement_closed.png",
+                "fig11_control_force.png", "fig12_mode1.png", "fig13_modes.png", "bode.png",
+                "controller.png", "root_locus.png", "spillover.png")
+
+
+def _initial_state(rom: ModalROM) -> np.ndarray:
+    c = np.where(rom.c != 0, rom.c, 1.0)
+    return np.concatenate([INITIAL_END_DISPLACEMENT_M / c * (rom.c != 0), np.zeros(rom.n_modes)])
+
+
+def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
+                      full_rom: ModalROM | None = None, gamma: float | None = None) -> ControlStudy:
+    """Design on ``rom``, analyse, simulate and (with ``full_rom``) check spillover.
+
+    Raises
+    ------
+    InputError
+        Bad ROM or settings (see :func:`~cavityrom.control.design.design_controller`).
+    SolverError
+        A given gain that destabilises the loop on the design ROM itself.
+    """
+    cfg = ControlConfig() if cfg is None else cfg
+    notes: list[str] = []
+    with step("control design"):
+        design = design_controller(rom, cfg, gamma)
+    ol, cl, fs = design.open_loop(), design.closed_loop(), design.full_state_loop()
+    if not cl.is_stable:
+        raise SolverError(f"the observer-based loop is unstable on the design ROM (gamma = {design.gamma:.6g} "
+                          f"N s/m, growth rate {cl.spectral_abscissa:.4g} 1/s): the ROM's static-correction "
+                          "feedthrough breaks the separation principle; use a smaller control.gamma or 0 "
+                          "(automatic)")
+    fk = rom.frequencies_hz
+    att = attenuation_db(ol, cl, fk)
+    att_fs = attenuation_db(ol, fs, fk)
+    att_lines = attenuation_db(ol, cl, MEASURED_LINES_HZ)
+    with step("steady-state simulations at the mode frequencies"):
+        att_sim = np.array([simulated_attenuation_db(ol, cl, f) for f in fk])
+
+    rates = rom.damping_ratio * rom.omega
+    decay = float(rates.min()) if np.all(rates > 0) else -cl.spectral_abscissa
+    lowest = float(min(MEASURED_LINES_HZ.min(), fk.min()))
+    duration = cfg.duration_s if cfg.duration_s > 0 else auto_duration(decay, lowest)
+    t = time_grid(duration, float(max(fk.max(), MEASURED_LINES_HZ.max())))
+    d = microphonic_force(t, cfg.disturbance_force_n)
+    x0 = _initial_state(rom)
+    with step(f"closed-loop simulation ({t.size} samples, {duration:.3g} s)"):
+        dist = {"open": simulate(ol, t, d), "closed": simulate(cl, t, d)}
+        init = {"open": simulate(ol, t, None, x0), "closed": simulate(cl, t, None, x0)}
+    demand = {"design ROM": actuator_demand(dist["closed"])}
+
+    spill = None
+    full_cl = None
+    if full_rom is not None:
+        with step(f"spillover check on the full model ({full_rom.n_modes} modes)"):
+            spill = spillover_check(design, full_rom)
+            full_cl = design.closed_loop(full_rom)
+            if full_cl.is_stable:
+                from .closed_loop import open_loop as _ol
+                dist["full_open"] = simulate(_ol(full_rom), t, d)
+                dist["full_closed"] = simulate(full_cl, t, d)
+                demand["full model"] = actuator_demand(dist["full_closed"])
+            else:
+                notes.append("full-model closed loop is unstable: no full-model time simulation")
+                if spill.collocated.stable:
+                    from .closed_loop import open_loop as _ol
+                    dist["full_open"] = simulate(_ol(full_rom), t, d)
+                    dist["full_closed"] = simulate(full_state_loop(full_rom, design.gamma), t, d)
+                    demand["full model, collocated velocity remedy"] = actuator_demand(dist["full_closed"])
+                    notes.append("full-model columns of response.csv: collocated velocity remedy")
+    weak = [m for m in range(rom.n_modes) if m not in kept_modes(design.controllability)]
+    if weak:
+        notes.append("modes left out of the automatic gain target (weakly controllable/observable): "
+                     + ", ".join(str(i + 1) for i in weak))
+    return ControlStudy(design=design, config=cfg, open_loop=ol, closed_loop=cl, full_state=fs,
+                        attenuation_modes_db=att, attenuation_modes_full_state_db=att_fs,
+                        attenuation_modes_simulated_db=att_sim, attenuation_lines_db=att_lines,
+                        disturbance=dist, initial=init, demand=demand, spillover=spill,
+                        full_rom=full_rom, full_closed_loop=full_cl, notes=notes)

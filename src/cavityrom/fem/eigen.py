@@ -1,0 +1,260 @@
+"""Generalised eigen solve K φ = ω² M φ of one harmonic and one support.
+
+Shift-invert Lanczos (``scipy.sparse.linalg.eigsh``) about a small negative shift σ = −(2π·1 Hz)²:
+K − σM is positive definite even with the free-free rigid-body modes present (σ = 0 would make
+it singular), and the modes nearest the shift — the lowest ones — converge first. One sparse LU
+factorisation of K − σM on the free dofs serves the whole solve (passed as ``OPinv``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigsh, splu
+
+from ..errors import InputError, SolverError
+from .supports import check_support, rigid_mode_count
+from .system import HarmonicSystem
+
+__all__ = ["EigenSolution", "solve_modes", "RESIDUAL_TOL", "RIGID_RATIO"]
+
+#: largest accepted backward error ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖)‖φ‖) of a returned mode
+RESIDUAL_TOL = 1e-9
+#: eigenvalues closer than this (relative) are treated as one degenerate cluster
+DEGENERACY_GAP = 1e-7
+#: a mode is rigid when ω² < RIGID_RATIO · (largest ω² of the solve)
+RIGID_RATIO = 1e-8
+
+
+class EigenSolution(NamedTuple):
+    """Modes of one (harmonic, support) pair, rigid ones first, ascending frequency.
+
+    ``shapes`` are full-length dof vectors (zeros on clamped dofs), mass-normalised
+    (φᵀMφ = 1), with the largest entry positive.
+    """
+
+    frequencies_hz: np.ndarray  # (k,)
+    shapes: np.ndarray          # (ndof, k)
+    rigid: np.ndarray           # (k,) bool
+    residuals: np.ndarray       # (k,) backward error ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖)‖φ‖), checked
+    eigenvalues: np.ndarray     # (k,) ω² (rad²/s²)
+    relative_residuals: np.ndarray  # (k,) ‖Kφ − λMφ‖ / ‖Kφ‖ (NaN for rigid modes), information
+
+
+class _BandedCholesky:
+    """Cholesky factor of an SPD matrix in banded storage after reverse Cuthill–McKee ordering.
+
+    The r-z section of a cavity wall is a long thin strip, so RCM gives a tiny bandwidth
+    (about 60 at 54 k unknowns) and LAPACK's banded Cholesky (dpbtrf/dpbtrs) factors and solves
+    faster than a general sparse LU with half its memory.
+    """
+
+    def __init__(self, A: sp.spmatrix, perm: np.ndarray, bandwidth: int):
+        Ap = sp.coo_matrix(sp.csr_matrix(A)[perm][:, perm])
+        low = Ap.row >= Ap.col
+        ab = np.zeros((bandwidth + 1, A.shape[0]))
+        ab[(Ap.row - Ap.col)[low], Ap.col[low]] = Ap.data[low]
+        self.factor = scipy.linalg.cholesky_banded(ab, lower=True, check_finite=False)
+        self.perm = perm
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b, dtype=float)
+        x[self.perm] = scipy.linalg.cho_solve_banded((self.factor, True), b[self.perm],
+                                                     check_finite=False)
+        return x
+
+
+#: use the banded Cholesky when the RCM bandwidth is at most this (else sparse LU)
+MAX_BANDWIDTH = 400
+
+
+def _factorise(A: sp.spmatrix):
+    """Factor K − σM: banded Cholesky when the RCM ordering makes the band narrow and the
+    matrix is positive definite (σ below the lowest eigenvalue), else SuperLU. Both have
+    ``.solve(b)``."""
+    A = sp.csr_matrix(A)
+    perm = reverse_cuthill_mckee(A, symmetric_mode=True)
+    Ap = sp.coo_matrix(A[perm][:, perm])
+    bandwidth = int(np.max(np.abs(Ap.row - Ap.col))) if Ap.nnz else 0
+    if bandwidth <= MAX_BANDWIDTH:
+        try:
+            return _BandedCholesky(A, perm, bandwidth)
+        except np.linalg.LinAlgError:
+            pass  # indefinite (a positive shift above the lowest mode): LU handles it
+    return splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True})
+
+
+def _refine(lu, K: sp.spmatrix, M: sp.spmatrix, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One step of shifted subspace iteration plus Rayleigh-Ritz on the converged Ritz vectors.
+
+    Lanczos vectors are accurate relative to the operator (K − σM)⁻¹M, so their error is rich
+    in stiff (high-frequency) components that dominate ‖Kφ − λMφ‖ / ‖Kφ‖ on fine meshes. One
+    more solve with the same factor damps those by (λ − σ)/(λ_high − σ) at the cost of one
+    triangular solve per mode.
+    """
+    Y = lu.solve(np.asarray(M @ X))
+    lam, Q = scipy.linalg.eigh(Y.T @ (K @ Y), Y.T @ (M @ Y))
+    return lam, Y @ Q
+
+
+
+
+def solve_modes(
+    system: HarmonicSystem,
+    bc: str,
+    count: int,
+    shift_hz: float = -1.0,
+    tol: float = 0.0,
+    maxiter: int | None = None,
+) -> EigenSolution:
+    """Lowest ``count`` elastic modes (plus the rigid ones) of ``system`` under support ``bc``.
+
+    Parameters
+    ----------
+    system : HarmonicSystem
+        K and M of one harmonic (from :func:`assemble`).
+    bc : str
+        ``free-free``, ``fixed-free``, ``mid-fixed`` or ``fixed-fixed``.
+    count : int
+        Elastic modes wanted (> 0). Free-free adds the 2 rigid modes at n = 0 and n = 1.
+    shift_hz : float
+        Shift of the spectral transformation, σ = sign(shift_hz)·(2π shift_hz)² (default −1 Hz).
+    tol, maxiter
+        Passed to ``eigsh`` (tol = 0: machine precision).
+
+    Returns
+    -------
+    EigenSolution
+        ``(frequencies_hz, shapes, rigid, residuals, eigenvalues, relative_residuals)``,
+        rigid modes first.
+
+    Raises
+    ------
+    InputError
+        Unknown support, ``count <= 0``, or more modes asked than the mesh has.
+    SolverError
+        ARPACK did not converge, the factorisation failed, a backward error exceeds
+        :data:`RESIDUAL_TOL`, or the free-free rigid-mode count is not the expected one.
+
+    Examples
+    --------
+    >>> from cavityrom.config import default_config
+    >>> from cavityrom.fem import assemble, tube_mesh
+    >>> mesh, facets = tube_mesh(0.039, 0.0028, 0.5, n_radial=1, n_axial=40)
+    >>> sol = solve_modes(assemble(mesh, facets, default_config().material, 0), "free-free", 3)
+    >>> int(sol.rigid.sum()), sol.shapes.shape[1]
+    (2, 5)
+    """
+    check_support(bc)
+    if isinstance(count, bool) or int(count) != count or count <= 0:
+        raise InputError("count", f"must be an integer > 0 (elastic modes), got {count!r}")
+    count = int(count)
+    n_rigid = rigid_mode_count(bc, system.harmonic)
+    k = count + n_rigid
+    free = system.free_dofs(bc)
+    if k >= free.size - 1:
+        raise InputError("count", f"asks {k} modes of a system with only {free.size} free "
+                                  "unknowns; refine the mesh or ask fewer")
+    K = system.K[free][:, free]
+    M = system.M[free][:, free]
+    sigma = float(np.sign(shift_hz) * (2 * np.pi * shift_hz) ** 2)
+    try:
+        lu = _factorise(K - sigma * M)
+        opinv = LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    except RuntimeError as exc:  # singular factor: a body with an unsupported mechanism
+        raise SolverError(f"harmonic {system.harmonic}, {bc}: K − σM is singular ({exc})") from None
+    v0 = np.random.default_rng(12345).standard_normal(free.size)
+    try:
+        lam, Xf = eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=opinv, tol=tol,
+                        maxiter=maxiter, v0=v0)
+    except ArpackNoConvergence as exc:
+        raise SolverError(
+            f"harmonic {system.harmonic}, {bc}: eigsh did not converge "
+            f"({len(exc.eigenvalues)} of {k} modes); try a smaller count or another shift_hz"
+        ) from None
+    except ArpackError as exc:
+        raise SolverError(f"harmonic {system.harmonic}, {bc}: ARPACK failed: {exc}") from None
+    lam, Xf = _refine(lu, K, M, Xf)
+    # mass-normalise explicitly and fix the sign (largest entry positive)
+    Xf = Xf / np.sqrt(np.einsum("ik,ik->k", Xf, M @ Xf))
+    lam_max = max(float(np.max(np.abs(lam))), 1e-300)
+    rigid = lam < RIGID_RATIO * lam_max
+    if int(rigid.sum()) != n_rigid:
+        raise SolverError(
+            f"harmonic {system.harmonic}, {bc}: found {int(rigid.sum())} rigid-body modes, "
+            f"expected {n_rigid}; the mesh or its supports are inconsistent"
+        )
+    if n_rigid:
+        # rigid space: separate by axial kinetic energy (n = 0: axial translation, then rotation
+        # about the axis; n = 1: rotation about the centre of mass, then lateral translation)
+        Xf[:, :n_rigid] = _rotate_by(Xf[:, :n_rigid], _component_mass(system, free, "z"))
+        lam[:n_rigid] = np.einsum("ik,ik->k", Xf[:, :n_rigid], K @ Xf[:, :n_rigid])
+    if system.harmonic == 0:
+        # torsion (U_θ) and the r-z motion are uncoupled at n = 0: split coincident pairs
+        M_theta = _component_mass(system, free, "theta")
+        for group in _clusters(lam, DEGENERACY_GAP):
+            if group.size > 1 and not rigid[group[0]]:
+                Xf[:, group] = _rotate_by(Xf[:, group], M_theta)
+    idx = np.argmax(np.abs(Xf), axis=0)
+    Xf = Xf * np.sign(Xf[idx, np.arange(k)])
+    KX, MX = K @ Xf, M @ Xf
+    # Check: the normwise backward error η = ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖) ‖φ‖) (Tisseur 2000),
+    # ‖·‖ of a matrix estimated by its largest absolute column sum. The plain relative residual
+    # ‖Kφ − λMφ‖ / ‖Kφ‖ is kept for information only: Kφ = λMφ is tiny for the lowest modes,
+    # so that ratio is bounded below by round-off, ≈ ε·λ_max/λ (1e-6..1e-4 for a 9 Hz
+    # cantilever mode on a fine mesh), whatever the accuracy of φ.
+    K_norm = float(abs(K).sum(axis=0).max())
+    M_norm = float(abs(M).sum(axis=0).max())
+    R = np.linalg.norm(KX - MX * lam, axis=0)
+    residuals = R / ((K_norm + np.abs(lam) * M_norm) * np.linalg.norm(Xf, axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        relative = np.where(rigid, np.nan, R / np.linalg.norm(KX, axis=0))
+    bad = np.flatnonzero(~(residuals < RESIDUAL_TOL))
+    if bad.size:
+        raise SolverError(
+            f"harmonic {system.harmonic}, {bc}: mode {int(bad[0]) + 1} has backward error "
+            f"{residuals[bad[0]]:.2e} > {RESIDUAL_TOL:.0e}; the eigen solve is not "
+            "trustworthy"
+        )
+    shapes = np.zeros((system.ndof, k))
+    shapes[free] = Xf
+    frequencies = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
+    frequencies[rigid] = 0.0
+    return EigenSolution(frequencies, shapes, rigid, residuals, lam, relative)
+
+
+def _component_mass(system: HarmonicSystem, free: np.ndarray, component: str) -> sp.spmatrix:
+    """The mass matrix on the free dofs restricted to one displacement component."""
+    mask = np.isin(free, system.component_dofs[component]).astype(float)
+    D = sp.diags(mask)
+    return D @ system.M[free][:, free] @ D
+
+
+def _rotate_by(X: np.ndarray, Mc: sp.spmatrix) -> np.ndarray:
+    """Orthogonal rotation of an M-orthonormal block X that diagonalises Xᵀ Mc X (largest first).
+
+    Used inside a degenerate eigenvalue cluster, where ARPACK returns an arbitrary orthonormal
+    basis: the rotation keeps M-orthonormality and the eigenvalue and splits the cluster by the
+    kinetic energy of one component.
+    """
+    E = X.T @ (Mc @ X)
+    _, Q = np.linalg.eigh(0.5 * (E + E.T))
+    return X @ Q[:, ::-1]
+
+
+def _clusters(lam: np.ndarray, rel_gap: float) -> list[np.ndarray]:
+    """Groups of consecutive (sorted) eigenvalues closer than rel_gap·max(|λ|, 1)."""
+    groups, current = [], [0]
+    for i in range(1, lam.size):
+        if abs(lam[i] - lam[i - 1]) <= rel_gap * max(abs(lam[i]), 1.0):
+            current.append(i)
+        else:
+            groups.append(np.array(current))
+            current = [i]
+    groups.append(np.array(current))
+    return groups

@@ -1,0 +1,154 @@
+"""The modal artifact: :class:`Mode` rows and :class:`ModalResult`, with file I/O.
+
+Files (DESIGN.md, schema ``cavityrom.modes/1``):
+
+- ``modes.json``: ``{"schema", "config", "modes": [{"bc", "harmonic", "index", "frequency_hz",
+  "family", "multiplicity", "energy_share": {"r", "z", "theta"}, "effective_axial_mass_kg",
+  "residual"}, ...]}``
+- ``modes.csv``: the same rows, one per mode (energy shares as ``share_r``, ``share_z``,
+  ``share_theta``; an empty effective mass for n >= 1).
+- ``modes.npz``: the mode shapes, one (ndof, k) array per (support, harmonic), key
+  ``"<bc>|<n>"``; column ``index - 1`` belongs to the mode with that ``index``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._io import atomic_path, read_json, write_json, write_text
+from ..errors import InputError
+
+__all__ = ["Mode", "ModalResult", "MODES_SCHEMA"]
+
+MODES_SCHEMA = "cavityrom.modes/1"
+
+_CSV_FIELDS = ("bc", "harmonic", "index", "frequency_hz", "family", "multiplicity", "share_r",
+               "share_z", "share_theta", "effective_axial_mass_kg", "residual")
+
+
+@dataclass
+class Mode:
+    """One mode of one harmonic under one support.
+
+    ``index`` counts from 1 within its (bc, harmonic) pair, rigid modes included and first, so
+    the shape is column ``index - 1`` of ``ModalResult.shapes[(bc, harmonic)]``.
+    ``effective_axial_mass_kg`` is Γ² (kg) for n = 0 and ``None`` for n >= 1.
+    """
+
+    bc: str
+    harmonic: int
+    index: int
+    frequency_hz: float
+    family: str
+    multiplicity: int
+    energy_share: dict[str, float]
+    effective_axial_mass_kg: float | None
+    residual: float
+
+    @property
+    def key(self) -> tuple[str, int]:
+        return (self.bc, self.harmonic)
+
+
+@dataclass
+class ModalResult:
+    """Modes of several harmonics and supports, with their shapes.
+
+    Attributes
+    ----------
+    modes : list of Mode
+        Ordered by support, harmonic, index.
+    config : dict
+        The configuration (and mesh facts) the modes were computed from.
+    shapes : dict
+        (bc, harmonic) -> (ndof, k) mass-normalised shapes, in the order of that pair's modes.
+
+    Examples
+    --------
+    >>> r = ModalResult(modes=[Mode("free-free", 0, 1, 0.0, "rigid", 1,
+    ...                             {"r": 0.0, "z": 1.0, "theta": 0.0}, 2.0, 0.0)], config={})
+    >>> [m.family for m in r.select(bc="free-free", harmonic=0)]
+    ['rigid']
+    """
+
+    modes: list[Mode]
+    config: dict[str, Any] = field(default_factory=dict)
+    shapes: dict[tuple[str, int], np.ndarray] = field(default_factory=dict)
+
+    def select(self, bc: str | None = None, harmonic: int | None = None,
+               family: str | None = None) -> list[Mode]:
+        """Modes matching every given filter, in stored order."""
+        return [m for m in self.modes
+                if (bc is None or m.bc == bc) and (harmonic is None or m.harmonic == harmonic)
+                and (family is None or m.family == family)]
+
+    def shape(self, mode: Mode) -> np.ndarray:
+        """The (ndof,) shape vector of ``mode``."""
+        return self.shapes[mode.key][:, mode.index - 1]
+
+    @property
+    def supports(self) -> list[str]:
+        return list(dict.fromkeys(m.bc for m in self.modes))
+
+    @property
+    def harmonics(self) -> list[int]:
+        return sorted({m.harmonic for m in self.modes})
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": MODES_SCHEMA, "config": self.config,
+                "modes": [asdict(m) for m in self.modes]}
+
+    def csv_text(self) -> str:
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(_CSV_FIELDS)
+        for m in self.modes:
+            writer.writerow([
+                m.bc, m.harmonic, m.index, f"{m.frequency_hz:.9g}", m.family, m.multiplicity,
+                f"{m.energy_share['r']:.6f}", f"{m.energy_share['z']:.6f}",
+                f"{m.energy_share['theta']:.6f}",
+                "" if m.effective_axial_mass_kg is None else f"{m.effective_axial_mass_kg:.9g}",
+                f"{m.residual:.3e}",
+            ])
+        return buf.getvalue()
+
+    def save(self, directory: str | Path) -> list[Path]:
+        """Write ``modes.json``, ``modes.csv`` and ``modes.npz`` (atomically) into ``directory``."""
+        directory = Path(directory)
+        paths = [write_json(directory / "modes.json", self.to_dict()),
+                 write_text(directory / "modes.csv", self.csv_text())]
+        with atomic_path(directory / "modes.npz") as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **{f"{bc}|{n}": X for (bc, n), X in self.shapes.items()})
+        paths.append(directory / "modes.npz")
+        return paths
+
+    @classmethod
+    def load(cls, directory: str | Path) -> "ModalResult":
+        """Read a folder written by :meth:`save` (``modes.npz`` optional)."""
+        directory = Path(directory)
+        data = read_json(directory / "modes.json")
+        if not isinstance(data, dict) or data.get("schema") != MODES_SCHEMA:
+            raise InputError(str(directory / "modes.json"),
+                             f"not a {MODES_SCHEMA} file (schema {data.get('schema')!r})"
+                             if isinstance(data, dict) else f"not a {MODES_SCHEMA} file")
+        fields = Mode.__dataclass_fields__
+        try:
+            modes = [Mode(**{k: row[k] for k in fields}) for row in data["modes"]]
+        except (KeyError, TypeError) as exc:
+            raise InputError(str(directory / "modes.json"), f"malformed mode row: {exc}") from None
+        shapes = {}
+        npz = directory / "modes.npz"
+        if npz.is_file():
+            with np.load(npz) as z:
+                for key in z.files:
+                    bc, n = key.rsplit("|", 1)
+                    shapes[(bc, int(n))] = z[key]
+        return cls(modes=modes, config=data.get("config", {}), shapes=shapes)

@@ -1,0 +1,50 @@
+"""The four supports of DESIGN.md: which named boundary each one clamps, and its rigid modes.
+
+- ``free-free``: no support.
+- ``fixed-free``: the right end face (``end_right``, largest z) clamped; left end free (eq. 15).
+- ``mid-fixed``: the wall cross-section in the mid-plane (``mid``, an interior line) clamped.
+- ``fixed-fixed``: both end faces clamped.
+
+Clamping fixes all three components (U_r, U_z, U_θ).
+"""
+
+from __future__ import annotations
+
+from ..config import SUPPORTS
+from ..errors import InputError
+
+__all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "rigid_mode_count"]
+
+#: support name -> names of the boundaries it clamps
+CLAMPED_BOUNDARIES: dict[str, tuple[str, ...]] = {
+    "free-free": (),
+    "fixed-free": ("end_right",),
+    "mid-fixed": ("mid",),
+    "fixed-fixed": ("end_left", "end_right"),
+}
+
+
+def check_support(bc: str, parameter: str = "bc") -> str:
+    """Return ``bc`` if it is one of :data:`SUPPORTS`, else raise :class:`InputError`."""
+    if bc not in CLAMPED_BOUNDARIES:
+        raise InputError(parameter, f"unknown support {bc!r}; allowed: {', '.join(SUPPORTS)}")
+    return bc
+
+
+def check_harmonic(n, parameter: str = "harmonic") -> int:
+    """Return ``n`` as int if it is an integer >= 0, else raise :class:`InputError`."""
+    if isinstance(n, bool) or int(n) != n or n < 0:
+        raise InputError(parameter, f"Fourier harmonic must be an integer >= 0, got {n!r}")
+    return int(n)
+
+
+def rigid_mode_count(bc: str, harmonic: int) -> int:
+    """Rigid-body modes of an axisymmetric body per harmonic.
+
+    Free-free: 2 at n = 0 (axial translation, rotation about the axis), 2 at n = 1 (one lateral
+    translation and one rotation about a transverse axis; the sin/cos partner holds the other
+    two), none for n >= 2. Any clamp removes them all.
+    """
+    if bc != "free-free":
+        return 0
+    return 2 if harmonic in (0, 1) else 0

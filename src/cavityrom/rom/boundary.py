@@ -1,0 +1,227 @@
+"""Boundary operators of the n = 0 FE model: the tuner load vector f and the end-face sensor row s.
+
+Actuation (DESIGN.md; the paper's virtual work, eqs. 23-24): a uniform axial traction of total
+1 N on an end face. For a traction t_z on the annular end face of the 3-D body the virtual work is
+
+    delta W = integral_face t_z delta u_z dA = integral t_z delta U_z 2 pi r ds,   t_z = 1 N / A_face,
+
+A_face = integral 2 pi r ds, so f = (1 / A_face) integral phi_z 2 pi r ds over the face facets
+(skfem ``FacetBasis`` on the named facets). ``free-free`` and ``mid-fixed``: +z on the left face
+and -z on the right face (u = 1 N squeezes); ``fixed-free``: +z on the free left face.
+
+Sensor (eq. 29): y = mean axial displacement of the left end face, area-weighted,
+y = (1 / A_face) integral u_z 2 pi r ds, i.e. s = f_left^T: the left-face load of unit total force
+and the sensor row are the same vector (the sensor is collocated with the left actuator).
+
+The static solve behind the static correction and the full harmonic response (the ROM check)
+live here as well, since both are direct solves with the same operators.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import solve_banded
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.linalg import splu
+from skfem import FacetBasis, LinearForm, asm
+
+from ..errors import InputError, SolverError
+from .model import ROM_BCS
+
+__all__ = [
+    "face_area_m2",
+    "face_load_vector",
+    "actuator_load_vector",
+    "sensor_row",
+    "rigid_modes_n0",
+    "static_response",
+    "harmonic_response",
+    "mid_plane_z",
+]
+
+
+def _facet_basis(system, name: str) -> FacetBasis:
+    facets = system.facets.get(name)
+    if facets is None or len(facets) == 0:
+        raise InputError("facets", f"the mesh has no boundary named {name!r} "
+                                   f"(has: {', '.join(sorted(system.facets)) or 'none'})")
+    return FacetBasis(system.basis.mesh, system.basis.elem, facets=np.asarray(facets),
+                      intorder=max(4, 2 * system.basis.elem.maxdeg))
+
+
+def face_area_m2(system, name: str) -> float:
+    """Area of the 3-D surface swept by the named r-z boundary line, integral 2 pi r ds (m^2)."""
+    fb = _facet_basis(system, name)
+    return float(np.sum(2 * np.pi * fb.global_coordinates().value[0] * fb.dx))
+
+
+def face_load_vector(system, name: str) -> np.ndarray:
+    """Load vector of a uniform +z traction of total 1 N on the named face (virtual work, eq. 23).
+
+    Examples
+    --------
+    >>> from cavityrom.config import default_config
+    >>> from cavityrom.fem import assemble, tube_mesh
+    >>> mesh, facets = tube_mesh(0.039, 0.0028, 0.3, n_radial=1, n_axial=10)
+    >>> system = assemble(mesh, facets, default_config().material, harmonic=0)
+    >>> f = face_load_vector(system, "end_left")
+    >>> round(float(f @ system.axial_unit_displacement()), 12)   # total force 1 N along z
+    1.0
+    """
+    fb = _facet_basis(system, name)
+    area = face_area_m2(system, name)
+
+    @LinearForm
+    def traction(v, w):
+        return v.value[1] * 2 * np.pi * w.x[0] / area
+
+    return np.asarray(asm(traction, fb), dtype=float)
+
+
+def actuator_load_vector(system, bc: str) -> np.ndarray:
+    """f of DESIGN.md's tuner for support ``bc`` (1 N per end face; squeeze or push).
+
+    Raises
+    ------
+    InputError
+        For ``fixed-fixed`` (a clamped end cannot be actuated) or an unknown support.
+    """
+    if bc == "fixed-fixed":
+        raise InputError("bc", "fixed-fixed has no ROM: a clamped end cannot be actuated "
+                               f"(allowed: {', '.join(ROM_BCS)})")
+    if bc not in ROM_BCS:
+        raise InputError("bc", f"must be one of {', '.join(ROM_BCS)}, got {bc!r}")
+    if system.harmonic != 0:
+        raise InputError("system.harmonic", "the axial tuner force drives harmonic n = 0 only, "
+                                            f"got n = {system.harmonic}")
+    f = face_load_vector(system, "end_left")
+    if bc != "fixed-free":
+        f = f - face_load_vector(system, "end_right")
+    return f
+
+
+def sensor_row(system) -> np.ndarray:
+    """s with s @ x = area-weighted mean U_z over the left end face (eq. 29), m per m."""
+    return face_load_vector(system, "end_left")
+
+
+def rigid_modes_n0(system) -> np.ndarray:
+    """The two n = 0 rigid-body fields, mass-orthonormal: axial translation and rotation (U_θ = r).
+
+    P2 interpolates both exactly (constant and linear in r).
+    """
+    comp = system.component_dofs
+    R = np.zeros((system.ndof, 2))
+    R[comp["z"], 0] = 1.0
+    R[comp["theta"], 1] = system.basis.doflocs[0][comp["theta"]]
+    R /= np.sqrt(np.einsum("ik,ik->k", R, system.M @ R))
+    return R
+
+
+def static_response(system, bc: str, load: np.ndarray) -> np.ndarray:
+    """x = K^-1 f on the free dofs (zeros on clamped dofs), one sparse direct solve.
+
+    For ``free-free`` K is singular (2 rigid modes at n = 0). The tuner load is self-equilibrated
+    (no net force, no torque) so K x = f is solvable; the solution is fixed by requiring x to be
+    M-orthogonal to the rigid modes R, via the bordered system [[K, M R], [(M R)^T, 0]]. That x is
+    the elastic flexibility sum_elastic phi phi^T f / omega^2, exactly what a modal truncation
+    omits or keeps, so the static correction is well defined. A load with a rigid component
+    (net force) has no static response: :class:`InputError`.
+    """
+    free = system.free_dofs(bc)
+    K = system.K[free][:, free]
+    f = np.asarray(load, dtype=float)[free]
+    n = free.size
+    if bc == "free-free":
+        R = rigid_modes_n0(system)[free]
+        MR = np.asarray(system.M[free][:, free] @ R)
+        net = R.T @ f
+        if np.any(np.abs(net) > 1e-9 * max(np.abs(f).sum(), 1e-300)):
+            raise InputError("load", "a free-free body has no static response to a load with a net "
+                                     "axial force or torque (rigid-body motion)")
+        A = sp.bmat([[K, sp.csr_matrix(MR)], [sp.csr_matrix(MR.T), None]], format="csc")
+        rhs = np.concatenate([f, np.zeros(MR.shape[1])])
+    else:
+        A, rhs = sp.csc_matrix(K), f
+    try:
+        sol = splu(A).solve(rhs)[:n]
+    except RuntimeError as exc:
+        raise SolverError(f"static solve ({bc}) failed: {exc}") from None
+    x = np.zeros(system.ndof)
+    x[free] = sol
+    return x
+
+
+def mid_plane_z(system) -> float:
+    """z of the ``mid`` boundary line (the mid-fixed clamp), from its facet nodes (m)."""
+    facets = system.facets.get("mid")
+    mesh = system.basis.mesh
+    if facets is None or len(facets) == 0:
+        return float(0.5 * (mesh.p[1].min() + mesh.p[1].max()))
+    nodes = np.unique(mesh.facets[:, np.asarray(facets)])
+    return float(np.mean(mesh.p[1, nodes]))
+
+
+def harmonic_response(
+    system,
+    bc: str,
+    load: np.ndarray,
+    output: np.ndarray,
+    frequencies_hz: np.ndarray,
+    mass_damping_per_s: float = 0.0,
+    stiffness_damping_s: float = 0.0,
+) -> np.ndarray:
+    """Full FE frequency response y/u = s x, (K - w^2 M + i w D) x = f, D = alpha M + beta K.
+
+    A direct sparse solve per frequency on the whole n = 0 mesh (the check of the ROM, eq. 33).
+    Rayleigh damping D = alpha M + beta K is diagonal in the modes, with modal damping ratio
+    zeta_i = alpha / (2 w_i) + beta w_i / 2, so a modal ROM can carry exactly the same damping.
+    At n = 0 the torsional unknowns U_θ are uncoupled from (U_r, U_z) and carry no tuner load, so
+    they are left out of the solve (checked).
+
+    Returns
+    -------
+    np.ndarray
+        Complex y/u (m/N), one per frequency.
+    """
+    free = system.free_dofs(bc)
+    theta = np.isin(free, system.component_dofs["theta"])
+    load = np.asarray(load, dtype=float)
+    output = np.asarray(output, dtype=float)
+    if np.any(load[free][theta]) or np.any(output[free][theta]):
+        rz = np.arange(free.size)  # a load on U_θ: keep everything
+    else:
+        rz = np.flatnonzero(~theta)
+    dofs = free[rz]
+    K = sp.csr_matrix(system.K[dofs][:, dofs])
+    M = sp.csr_matrix(system.M[dofs][:, dofs])
+    f, s = load[dofs].astype(complex), output[dofs]
+    # the thin wall makes K, M narrow-banded after reverse Cuthill-McKee: a banded LU (LAPACK
+    # gbsv) is then the fastest direct solve; otherwise sparse LU
+    perm = reverse_cuthill_mckee(sp.csr_matrix(abs(K) + abs(M)), symmetric_mode=True)
+    K, M, f, s = K[perm][:, perm].tocoo(), M[perm][:, perm].tocoo(), f[perm], s[perm]
+    n = K.shape[0]
+    bw = int(max(np.abs(K.row - K.col).max(), np.abs(M.row - M.col).max()))
+    banded = (2 * bw + 1) * n < 5e7
+    if banded:
+        abK = np.zeros((2 * bw + 1, n))
+        abM = np.zeros((2 * bw + 1, n))
+        np.add.at(abK, (bw + K.row - K.col, K.col), K.data)
+        np.add.at(abM, (bw + M.row - M.col, M.col), M.data)
+    else:
+        Kc, Mc = sp.csc_matrix(K), sp.csc_matrix(M)
+    out = np.empty(len(frequencies_hz), dtype=complex)
+    for j, fr in enumerate(np.asarray(frequencies_hz, dtype=float)):
+        w = 2 * np.pi * fr
+        a_k, a_m = 1 + 1j * w * stiffness_damping_s, 1j * w * mass_damping_per_s - w**2
+        try:
+            if banded:
+                x = solve_banded((bw, bw), a_k * abK + a_m * abM, f, overwrite_ab=True,
+                                 check_finite=False)
+            else:
+                x = splu(sp.csc_matrix(a_k * Kc + a_m * Mc)).solve(f)
+        except (RuntimeError, np.linalg.LinAlgError) as exc:
+            raise SolverError(f"harmonic response ({bc}) singular at {fr:g} Hz: {exc}") from None
+        out[j] = s @ x
+    return out

@@ -1,0 +1,203 @@
+"""Checks of a ROM against the full FE model: frequency response, effective masses, rod table.
+
+Frequency response (eq. 33 against a direct solve). The full model is solved directly,
+(K - w^2 M + i w D) x = f, y = s x, on the whole n = 0 mesh
+(:func:`~cavityrom.rom.boundary.harmonic_response`). The damping is the *same* in both models:
+mass-proportional D = alpha M in the FE model, alpha = 2 zeta_1 w_1, which is diagonal in the
+modes with zeta_i = alpha / (2 w_i), and the ROM's damping ratios are set to exactly these zeta_i
+for the comparison. (A constant modal zeta for all modes has no sparse FE counterpart.) Why not
+stiffness-proportional damping: D = beta K makes the quasi-static response of the omitted modes
+lossy, r_i / (k_i (1 + i w beta)), which no real feedthrough can represent -- the static
+correction would then be compared against a different model. With D = alpha M the omitted modes
+stay quasi-static, r_i / (k_i - w^2 + i w alpha) ~ r_i / k_i. The error is
+measured outside +-``band`` around every resonance (all n = 0 FE modes of the support in range,
+including the ones the ROM leaves out) and every anti-resonance (zeros of the undamped ROM and
+local minima of |H_FE|).
+
+What a static correction can and cannot do: the omitted modes i > K then contribute
+r_i / (k_i - w^2) instead of r_i / k_i, an error ~ w^2 sum r_i / k_i^2 that no constant
+feedthrough removes. Away from anti-resonances it is far below 2 %; next to anti-resonances,
+where |H| itself goes through zero, the *relative* error grows. For a uniform rod it passes 2 %
+outside +-3 % bands above about 0.35 f_K (checked in the tests against the exact rod). The check
+therefore reports the largest error outside the bands and ``valid_up_to_hz``: the frequency up
+to which it stays within the tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .boundary import actuator_load_vector, harmonic_response, sensor_row
+from .build import _from_result, n0_modes
+from .model import ModalROM
+from .selection import classify_n0
+
+__all__ = ["ResponseCheck", "check_response", "rom_antiresonances_hz", "effective_mass_check",
+           "rod_table"]
+
+
+@dataclass
+class ResponseCheck:
+    """ROM vs full FE frequency response (see the module docstring)."""
+
+    frequencies_hz: np.ndarray
+    fe: np.ndarray
+    rom: np.ndarray
+    rom_no_static: np.ndarray
+    mask: np.ndarray              # True where compared (outside the bands)
+    resonances_hz: np.ndarray
+    antiresonances_hz: np.ndarray
+    damping: dict = field(default_factory=dict)
+    band: float = 0.03
+    tolerance: float = 0.02
+
+    @property
+    def error(self) -> np.ndarray:
+        return np.abs(np.abs(self.rom) / np.abs(self.fe) - 1)
+
+    @property
+    def error_no_static(self) -> np.ndarray:
+        return np.abs(np.abs(self.rom_no_static) / np.abs(self.fe) - 1)
+
+    @property
+    def max_error(self) -> float:
+        return float(self.error[self.mask].max())
+
+    @property
+    def max_error_no_static(self) -> float:
+        return float(self.error_no_static[self.mask].max())
+
+    @property
+    def valid_up_to_hz(self) -> float:
+        """Highest frequency below which every compared point is within the tolerance."""
+        bad = self.frequencies_hz[self.mask & (self.error > self.tolerance)]
+        return float(self.frequencies_hz[-1] if bad.size == 0 else
+                     self.frequencies_hz[self.frequencies_hz < bad[0]].max(initial=0.0))
+
+    def summary(self) -> dict:
+        return {"n_frequencies": int(self.frequencies_hz.size), "n_compared": int(self.mask.sum()),
+                "band_relative": self.band, "tolerance": self.tolerance,
+                "max_error": self.max_error, "max_error_without_static_correction": self.max_error_no_static,
+                "valid_up_to_hz": self.valid_up_to_hz, "top_mode_hz": float(self.frequencies_hz[-1]),
+                "resonances_hz": self.resonances_hz, "antiresonances_hz": self.antiresonances_hz,
+                "damping": self.damping}
+
+
+def rom_antiresonances_hz(rom: ModalROM, f_max_hz: float) -> np.ndarray:
+    """Zeros of the undamped ROM transfer function sum c_i b_i / (k_i - w^2 m_i) + d below f_max."""
+    r = rom.c * rom.b / rom.modal_mass_kg
+    lam = rom.omega**2
+    keep = np.abs(r) > 1e-12 * np.abs(r).max()
+    r, lam = r[keep], lam[keep]
+    order = np.argsort(lam)
+    r, lam = r[order], lam[order]
+    d = rom.feedthrough_m_per_n
+
+    def h(x):
+        return np.sum(r / (lam - x)) + d
+
+    zeros = []
+    edges = np.concatenate([[0.0], lam, [(2 * np.pi * f_max_hz) ** 2 * 1.5]])
+    for a, b in zip(edges[:-1], edges[1:]):
+        eps = 1e-9 * (b - a)
+        lo, hi = a + eps if a > 0 else 0.0, b - eps
+        try:
+            if np.sign(h(lo)) != np.sign(h(hi)):
+                zeros.append(brentq(h, lo, hi, xtol=1e-12 * hi))
+        except (ValueError, ZeroDivisionError):
+            continue
+    f = np.sqrt(np.array(zeros)) / (2 * np.pi)
+    return f[(f > 0) & (f <= f_max_hz)]
+
+
+def check_response(system, rom: ModalROM, result=None, n_frequencies: int = 200, band: float = 0.03,
+                   tolerance: float = 0.02, f_min_hz: float | None = None) -> ResponseCheck:
+    """Compare ``rom`` (from :func:`~cavityrom.rom.build.build_rom`) with the full FE response.
+
+    ``n_frequencies`` log-spaced points from ``f_min_hz`` (default f_1 / 10) to the ROM's top mode.
+    Same damping in both models: D = alpha M, alpha = 2 zeta_1 w_1 with zeta_1 the ROM's damping
+    ratio of its first mode (undamped when it is 0).
+    """
+    bc = rom.bc
+    f_top = float(rom.frequencies_hz.max())
+    f_lo = f_min_hz or float(rom.frequencies_hz.min()) / 10
+    freqs = np.geomspace(f_lo, f_top, n_frequencies)
+    zeta1 = float(rom.damping_ratio[np.argmin(rom.frequencies_hz)])
+    alpha = 2 * zeta1 * 2 * np.pi * rom.frequencies_hz.min()
+    rom_check = rom.replace(damping_ratio=alpha / (2 * rom.omega))
+    fe = harmonic_response(system, bc, actuator_load_vector(system, bc), sensor_row(system), freqs,
+                           mass_damping_per_s=alpha)
+    h_rom = rom_check.frequency_response(freqs)
+    h_nos = h_rom - rom.feedthrough_m_per_n
+    fr, shapes, rigid = n0_modes(system, bc, result, need_fmax_hz=f_top * (1 + band))
+    res = np.sort(fr[(~rigid) & (fr <= f_top * (1 + band))])
+    res = np.union1d(res, rom.frequencies_hz)
+    mag = np.abs(fe)
+    minima = freqs[1:-1][(mag[1:-1] < mag[:-2]) & (mag[1:-1] < mag[2:])]
+    anti = np.union1d(rom_antiresonances_hz(rom, f_top), minima)
+    crit = np.concatenate([res, anti])
+    mask = np.all(np.abs(freqs[:, None] / crit[None, :] - 1) > band, axis=1)
+    return ResponseCheck(freqs, fe, h_rom, h_nos, mask, res, anti,
+                         damping={"model": "mass-proportional D = alpha M in both models",
+                                  "alpha_per_s": alpha, "zeta_first_mode": zeta1,
+                                  "zeta_per_mode": rom_check.damping_ratio},
+                         band=band, tolerance=tolerance)
+
+
+def effective_mass_check(system, bc: str = "fixed-free", count: int = 60, result=None) -> dict:
+    """Cumulative effective axial masses of the n = 0 modes against the body mass.
+
+    For a clamped body under base excitation along the axis, sum Gamma_i^2 over all modes equals
+    the mass of the free part of the body (modal completeness, Gamma = phi^T M e_z). Returns the
+    cumulative sums, the number of modes (and of longitudinal modes) reaching 90 % and the
+    fraction reached with ``count`` elastic modes.
+    """
+    fr, shapes, rigid = _solve(system, bc, count) if result is None else _from_result(result, bc)
+    info = classify_n0(system, shapes, rigid)
+    e = system.axial_unit_displacement()
+    mass = float(e @ system.M @ e)
+    g2 = np.array([m["effective_axial_mass_kg"] for m in info])
+    fam = [m["family"] for m in info]
+    cum = np.cumsum(g2) / mass
+    n90 = int(np.argmax(cum >= 0.9) + 1) if cum[-1] >= 0.9 else None
+    long_idx = [i for i, f in enumerate(fam) if f == "longitudinal"]
+    n90_long = None
+    if n90 is not None:
+        n90_long = sum(1 for i in long_idx if i < n90)
+    return {"bc": bc, "cavity_mass_kg": mass, "frequencies_hz": fr, "families": fam,
+            "effective_axial_mass_kg": g2, "cumulative_fraction": cum,
+            "fraction_reached": float(cum[-1]), "modes_to_90_percent": n90,
+            "longitudinal_modes_to_90_percent": n90_long,
+            "longitudinal_fraction": float(g2[long_idx].sum() / mass)}
+
+
+def _solve(system, bc, count):
+    from ..fem import solve_modes
+
+    sol = solve_modes(system, bc, count)
+    return sol.frequencies_hz, sol.shapes, sol.rigid
+
+
+def rod_table(fe_frequencies_hz: dict[str, np.ndarray], length_m: float, mass_kg: float) -> list[dict]:
+    """Rod (Table 1, c_eff fitted to the first FE longitudinal mode) vs FE longitudinal frequencies.
+
+    Parameters
+    ----------
+    fe_frequencies_hz : dict
+        bc -> FE longitudinal frequencies (ascending; for mid-fixed one per pair, the squeeze
+        members, or all -- the rod has the same value twice).
+    """
+    from .analytic import UniformRod
+
+    rows = []
+    for bc, f in fe_frequencies_hz.items():
+        f = np.asarray(f, dtype=float)
+        rod = UniformRod.fitted(bc, float(f[0]), length_m, mass_kg)
+        fr = rod.frequencies_hz(bc, f.size)
+        for i, (a, b) in enumerate(zip(f, fr)):
+            rows.append({"bc": bc, "mode": i + 1, "fe_hz": float(a), "rod_hz": float(b),
+                         "rod_over_fe": float(b / a), "c_eff_m_s": rod.wave_speed_m_s})
+    return rows

@@ -1,0 +1,196 @@
+"""Tests of the reference data, the 3-D listing, the one-to-one assignment and the line score."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from cavityrom.compare import (
+    MEASURED_LINES_HZ,
+    PAPER_TABLE2_HZ,
+    UNMATCHED,
+    assign_one_to_one,
+    assignment_cost,
+    compare_table2,
+    line_score,
+    listing_3d,
+    match_table2,
+)
+from cavityrom.errors import InputError
+
+
+def _mode(bc, n, i, f, family):
+    return SimpleNamespace(bc=bc, harmonic=n, index=i, frequency_hz=f, family=family)
+
+
+def _greedy_closest_pair(paper, computed):
+    """The rule the Hungarian algorithm replaces: repeatedly take the globally closest free pair."""
+    pairs = sorted((abs(math.log(p / c)), i, j) for i, p in enumerate(paper) for j, c in enumerate(computed))
+    out, used_i, used_j = [UNMATCHED] * len(paper), set(), set()
+    for _, i, j in pairs:
+        if i not in used_i and j not in used_j:
+            out[i] = j
+            used_i.add(i)
+            used_j.add(j)
+    return out
+
+
+def _brute_force_min_cost(paper, computed):
+    """Exhaustive minimum of sum |ln p - ln c| over all injections paper -> computed."""
+    best = math.inf
+    for perm in itertools.permutations(range(len(computed)), len(paper)):
+        best = min(best, sum(abs(math.log(p / computed[j])) for p, j in zip(paper, perm)))
+    return best
+
+
+def test_reference_table_transcribed():
+    """Oracle: the paper's Table 2 and Section 5 text (24 entries, 7 lines, 3 free-free zeros,
+    largest entry 342.29 Hz, fixed-fixed mode 3/4 in the table's unsorted order)."""
+    assert sum(len(v) for v in PAPER_TABLE2_HZ.values()) == 24
+    assert PAPER_TABLE2_HZ["free-free"].count(0.0) == 3
+    assert PAPER_TABLE2_HZ["fixed-fixed"][2:4] == (200.68, 200.47)
+    assert PAPER_TABLE2_HZ["mid-fixed"][5] == 147.42
+    assert max(max(v) for v in PAPER_TABLE2_HZ.values()) == 342.29
+    assert MEASURED_LINES_HZ == (20.332, 40.698, 46.077, 60.012, 124.664, 137.843, 300.088)
+
+
+def test_listing_doubles_n_ge_1_and_zeroes_rigid_modes():
+    """Oracle: 3-D multiplicity — every n >= 1 Fourier mode is a 3-D pair, n = 0 single; rigid
+    modes (whatever tiny number the solver returned) are listed as exactly 0 Hz, sorted first."""
+    modes = [
+        _mode("free-free", 0, 0, 3e-6, "rigid"), _mode("free-free", 0, 1, 2e-6, "rigid"),
+        _mode("free-free", 1, 0, 1e-6, "rigid"), _mode("free-free", 1, 1, 4e-6, "rigid"),
+        _mode("free-free", 1, 2, 48.0, "bending"), _mode("free-free", 0, 2, 30.0, "torsional"),
+        _mode("fixed-free", 1, 0, 9.0, "bending"),
+    ]
+    lst = listing_3d(modes, "free-free")
+    assert [e.frequency_hz for e in lst] == [0.0] * 6 + [30.0, 48.0, 48.0]
+    assert sum(e.is_rigid for e in lst) == 6
+    assert [(e.harmonic, e.copy) for e in lst[-2:]] == [(1, 0), (1, 1)]
+
+
+def test_hungarian_beats_greedy_on_crafted_case():
+    """Oracle: exhaustive enumeration of all injections. Paper [10, 11.5], computed [11, 13]:
+    the closest pair first (11.5 <-> 11) forces 10 <-> 13 (total 0.307); the optimum is
+    10 <-> 11, 11.5 <-> 13 (total 0.218). Nearest-mode matching would give both entries 11 Hz."""
+    paper, computed = [10.0, 11.5], [11.0, 13.0]
+    greedy = _greedy_closest_pair(paper, computed)
+    assert greedy == [1, 0]
+    got = assign_one_to_one(paper, computed)
+    assert list(got) == [0, 1]
+    assert assignment_cost(paper, computed, got) == pytest.approx(_brute_force_min_cost(paper, computed), abs=1e-12)
+    assert assignment_cost(paper, computed, got) < assignment_cost(paper, computed, greedy) - 0.08
+    nearest = [int(np.argmin([abs(math.log(p / c)) for c in computed])) for p in paper]
+    assert nearest == [0, 0]  # not one-to-one
+
+
+def test_hungarian_optimal_on_random_cases():
+    """Oracle: exhaustive enumeration; the assignment is injective and its cost is the minimum."""
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        paper = list(np.exp(rng.uniform(0, 5, 4)))
+        computed = list(np.exp(rng.uniform(0, 5, 6)))
+        a = assign_one_to_one(paper, computed)
+        assert len(set(a.tolist())) == len(paper) and UNMATCHED not in a
+        assert assignment_cost(paper, computed, a) == pytest.approx(
+            _brute_force_min_cost(paper, computed), rel=1e-12, abs=1e-12)
+
+
+def test_zeros_match_rigid_modes_only():
+    """Oracle: a zero has no log; paper zeros must take rigid modes even when an elastic mode is
+    very low (0.01 Hz), and no non-zero entry may take a rigid mode; surplus zeros stay unmatched."""
+    computed = [0.0, 0.01, 0.0, 40.0]
+    rigid = [True, False, True, False]
+    a = assign_one_to_one([0.0, 0.0, 0.0, 45.0], computed, rigid)
+    assert list(a[:2]) == [0, 2] and a[2] == UNMATCHED and a[3] == 3
+    b = assign_one_to_one([0.02, 50.0], computed, rigid)
+    assert sorted(b.tolist()) == [1, 3]
+    with pytest.raises(InputError, match="paper_hz"):
+        assign_one_to_one([-1.0], computed)
+
+
+def test_match_table2_rows_and_relative_difference():
+    """Oracle: hand computation. A fixed-free spectrum 10 % above the paper's 6 entries: every
+    entry gets its own mode and relative_difference = +0.10; the pair 8.649/8.817 takes both 3-D
+    copies of one bending mode."""
+    paper = PAPER_TABLE2_HZ["fixed-free"]
+    modes = [_mode("fixed-free", 1, 0, 1.1 * paper[0], "bending"),
+             _mode("fixed-free", 0, 0, 1.1 * paper[2], "torsional"),
+             _mode("fixed-free", 0, 1, 1.1 * paper[3], "longitudinal"),
+             _mode("fixed-free", 1, 1, 1.1 * paper[4], "bending"),
+             _mode("fixed-free", 0, 2, 1.1 * paper[5], "torsional"),
+             _mode("fixed-free", 0, 3, 500.0, "longitudinal")]
+    rows = match_table2(modes, ["fixed-free"], fmax_hz=376.0)
+    assert [r.paper_mode for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert [(r.harmonic, r.copy) for r in rows[:2]] == [(1, 0), (1, 1)]
+    assert rows[1].relative_difference == pytest.approx(paper[0] * 1.1 / paper[1] - 1)
+    assert [r.relative_difference for r in rows[2:]] == pytest.approx([0.1] * 4)
+    assert [r.family for r in rows[2:]] == ["torsional", "longitudinal", "bending", "torsional"]
+
+
+def test_line_score_is_chance_normalised():
+    """Oracle: a spectrum that contains every line exactly scores 0 with all lines close; a
+    spectrum of 30 log-uniformly spaced modes (no relation to the lines) scores near chance,
+    within 0.5..1.6; the chance value of a geometric grid with ratio q is ~ ln(q)/4."""
+    exact = line_score("x", list(MEASURED_LINES_HZ) + [500.0])
+    assert exact.score == 0 and exact.close_lines == 7
+    grid = np.geomspace(10, 400, 30)
+    s = line_score("grid", grid)
+    q = grid[1] / grid[0]
+    assert s.chance_log_distance == pytest.approx(math.log(q) / 4, rel=0.05)
+    assert 0.5 < s.score < 1.6
+    assert exact.p_value < 1e-3 and 0.02 < s.p_value < 0.98
+
+
+def test_compare_table2_verdict_follows_the_numbers():
+    """Oracle: constructed spectra. A mid-fixed spectrum holding the measured lines (±1 %) and
+    other supports offset by a factor 1.25 from them: the verdict must name mid-fixed as best
+    and better than chance (p < 0.05); swapping the roles makes it disagree with the paper."""
+    def spectra(best):
+        modes = []
+        for bc in PAPER_TABLE2_HZ:
+            factor = 1.01 if bc == best else 1.25
+            modes.append(_mode(bc, 0, 0, 0.0, "rigid"))
+            modes += [_mode(bc, 0, i + 1, factor * f, "longitudinal") for i, f in enumerate(MEASURED_LINES_HZ)]
+        return modes
+
+    cmp = compare_table2(spectra("mid-fixed"), fmax_hz=376.0)
+    assert cmp.verdict.best_support == "mid-fixed" and cmp.verdict.agrees_with_paper
+    assert cmp.verdict.better_than_chance
+    assert "ranks first, as the paper claims" in cmp.verdict.text
+    cmp = compare_table2(spectra("fixed-free"), fmax_hz=376.0)
+    assert cmp.verdict.best_support == "fixed-free" and not cmp.verdict.agrees_with_paper
+    assert "not mid-fixed as the paper claims" in cmp.verdict.text
+    assert len(cmp.rows) == 24
+
+
+def test_unmatched_entries_round_trip(tmp_path):
+    """Oracle: counting. A fixed-fixed spectrum of only 2 elastic modes (one n = 1 pair in 3-D
+    plus one n = 0 mode = 3 entries) can serve 3 of the 6 paper entries; the other 3 stay
+    unmatched (NaN in memory, empty cells in table2.csv, NaN again after save/load)."""
+    modes = [_mode("fixed-fixed", 1, 1, 90.0, "bending"), _mode("fixed-fixed", 0, 1, 300.0, "longitudinal")]
+    cmp = compare_table2(modes, supports=("fixed-fixed",), fmax_hz=376.0)
+    matched = [r for r in cmp.rows if not math.isnan(r.computed_hz)]
+    assert len(matched) == 3 and {r.paper_hz for r in matched} == {82.049, 85.962, 299.59}
+    cmp.save(tmp_path)
+    lines = (tmp_path / "table2.csv").read_text().splitlines()
+    assert sum(line.endswith(",,,,") for line in lines[1:]) == 3
+    back = type(cmp).load(tmp_path)
+    assert sum(math.isnan(r.computed_hz) for r in back.rows) == 3
+    assert back.verdict.text == cmp.verdict.text
+
+
+def test_near_tie_is_flagged():
+    """Oracle: hand computation on a log axis. Paper 200.68 and 200.47 Hz lie between 160 and
+    250 Hz (|ln(200.5/160)| = 0.226, |ln(250/200.5)| = 0.221): each takes one, and the other mode
+    is named as a near tie (within 0.02); entries with one clearly nearest mode get no tie."""
+    freqs = [82.0, 86.0, 160.0, 250.0, 300.0, 342.0]
+    modes = [_mode("fixed-fixed", 0, i + 1, f, "longitudinal") for i, f in enumerate(freqs)]
+    rows = match_table2(modes, ["fixed-fixed"], fmax_hz=376.0)
+    assert [r.computed_hz for r in rows] == [82.0, 86.0, 250.0, 160.0, 300.0, 342.0]
+    assert [r.near_tie_hz for r in rows[2:4]] == [160.0, 250.0]
+    assert all(math.isnan(r.near_tie_hz) for r in rows[:2] + rows[4:])

@@ -1,0 +1,76 @@
+"""Sensitivity table d(ln f)/d(ln p) by central differences on the full FE path (coarse meshes).
+
+The body is the plain tube (``geometry.cells = 0``): beam-pipe radius 39 mm, wall 2.8 mm, length
+= the two pipe lengths, meshed by the geometry stage (Gmsh) like the cavity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cavityrom._progress import set_quiet
+from cavityrom.compare import perturbed_config, sensitivity_table
+from cavityrom.config import load_config
+from cavityrom.errors import InputError
+
+set_quiet(True)
+
+
+@pytest.fixture(scope="module")
+def tube_rows():
+    cfg = load_config(overrides=["geometry.cells=0", "geometry.beam_pipe_length_mm=[200.0, 200.0]",
+                                 "mesh.size_mm=2.0"])
+    rows = sensitivity_table(cfg, supports=("free-free", "fixed-free"), step=0.05)
+    return {(r.support, r.family, r.parameter): r for r in rows}
+
+
+def test_youngs_modulus_and_density_exact(tube_rows):
+    """Oracle: for a homogeneous elastic body f ∝ sqrt(E/ρ) at fixed Poisson ratio, so
+    d(ln f)/d(ln E) = +1/2 and d(ln f)/d(ln ρ) = −1/2 exactly, for every mode and support."""
+    for (bc, fam, p), r in tube_rows.items():
+        if p == "youngs_modulus":
+            assert r.sensitivity == pytest.approx(0.5, abs=1e-6), (bc, fam)
+        if p == "density":
+            assert r.sensitivity == pytest.approx(-0.5, abs=1e-6), (bc, fam)
+
+
+def test_tube_torsion_length_and_thickness(tube_rows):
+    """Oracle: torsion of a circular tube, f_k = k/(2L)·sqrt(G/ρ) free-free and (2k−1)/(4L)·sqrt(G/ρ)
+    clamped-free, independent of the radii: d(ln f)/d(ln L) = −1 and d(ln f)/d(ln t) = 0. The pipe
+    length parameter scales both pipes, i.e. the whole tube. Tolerance 1e-3 (re-meshing noise)."""
+    for bc in ("free-free", "fixed-free"):
+        assert tube_rows[bc, "torsional", "beam_pipe_length"].sensitivity == pytest.approx(-1.0, abs=1e-3)
+        assert tube_rows[bc, "torsional", "wall_thickness"].sensitivity == pytest.approx(0.0, abs=1e-3)
+
+
+def test_tube_longitudinal_rod_limit(tube_rows):
+    """Oracle: the Rayleigh–Love rod, f = k/(2L)·sqrt(E/ρ)·(1 − O((k π ν r/L)²)): the first
+    longitudinal mode scales as 1/L and does not depend on the wall thickness, to within the
+    lateral-inertia correction of a 0.4 m tube of radius 40 mm (a few per cent)."""
+    for bc in ("free-free", "fixed-free"):
+        assert tube_rows[bc, "longitudinal", "beam_pipe_length"].sensitivity == pytest.approx(-1.0, abs=0.03)
+        assert abs(tube_rows[bc, "longitudinal", "wall_thickness"].sensitivity) < 0.01
+
+
+def test_tube_bending_between_timoshenko_and_euler(tube_rows):
+    """Oracle: Euler–Bernoulli f ∝ r/L² gives d(ln f)/d(ln L) = −2; shear and rotary inertia
+    (Timoshenko) of a short tube lower the magnitude: −2 < S < −1. The thin-wall bending
+    frequency barely depends on t (EI and ρA both ∝ t): |S_t| < 0.1."""
+    for bc in ("free-free", "fixed-free"):
+        s = tube_rows[bc, "bending", "beam_pipe_length"].sensitivity
+        assert -2.0 < s < -1.0
+        assert abs(tube_rows[bc, "bending", "wall_thickness"].sensitivity) < 0.1
+
+
+def test_perturbed_config_and_bad_input():
+    """Oracle: definition of the perturbation (both pipes scaled, everything else unchanged)."""
+    cfg = load_config()
+    pert = perturbed_config(cfg, "beam_pipe_length", math.exp(0.1))
+    assert pert.geometry.beam_pipe_length_mm == pytest.approx([120 * math.exp(0.1)] * 2)
+    assert pert.geometry.wall_thickness_mm == cfg.geometry.wall_thickness_mm
+    with pytest.raises(InputError, match="sensitivity.parameters"):
+        perturbed_config(cfg, "poisson", 1.1)
+    with pytest.raises(InputError, match="sensitivity.step"):
+        sensitivity_table(cfg, step=0.0)

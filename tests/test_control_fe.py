@@ -1,0 +1,37 @@
+"""`cavityrom control --bc mid-fixed`: the ROMs built from the FE model of the TESLA cavity."""
+
+import argparse
+import json
+import os
+
+import pytest
+
+from cavityrom.config import load_config
+from cavityrom.control import command
+from cavityrom.rom.model import ModalROM
+
+REDUCED = os.environ.get("CAVITYROM_REDUCED") == "1"
+
+
+@pytest.mark.slow
+def test_bc_path_builds_roms_and_meets_20_db(tmp_path):
+    """Oracles: two methods (closed-loop frequency response vs steady-state simulation within 1 dB,
+    both >= 20 dB at each of the three mid-fixed longitudinal modes, zeta = 0.01); closed-loop
+    eigenvalues on the full FE model (spillover verdict recorded); the ROM written into design.json
+    reloads as a valid ModalROM. Reduced: 3 mm mesh, full model to 2 kHz."""
+    overrides = ["mesh.size_mm=3.0", "control.spillover_fmax_hz=2000"] if REDUCED else []
+    cfg = load_config(overrides=overrides)
+    p = argparse.ArgumentParser()
+    command.add_arguments(p)
+    out = tmp_path / "out"
+    command.run(p.parse_args(["--bc", "mid-fixed"]), cfg, out)
+    d = json.loads((out / "design.json").read_text())
+    rom = ModalROM.from_dict(d["rom"])
+    assert rom.bc == "mid-fixed" and rom.n_modes == 3
+    modes = d["attenuation_db"]["modes"]
+    assert all(m["frequency_response"] >= 20.0 for m in modes), modes
+    assert all(abs(m["steady_state_simulation"] - m["frequency_response"]) < 1.0 for m in modes)
+    sp = d["spillover"]
+    assert sp["full_model_modes"] > 3
+    assert isinstance(sp["stable"], bool)
+    assert sp["remedies"]["collocated_velocity_sensing"]["stable"] is True   # passivity

@@ -247,3 +247,21 @@ def test_scalar_mass_expansion_equals_vector_mass_form(half_metre):
     system = systems[2]
     M_vec = asm(mass_form(2, RHO), system.basis)
     assert abs(M_vec - system.M).max() < 1e-12 * abs(M_vec).max()
+
+
+def test_slender_tube_rigid_modes_exact_next_to_a_sub_hertz_mode():
+    """Oracle: Euler–Bernoulli free-free beam, f_j = (β_jL)²/(2πL²)·√(EI/ρA), β₁L = 4.7300,
+    β₂L = 7.8532, for a 20 m tube (L/D = 240) whose first elastic mode (0.89 Hz) lies below the
+    1 Hz shift: the two n = 1 rigid modes must still be found exactly (round-off makes their
+    ω² ≈ 1e-3, no ratio test would separate them) and the beam modes within 0.1 %."""
+    L = 20.0
+    mesh, facets = tube_mesh(A_IN, T, L, n_radial=2, n_axial=1000)
+    system = assemble(mesh, facets, NIOBIUM, 1)
+    sol = solve_modes(system, "free-free", 2)
+    assert sol.rigid.tolist() == [True, True, False, False]
+    A = np.pi * (B_OUT**2 - A_IN**2)
+    I = np.pi * (B_OUT**4 - A_IN**4) / 4
+    f_eb = np.array([4.730040745, 7.853204624]) ** 2 / (2 * np.pi * L**2) * np.sqrt(E * I / (RHO * A))
+    np.testing.assert_allclose(sol.frequencies_hz[2:], f_eb, rtol=1e-3)
+    G_m = sol.shapes.T @ (system.M @ sol.shapes)
+    np.testing.assert_allclose(G_m, np.eye(4), atol=1e-9)

@@ -54,8 +54,41 @@ def _geometry_load(folder: Path, config: Config, upstream: dict) -> GeometryArti
                              CavityMesh.load(folder / "mesh.msh"))
 
 
+# ---------------------------------------------------------------------------- table2
+def _table2_compute(folder: Path, config: Config, upstream: dict):
+    from .compare import make_table2
+
+    geo = upstream["geometry"]
+    return make_table2(config, folder, result=upstream["modes"], geometry=geo.geometry,
+                       cavity_mesh=geo.mesh, sensitivity=True)
+
+
+def _table2_load(folder: Path, config: Config, upstream: dict):
+    from .compare import Table2Comparison
+
+    return Table2Comparison.load(folder)
+
+
+# ---------------------------------------------------------------------------- control
+def _control_compute(folder: Path, config: Config, upstream: dict):
+    from .control import run_control_study
+
+    roms = upstream["rom"]
+    study = run_control_study(roms.design[config.rom.bc], config.control, roms.full[config.rom.bc])
+    study.write(folder)
+    return study.design
+
+
+def _control_load(folder: Path, config: Config, upstream: dict):
+    from .control import ControllerDesign
+
+    return ControllerDesign.load(folder / "design.json")
+
+
 STAGE_FUNCTIONS = {
     "geometry": (_geometry_compute, _geometry_load),
+    "table2": (_table2_compute, _table2_load),
+    "control": (_control_compute, _control_load),
 }
 
 

@@ -215,9 +215,10 @@ def lines_verdict(
     if agrees:
         text += f"{paper_claim_support} ranks first, as the paper claims"
     else:
+        order = [s.support for s in ranked]
+        rank = str(order.index(paper_claim_support) + 1) if paper_claim_support in order else "—"
         text += (f"{best.support} ranks first, not {paper_claim_support} as the paper claims "
-                 f"({paper_claim_support} ranks "
-                 f"{[s.support for s in ranked].index(paper_claim_support) + 1 if paper_claim_support in [s.support for s in ranked] else '—'})")
+                 f"({paper_claim_support} ranks {rank})")
     if significant:
         text += f", and its match is better than chance (p = {best.p_value:.2f})."
     else:

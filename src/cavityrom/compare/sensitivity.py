@@ -171,8 +171,8 @@ def sensitivity_table(
     size_mm : float, optional
         Mesh size of the re-solves (default ``config.mesh.size_mm``). The log-derivative is
         insensitive to the discretisation error, which largely cancels in the difference
-        (TESLA cavity: 2.8 mm and 1.4 mm agree to 0.002, 4.2 mm and 1.4 mm to 0.01), so a coarser mesh than that of the
-        modes is a fair saving.
+        (TESLA cavity: 2.8 mm and 1.4 mm agree to 0.002, 4.2 mm and 1.4 mm to 0.01), so a
+        coarser mesh than that of the modes is a fair saving.
     base : ModalResult, optional
         Modes of ``config`` already computed (any mesh size): they name the first mode of each
         family and the frequency shown, and save the base solve.

@@ -19,8 +19,8 @@ from .classify import FAMILIES, classify, effective_axial_mass, energy_shares, m
 from .eigen import EigenSolution, solve_modes
 from .modal import compute_modes, modes_of
 from .result import MODES_SCHEMA, ModalResult, Mode
-from .supports import CLAMPED_BOUNDARIES, SUPPORTS, rigid_mode_count
-from .system import COMPONENTS, HarmonicSystem, assemble
+from .supports import CLAMPED_BOUNDARIES, SUPPORTS, rigid_body_fields, rigid_mode_count
+from .system import COMPONENTS, HarmonicSystem, assemble, harmonic_basis
 from .tube import tube_mesh
 
 __all__ = [
@@ -43,4 +43,6 @@ __all__ = [
     "CLAMPED_BOUNDARIES",
     "COMPONENTS",
     "rigid_mode_count",
+    "rigid_body_fields",
+    "harmonic_basis",
 ]

@@ -2,8 +2,13 @@
 
 Shift-invert Lanczos (``scipy.sparse.linalg.eigsh``) about a small negative shift σ = −(2π·1 Hz)²:
 K − σM is positive definite even with the free-free rigid-body modes present (σ = 0 would make
-it singular), and the modes nearest the shift — the lowest ones — converge first. One sparse LU
-factorisation of K − σM on the free dofs serves the whole solve (passed as ``OPinv``).
+it singular), and the modes nearest the shift — the lowest ones — converge first. One
+factorisation of K − σM on the free dofs (banded Cholesky after reverse Cuthill–McKee, or
+SuperLU) serves the whole solve (passed as ``OPinv``) and one refinement step after it.
+
+Free-free rigid-body modes are verified against, then replaced by, the exact rigid fields
+(:func:`cavityrom.fem.supports.rigid_body_fields`), reported with frequency exactly 0; the
+elastic modes are made exactly M-orthogonal to them. ``count`` counts elastic modes.
 """
 
 from __future__ import annotations
@@ -17,17 +22,18 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigsh, splu
 
 from ..errors import InputError, SolverError
-from .supports import check_support, rigid_mode_count
+from .supports import check_support, rigid_body_fields, rigid_mode_count
 from .system import HarmonicSystem
 
-__all__ = ["EigenSolution", "solve_modes", "RESIDUAL_TOL", "RIGID_RATIO"]
+__all__ = ["EigenSolution", "solve_modes", "RESIDUAL_TOL", "RIGID_SUBSPACE_TOL"]
 
 #: largest accepted backward error ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖)‖φ‖) of a returned mode
 RESIDUAL_TOL = 1e-9
 #: eigenvalues closer than this (relative) are treated as one degenerate cluster
 DEGENERACY_GAP = 1e-7
-#: a mode is rigid when ω² < RIGID_RATIO · (largest ω² of the solve)
-RIGID_RATIO = 1e-8
+#: the lowest free-free modes must lie in the exact rigid-body subspace to this M-norm distance
+#: (an elastic mode is M-orthogonal to it, i.e. at distance 1)
+RIGID_SUBSPACE_TOL = 1e-3
 
 
 class EigenSolution(NamedTuple):
@@ -53,10 +59,10 @@ class _BandedCholesky:
     faster than a general sparse LU with half its memory.
     """
 
-    def __init__(self, A: sp.spmatrix, perm: np.ndarray, bandwidth: int):
-        Ap = sp.coo_matrix(sp.csr_matrix(A)[perm][:, perm])
+    def __init__(self, Ap: sp.coo_matrix, perm: np.ndarray, bandwidth: int):
+        """``Ap``: the matrix with rows and columns already in the order ``perm``."""
         low = Ap.row >= Ap.col
-        ab = np.zeros((bandwidth + 1, A.shape[0]))
+        ab = np.zeros((bandwidth + 1, Ap.shape[0]))
         ab[(Ap.row - Ap.col)[low], Ap.col[low]] = Ap.data[low]
         self.factor = scipy.linalg.cholesky_banded(ab, lower=True, check_finite=False)
         self.perm = perm
@@ -82,7 +88,7 @@ def _factorise(A: sp.spmatrix):
     bandwidth = int(np.max(np.abs(Ap.row - Ap.col))) if Ap.nnz else 0
     if bandwidth <= MAX_BANDWIDTH:
         try:
-            return _BandedCholesky(A, perm, bandwidth)
+            return _BandedCholesky(Ap, perm, bandwidth)
         except np.linalg.LinAlgError:
             pass  # indefinite (a positive shift above the lowest mode): LU handles it
     return splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
@@ -139,7 +145,7 @@ def solve_modes(
         Unknown support, ``count <= 0``, or more modes asked than the mesh has.
     SolverError
         ARPACK did not converge, the factorisation failed, a backward error exceeds
-        :data:`RESIDUAL_TOL`, or the free-free rigid-mode count is not the expected one.
+        :data:`RESIDUAL_TOL`, or the lowest free-free modes are not the rigid-body motions.
 
     Examples
     --------
@@ -160,8 +166,10 @@ def solve_modes(
     if k >= free.size - 1:
         raise InputError("count", f"asks {k} modes of a system with only {free.size} free "
                                   "unknowns; refine the mesh or ask fewer")
-    K = system.K[free][:, free]
-    M = system.M[free][:, free]
+    if free.size == system.ndof:   # free-free: no slicing
+        K, M = system.K, system.M
+    else:
+        K, M = system.K[free][:, free], system.M[free][:, free]
     sigma = float(np.sign(shift_hz) * (2 * np.pi * shift_hz) ** 2)
     try:
         lu = _factorise(K - sigma * M)
@@ -182,24 +190,33 @@ def solve_modes(
     lam, Xf = _refine(lu, K, M, Xf)
     # mass-normalise explicitly and fix the sign (largest entry positive)
     Xf = Xf / np.sqrt(np.einsum("ik,ik->k", Xf, M @ Xf))
-    lam_max = max(float(np.max(np.abs(lam))), 1e-300)
-    rigid = lam < RIGID_RATIO * lam_max
-    if int(rigid.sum()) != n_rigid:
-        raise SolverError(
-            f"harmonic {system.harmonic}, {bc}: found {int(rigid.sum())} rigid-body modes, "
-            f"expected {n_rigid}; the mesh or its supports are inconsistent"
-        )
+    rigid = np.arange(k) < n_rigid
     if n_rigid:
-        # rigid space: separate by axial kinetic energy (n = 0: axial translation, then rotation
-        # about the axis; n = 1: rotation about the centre of mass, then lateral translation)
-        Xf[:, :n_rigid] = _rotate_by(Xf[:, :n_rigid], _component_mass(system, free, "z"))
-        lam[:n_rigid] = np.einsum("ik,ik->k", Xf[:, :n_rigid], K @ Xf[:, :n_rigid])
+        # The rigid modes are known exactly (P2 interpolates the linear rigid fields). Their
+        # eigenvalues are zero only to round-off, ε·‖K‖/‖M‖ ~ 1e-3 rad²/s², which no ratio test
+        # can tell from a very low elastic mode; so the lowest computed modes are *verified* to
+        # lie in the exact rigid subspace and then replaced by its M-orthonormal basis.
+        R = rigid_body_fields(system)[free]
+        R = R @ np.linalg.inv(np.linalg.cholesky(R.T @ (M @ R))).T     # RᵀMR = I
+        C = R.T @ (M @ Xf[:, :n_rigid])
+        off = Xf[:, :n_rigid] - R @ C
+        distance = np.sqrt(np.max(np.einsum("ik,ik->k", off, M @ off)))
+        if not distance < RIGID_SUBSPACE_TOL:
+            raise SolverError(
+                f"harmonic {system.harmonic}, {bc}: the {n_rigid} lowest modes are not the "
+                f"rigid-body motions (M-distance {distance:.1e}); the mesh is inconsistent")
+        # separate by axial kinetic energy (n = 0: axial translation, then rotation about the
+        # axis; n = 1: rotation about the centre of mass, then lateral translation)
+        Xf[:, :n_rigid] = _rotate_by(R, _component_mass(system, free, M, "z"))
+        lam[:n_rigid] = 0.0
+        # keep the elastic modes exactly M-orthogonal to the exact rigid ones
+        E_el = Xf[:, n_rigid:] - R @ (R.T @ (M @ Xf[:, n_rigid:]))
+        Xf[:, n_rigid:] = E_el / np.sqrt(np.einsum("ik,ik->k", E_el, M @ E_el))
     if system.harmonic == 0:
         # torsion (U_θ) and the r-z motion are uncoupled at n = 0: split coincident pairs
-        M_theta = _component_mass(system, free, "theta")
         for group in _clusters(lam, DEGENERACY_GAP):
             if group.size > 1 and not rigid[group[0]]:
-                Xf[:, group] = _rotate_by(Xf[:, group], M_theta)
+                Xf[:, group] = _rotate_by(Xf[:, group], _component_mass(system, free, M, "theta"))
     idx = np.argmax(np.abs(Xf), axis=0)
     Xf = Xf * np.sign(Xf[idx, np.arange(k)])
     KX, MX = K @ Xf, M @ Xf
@@ -228,11 +245,11 @@ def solve_modes(
     return EigenSolution(frequencies, shapes, rigid, residuals, lam, relative)
 
 
-def _component_mass(system: HarmonicSystem, free: np.ndarray, component: str) -> sp.spmatrix:
-    """The mass matrix on the free dofs restricted to one displacement component."""
-    mask = np.isin(free, system.component_dofs[component]).astype(float)
-    D = sp.diags(mask)
-    return D @ system.M[free][:, free] @ D
+def _component_mass(system: HarmonicSystem, free: np.ndarray, M: sp.spmatrix,
+                    component: str) -> sp.spmatrix:
+    """The mass matrix ``M`` on the free dofs restricted to one displacement component."""
+    D = sp.diags(np.isin(free, system.component_dofs[component]).astype(float))
+    return D @ M @ D
 
 
 def _rotate_by(X: np.ndarray, Mc: sp.spmatrix) -> np.ndarray:

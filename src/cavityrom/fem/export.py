@@ -75,5 +75,5 @@ def write_vtu(path: str | Path, result: ModalResult, basis: skfem.Basis) -> Path
     mesh = meshio.Mesh(points, [("triangle6", nodes.triangles)], point_data=data)
     path = Path(path)
     with atomic_path(path) as tmp:
-        meshio.write(tmp, mesh, file_format="vtu")
+        meshio.write(tmp, mesh, file_format="vtu", compression=None)
     return path

@@ -68,13 +68,6 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def _linear_triangles(tri6: np.ndarray) -> np.ndarray:
-    """Split each triangle6 (3 vertices, then edges 01, 12, 20) into 4 linear triangles."""
-    a, b, c, ab, bc, ca = tri6.T
-    return np.concatenate([np.column_stack(t) for t in
-                           ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
-
-
 def first_of_each_family(result: ModalResult, bc: str) -> list[Mode]:
     """The lowest elastic mode of every family present for ``bc`` (in family order)."""
     out = []
@@ -97,8 +90,11 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
         modes = sorted(result.select(bc=bc, family=fam), key=lambda m: m.frequency_hz)
         chosen += [m for m in modes[:per_family] if m.key in result.shapes]
     nodes = p2_nodes(basis)
-    tris = _linear_triangles(nodes.triangles)
-    r_mm, z_mm = nodes.points[:, 0] * 1e3, nodes.points[:, 1] * 1e3
+    # corner nodes only (P2 node k < number of vertices is mesh vertex k): at plotting scale the
+    # straight-sided triangles are indistinguishable and 4x cheaper than the P2 sub-triangles
+    tris = basis.mesh.t.T
+    nv = int(basis.mesh.t.max()) + 1
+    r_mm, z_mm = nodes.points[:nv, 0] * 1e3, nodes.points[:nv, 1] * 1e3
     extent = max(np.ptp(z_mm), np.ptp(r_mm))
     mesh = basis.mesh
     edges = mesh.facets[:, mesh.boundary_facets()]
@@ -106,7 +102,7 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
     fig, axes = plt.subplots(max(len(chosen), 1), 1, figsize=(11, 0.6 + 1.9 * max(len(chosen), 1)),
                              squeeze=False)
     for ax, mode in zip(axes[:, 0], chosen):
-        U = nodes.field(result.shape(mode)) * 1e3  # mm per unit modal coordinate
+        U = nodes.field(result.shape(mode))[:nv] * 1e3  # mm per unit modal coordinate
         inplane = np.hypot(U[:, 0], U[:, 1])
         torsion = mode.family == "torsional"
         scale = 0.0 if torsion else 0.04 * extent / max(inplane.max(), 1e-300)

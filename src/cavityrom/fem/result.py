@@ -126,7 +126,8 @@ class ModalResult:
                  write_text(directory / "modes.csv", self.csv_text())]
         with atomic_path(directory / "modes.npz") as tmp:
             with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **{f"{bc}|{n}": X for (bc, n), X in self.shapes.items()})
+                # uncompressed: mode shapes barely compress and zlib costs seconds
+                np.savez(fh, **{f"{bc}|{n}": X for (bc, n), X in self.shapes.items()})
         paths.append(directory / "modes.npz")
         return paths
 

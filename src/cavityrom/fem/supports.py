@@ -10,10 +10,13 @@ Clamping fixes all three components (U_r, U_z, U_θ).
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..config import SUPPORTS
 from ..errors import InputError
 
-__all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "rigid_mode_count"]
+__all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "rigid_mode_count",
+           "rigid_body_fields"]
 
 #: support name -> names of the boundaries it clamps
 CLAMPED_BOUNDARIES: dict[str, tuple[str, ...]] = {
@@ -48,3 +51,29 @@ def rigid_mode_count(bc: str, harmonic: int) -> int:
     if bc != "free-free":
         return 0
     return 2 if harmonic in (0, 1) else 0
+
+
+def rigid_body_fields(system) -> np.ndarray:
+    """Exact rigid-body motions of a harmonic as dof vectors, shape (ndof, 0 or 2).
+
+    n = 0: axial translation (U_z = 1) and rotation about the axis (U_θ = r).
+    n = 1: lateral translation along x (U_r = 1, U_θ = −1) and rotation about the y axis
+    (u = e_y × x: U_r = z, U_θ = −z, U_z = −r). All are linear in (r, z), so the P2 field
+    interpolates them exactly and they have zero strain (ε_θθ = (U_r + nU_θ)/r etc. vanish).
+    """
+    n = system.harmonic
+    if n not in (0, 1):
+        return np.zeros((system.ndof, 0))
+    comp = system.component_dofs
+    r, z = system.basis.doflocs
+    R = np.zeros((system.ndof, 2))
+    if n == 0:
+        R[comp["z"], 0] = 1.0
+        R[comp["theta"], 1] = r[comp["theta"]]
+    else:
+        R[comp["r"], 0] = 1.0
+        R[comp["theta"], 0] = -1.0
+        R[comp["r"], 1] = z[comp["r"]]
+        R[comp["theta"], 1] = -z[comp["theta"]]
+        R[comp["z"], 1] = -r[comp["z"]]
+    return R

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import solve_banded
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import splu
 from skfem import FacetBasis, LinearForm, asm
@@ -53,7 +52,7 @@ def _facet_basis(system, name: str) -> FacetBasis:
 def face_area_m2(system, name: str) -> float:
     """Area of the 3-D surface swept by the named r-z boundary line, integral 2 pi r ds (m^2)."""
     fb = _facet_basis(system, name)
-    return float(np.sum(2 * np.pi * fb.global_coordinates().value[0] * fb.dx))
+    return float(np.sum(2 * np.pi * fb.global_coordinates()[0] * fb.dx))
 
 
 def face_load_vector(system, name: str) -> np.ndarray:
@@ -74,7 +73,7 @@ def face_load_vector(system, name: str) -> np.ndarray:
 
     @LinearForm
     def traction(v, w):
-        return v.value[1] * 2 * np.pi * w.x[0] / area
+        return v[1] * 2 * np.pi * w.x[0] / area
 
     return np.asarray(asm(traction, fb), dtype=float)
 
@@ -107,16 +106,14 @@ def sensor_row(system) -> np.ndarray:
 
 
 def rigid_modes_n0(system) -> np.ndarray:
-    """The two n = 0 rigid-body fields, mass-orthonormal: axial translation and rotation (U_θ = r).
+    """The two n = 0 rigid-body fields (axial translation, rotation U_θ = r), mass-orthonormal.
 
-    P2 interpolates both exactly (constant and linear in r).
+    From :func:`cavityrom.fem.rigid_body_fields` (exact in P2), normalised here.
     """
-    comp = system.component_dofs
-    R = np.zeros((system.ndof, 2))
-    R[comp["z"], 0] = 1.0
-    R[comp["theta"], 1] = system.basis.doflocs[0][comp["theta"]]
-    R /= np.sqrt(np.einsum("ik,ik->k", R, system.M @ R))
-    return R
+    from ..fem import rigid_body_fields
+
+    R = rigid_body_fields(system)
+    return R / np.sqrt(np.einsum("ik,ik->k", R, system.M @ R))
 
 
 def static_response(system, bc: str, load: np.ndarray) -> np.ndarray:
@@ -197,31 +194,18 @@ def harmonic_response(
     K = sp.csr_matrix(system.K[dofs][:, dofs])
     M = sp.csr_matrix(system.M[dofs][:, dofs])
     f, s = load[dofs].astype(complex), output[dofs]
-    # the thin wall makes K, M narrow-banded after reverse Cuthill-McKee: a banded LU (LAPACK
-    # gbsv) is then the fastest direct solve; otherwise sparse LU
+    # the thin wall makes K, M narrow-banded after reverse Cuthill-McKee; SuperLU without further
+    # column permutation then fills in only inside the band (measured fastest here)
     perm = reverse_cuthill_mckee(sp.csr_matrix(abs(K) + abs(M)), symmetric_mode=True)
-    K, M, f, s = K[perm][:, perm].tocoo(), M[perm][:, perm].tocoo(), f[perm], s[perm]
-    n = K.shape[0]
-    bw = int(max(np.abs(K.row - K.col).max(), np.abs(M.row - M.col).max()))
-    banded = (2 * bw + 1) * n < 5e7
-    if banded:
-        abK = np.zeros((2 * bw + 1, n))
-        abM = np.zeros((2 * bw + 1, n))
-        np.add.at(abK, (bw + K.row - K.col, K.col), K.data)
-        np.add.at(abM, (bw + M.row - M.col, M.col), M.data)
-    else:
-        Kc, Mc = sp.csc_matrix(K), sp.csc_matrix(M)
+    K, M = sp.csc_matrix(K[perm][:, perm]), sp.csc_matrix(M[perm][:, perm])
+    f, s = f[perm], s[perm]
     out = np.empty(len(frequencies_hz), dtype=complex)
     for j, fr in enumerate(np.asarray(frequencies_hz, dtype=float)):
         w = 2 * np.pi * fr
-        a_k, a_m = 1 + 1j * w * stiffness_damping_s, 1j * w * mass_damping_per_s - w**2
+        A = (1 + 1j * w * stiffness_damping_s) * K + (1j * w * mass_damping_per_s - w**2) * M
         try:
-            if banded:
-                x = solve_banded((bw, bw), a_k * abK + a_m * abM, f, overwrite_ab=True,
-                                 check_finite=False)
-            else:
-                x = splu(sp.csc_matrix(a_k * Kc + a_m * Mc)).solve(f)
-        except (RuntimeError, np.linalg.LinAlgError) as exc:
+            x = splu(sp.csc_matrix(A), permc_spec="NATURAL").solve(f)
+        except RuntimeError as exc:
             raise SolverError(f"harmonic response ({bc}) singular at {fr:g} Hz: {exc}") from None
         out[j] = s @ x
     return out

@@ -113,6 +113,21 @@ def rom_antiresonances_hz(rom: ModalROM, f_max_hz: float) -> np.ndarray:
     return f[(f > 0) & (f <= f_max_hz)]
 
 
+def _local_minima_hz(freqs: np.ndarray, mag: np.ndarray) -> np.ndarray:
+    """Local minima of |H| (anti-resonances), refined by a parabola in (log f, log |H|)."""
+    i = np.flatnonzero((mag[1:-1] < mag[:-2]) & (mag[1:-1] < mag[2:])) + 1
+    x, y = np.log(freqs), np.log(mag)
+    out = []
+    for k in i:
+        x0, x1, x2 = x[k - 1:k + 2]
+        y0, y1, y2 = y[k - 1:k + 2]
+        den = (x0 - x1) * (x0 - x2) * (x1 - x2)
+        a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den
+        b = (x2**2 * (y0 - y1) + x1**2 * (y2 - y0) + x0**2 * (y1 - y2)) / den
+        out.append(np.exp(np.clip(-b / (2 * a), x0, x2)) if a > 0 else freqs[k])
+    return np.array(out)
+
+
 def check_response(system, rom: ModalROM, result=None, n_frequencies: int = 200, band: float = 0.03,
                    tolerance: float = 0.02, f_min_hz: float | None = None) -> ResponseCheck:
     """Compare ``rom`` (from :func:`~cavityrom.rom.build.build_rom`) with the full FE response.
@@ -135,8 +150,7 @@ def check_response(system, rom: ModalROM, result=None, n_frequencies: int = 200,
     fr, shapes, rigid = n0_modes(system, bc, result, need_fmax_hz=f_top * (1 + band))
     res = np.sort(fr[(~rigid) & (fr <= f_top * (1 + band))])
     res = np.union1d(res, rom.frequencies_hz)
-    mag = np.abs(fe)
-    minima = freqs[1:-1][(mag[1:-1] < mag[:-2]) & (mag[1:-1] < mag[2:])]
+    minima = _local_minima_hz(freqs, np.abs(fe))
     anti = np.union1d(rom_antiresonances_hz(rom, f_top), minima)
     crit = np.concatenate([res, anti])
     mask = np.all(np.abs(freqs[:, None] / crit[None, :] - 1) > band, axis=1)

@@ -15,7 +15,6 @@ Examples
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import io
 from pathlib import Path
 
@@ -115,7 +114,6 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     # the paper's uniform rod, c_eff from the first FE longitudinal mode of this support
     length = rom.source["length_m"]
     mass = rom.source["cavity_mass_kg"]
-    first = rom.mode_info[0]["frequency_hz"] if rom.mode_info else float(rom.frequencies_hz[0])
     f_long_all = _longitudinal_list(system, sol, bc)
     rod = UniformRod.fitted(bc, float(f_long_all[0]), length, mass)
     rod_model = rod_rom(rod, bc, rom.n_modes, damping_ratio=config.rom.damping_ratio,
@@ -144,7 +142,8 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     plot_couplings(out / "couplings.png", rom)
     mass_check = None
     if bc == "fixed-free":
-        mass_check = effective_mass_check(system, bc, result=sol)
+        with step("effective axial masses (150 n = 0 modes)"):
+            mass_check = effective_mass_check(system, bc, count=150)
         write_text(out / "effective_mass.csv", _csv(
             ["mode", "frequency_hz", "family", "effective_axial_mass_kg", "cumulative_fraction"],
             [[i + 1, float(f), fam, float(g), float(c)] for i, (f, fam, g, c) in enumerate(zip(
@@ -209,6 +208,12 @@ def _summary(rom, rod_model, table, check, mass_check) -> str:
                   f"- largest magnitude error outside the bands: {100 * s['max_error']:.2f} % with static "
                   f"correction, {100 * s['max_error_without_static_correction']:.2f} % without",
                   f"- within {100 * s['tolerance']:.0f} % up to {s['valid_up_to_hz']:.1f} Hz", ""]
+        if s["valid_up_to_hz"] < s["top_mode_hz"]:
+            lines += ["Above that the error grows next to anti-resonances, where |y/u| passes through "
+                      "zero: the omitted modes respond there with w^2-dependent terms that a constant "
+                      "feedthrough cannot hold. Keep more modes (e.g. `--fmax` beyond the second "
+                      "longitudinal band, about 2.6 kHz for the TESLA cavity) to meet the tolerance up "
+                      "to the top mode; see bode.png.", ""]
     if mass_check is not None:
         n90 = mass_check["modes_to_90_percent"]
         lines += ["## Effective axial masses (fixed-free, base excitation)", "",

@@ -157,7 +157,8 @@ class ModalROM:
         """Complex Y/U (m/N) at the given frequencies, eq. (33) with damping and feedthrough."""
         w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float)[:, None]
         den = self.modal_stiffness_n_per_m - w**2 * self.modal_mass_kg + 1j * w * self.modal_damping_n_s_per_m
-        return (self.c * self.b / den).sum(axis=1) + self.feedthrough_m_per_n
+        with np.errstate(divide="ignore", invalid="ignore"):  # exactly at an undamped resonance: inf
+            return (self.c * self.b / den).sum(axis=1) + self.feedthrough_m_per_n
 
     # ---------------------------------------------------------------- files
     def to_dict(self) -> dict[str, Any]:
@@ -177,9 +178,9 @@ class ModalROM:
                 "modal_mass_kg": "kg" if self.normalisation == "sensor" else "1 (mass-normalised)",
                 "modal_stiffness_n_per_m": "N/m" if self.normalisation == "sensor" else "rad^2/s^2",
                 "b": "1 (N of modal force per N of tuner force)" if self.normalisation == "sensor"
-                     else "m/(N*sqrt(kg)) scaled mode shape times force",
+                     else "kg^-1/2 (modal force per N of tuner force; modal coordinate in m*kg^1/2)",
                 "c": "1 (m of end displacement per m of modal coordinate)" if self.normalisation == "sensor"
-                     else "m per unit modal coordinate",
+                     else "kg^-1/2 (m of end displacement per m*kg^1/2 of modal coordinate)",
                 "u": "N (tuner force)",
                 "y": "m (mean axial displacement of the left end face)",
                 "feedthrough_m_per_n": "m/N",

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -51,6 +52,7 @@ def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> 
     ax3.set_ylabel("| |ROM|/|FE| - 1 | (%)")
     ax3.set_xlabel("frequency (Hz)")
     ax3.grid(True, which="both", alpha=0.3)
+    ax3.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     for x in np.concatenate([check.resonances_hz, check.antiresonances_hz]):
         for ax in (ax1, ax2, ax3):
             ax.axvspan(x * (1 - check.band), x * (1 + check.band), color="0.85", lw=0)

@@ -1,7 +1,7 @@
 """Selection of the longitudinal family from the n = 0 modes, and the pairs of a mid-fixed cavity.
 
 An n = 0 mode is longitudinal when its kinetic energy is more axial than radial and not
-circumferential (the FE stage's rule, :func:`cavityrom.fem.classify.classify`): torsional modes
+circumferential (the FE stage's rule, :func:`cavityrom.fem.classify`): torsional modes
 (U_θ share >= 1/2) cannot be driven by an axial end force at all, and radial (breathing) modes
 are the wall's n = 0 shell modes. Both are excluded with that reason recorded. Each mode's
 effective axial mass Γ² (Γ = φᵀ M e_z) is recorded as well: the base-excitation mass of a
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fem.classify import classify, effective_axial_mass, energy_shares
+from ..fem import classify, effective_axial_mass, energy_shares
 
 __all__ = ["DEGENERACY_RTOL", "PAIR_RTOL", "classify_n0", "rotate_degenerate", "half_of", "find_pairs"]
 

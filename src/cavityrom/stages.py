@@ -69,6 +69,51 @@ def _table2_load(folder: Path, config: Config, upstream: dict):
     return Table2Comparison.load(folder)
 
 
+# ---------------------------------------------------------------------------- rom
+@dataclass
+class RomArtifacts:
+    """Design ROM of every actuated support, and the full ROM (spillover model) of ``rom.bc``."""
+
+    design: dict[str, Any]
+    full: dict[str, Any]
+
+
+def _full_rom_name(bc: str) -> str:
+    return f"full_rom_{bc}.json"
+
+
+def _rom_compute(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
+    from ._progress import step
+    from .fem import assemble
+    from .rom.build import build_rom
+    from .rom.command import build_and_write, rom_options
+
+    mesh, facets = upstream["geometry"].to_skfem()
+    with step("assemble n = 0 for the ROMs"):
+        system = assemble(mesh, facets, config.material, harmonic=0)
+    design, full = {}, {}
+    for bc in ACTUATED_SUPPORTS:
+        opts = rom_options(config, bc)
+        design[bc] = build_and_write(folder / bc, config, system, opts, check_frequencies=200)
+    bc = config.rom.bc
+    opts = rom_options(config, bc)
+    with step(f"full ROM of {bc} up to {config.control.spillover_fmax_hz:g} Hz (spillover model)"):
+        full[bc] = build_rom(system, None, bc, fmax_hz=config.control.spillover_fmax_hz,
+                             damping_ratio=opts["damping_ratio"], normalisation=opts["normalisation"],
+                             static_correction=False, keep=opts["keep"],
+                             source={"role": "spillover model", "config_digest": config.digest()})
+    full[bc].save(folder / _full_rom_name(bc))
+    return RomArtifacts(design, full)
+
+
+def _rom_load(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
+    from .rom import ModalROM
+
+    design = {bc: ModalROM.load(folder / bc / "rom.json") for bc in ACTUATED_SUPPORTS}
+    bc = config.rom.bc
+    return RomArtifacts(design, {bc: ModalROM.load(folder / _full_rom_name(bc))})
+
+
 # ---------------------------------------------------------------------------- control
 def _control_compute(folder: Path, config: Config, upstream: dict):
     from .control import run_control_study
@@ -88,6 +133,7 @@ def _control_load(folder: Path, config: Config, upstream: dict):
 STAGE_FUNCTIONS = {
     "geometry": (_geometry_compute, _geometry_load),
     "table2": (_table2_compute, _table2_load),
+    "rom": (_rom_compute, _rom_load),
     "control": (_control_compute, _control_load),
 }
 
@@ -108,7 +154,7 @@ def _section_from_summary(title: str, folder: Path, intro: str = "") -> Section:
         if (folder / name).is_file():
             figures.append(Figure(folder / name, caption or name))
     text = _IMAGE.sub("", text)
-    # the stage summary's own top heading is replaced by the report's section title
+    # the stage summary's own top heading gives way to the report's section title
     text = re.sub(r"^# .*\n", "", text, count=1)
     text = re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + 1) + " ", text, flags=re.M)
     linked = {f.path.name for f in figures}
@@ -116,3 +162,49 @@ def _section_from_summary(title: str, folder: Path, intro: str = "") -> Section:
         if png.name not in linked:
             figures.append(Figure(png, png.stem.replace("_", " ")))
     return Section(title, (intro + "\n\n" + text).strip(), figures)
+
+
+ASSUMPTIONS = """\
+- **Bare cavity**: the niobium shell alone, no helium vessel, no tuner, no end groups or flanges,
+  no stiffening rings unless `geometry.stiffening_rings.enabled`; beam pipes are plain tubes of
+  length `geometry.beam_pipe_length_mm` (the real end-group lengths are not public).
+- **Material**: linear isotropic, E = {E:g} GPa, nu = {nu:g}, rho = {rho:g} kg/m^3 (the paper does
+  not say which niobium constants its ANSYS model used).
+- **Supports**: ideal clamps of the whole end face or of the mid-plane wall section; the real
+  cavity hangs in a helium vessel whose stiffness lies somewhere between these idealisations.
+- **Axisymmetric body**: the modes of every Fourier harmonic are exact 3-D modes of the
+  axisymmetric body; anything non-axisymmetric (ports, couplers) is absent.
+- **ROM**: longitudinal n = 0 modes only, modal damping zeta = {zeta:g} (mechanical Q = {q:g});
+  actuator = tuner force on the end faces, sensor = mean axial displacement of the left end face.
+- **Control**: velocity feedback u = -gamma b^T d(delta)/dt through an observer of the end
+  displacement (the correct form of the paper's eqs. 46/52, which print delta).
+"""
+
+
+def build_report(config: Config, out: Path, artifacts: dict[str, Any], records: list) -> Report:
+    """The run report: one section per stage (from its summary.md and figures) plus assumptions."""
+    z = config.rom.damping_ratio
+    timing = "\n".join(
+        ["| stage | status | time (s) | folder |", "|---|---|---|---|"]
+        + [f"| {r.name} | {'reused' if r.reused else 'computed'} | {r.elapsed_s:.1f} | "
+           f"`{r.folder.relative_to(out).as_posix()}/` |" for r in records])
+    sections = [
+        _section_from_summary("Geometry and mesh", out / "geometry"),
+        _section_from_summary("Mode spectra (Fourier-harmonic axisymmetric FE)", out / "modes"),
+        _section_from_summary("Table 2 of the paper and the measured microphonic lines", out / "table2"),
+    ]
+    for bc in ACTUATED_SUPPORTS:
+        sections.append(_section_from_summary(f"Reduced-order model, {bc}", out / "rom" / bc))
+    sections.append(_section_from_summary(
+        f"Controller, closed loop and spillover ({config.rom.bc})", out / "control"))
+    sections.append(Section("Model assumptions", ASSUMPTIONS.format(
+        E=config.material.youngs_modulus_gpa, nu=config.material.poisson_ratio,
+        rho=config.material.density_kg_m3, zeta=z, q=(1 / (2 * z)) if z > 0 else float("inf"))))
+    sections.append(Section("Stages and timings", timing))
+    from . import __version__
+
+    preamble = (f"cavityrom {__version__}: {config.geometry.cells}-cell cavity, wall "
+                f"{config.geometry.wall_thickness_mm:g} mm, mesh {config.mesh.size_mm:g} mm, "
+                f"config hash `{config.digest()}`. Every number below was computed by this run; "
+                "the stage folders hold the machine-readable files (JSON, CSV) behind it.")
+    return Report("cavityrom report", sections, preamble)

@@ -26,7 +26,7 @@ from ..config import ACTUATED_SUPPORTS, SUPPORTS, Config
 from ..errors import InputError
 from .build import KEEP_CHOICES
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "rom_options", "build_and_write"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -73,6 +73,13 @@ def _options(args: argparse.Namespace, config: Config):
                 static_correction=rc.static_correction and not args.no_static_correction)
 
 
+def rom_options(config: Config, bc: str, check_frequencies: int = 0) -> dict:
+    """The validated ROM options of ``config`` for support ``bc`` (as the command would use)."""
+    return _options(argparse.Namespace(bc=bc, modes=None, fmax=None, normalisation=None, keep=None,
+                                       no_static_correction=False,
+                                       check_frequencies=check_frequencies), config)
+
+
 def _csv(header: list[str], rows) -> str:
     buf = io.StringIO()
     buf.write(",".join(header) + "\n")
@@ -83,12 +90,8 @@ def _csv(header: list[str], rows) -> str:
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     """Build, check and write the ROM (validates every option before writing anything)."""
-    from ..fem import assemble, solve_modes
+    from ..fem import assemble
     from ..geometry import build_geometry, mesh_geometry
-    from .analytic import UniformRod, rod_rom
-    from .build import build_rom
-    from .check import check_response, effective_mass_check, rod_table
-    from .plots import plot_bode, plot_couplings
 
     opts = _options(args, config)
     bc = opts["bc"]
@@ -99,6 +102,22 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
         mesh, facets = cmesh.to_skfem()
     with step("assemble n = 0"):
         system = assemble(mesh, facets, config.material, harmonic=0)
+    build_and_write(out, config, system, opts, args.check_frequencies)
+
+
+def build_and_write(out: Path, config: Config, system, opts: dict, check_frequencies: int = 200):
+    """Solve the n = 0 modes of ``opts["bc"]``, build and check the ROM, write every file.
+
+    ``system`` is the n = 0 :class:`~cavityrom.fem.HarmonicSystem`; ``opts`` the validated
+    options of :func:`_options` (``bc``, mode selection, normalisation, ...). Returns the ROM.
+    """
+    from ..fem import solve_modes
+    from .analytic import UniformRod, rod_rom
+    from .build import build_rom
+    from .check import check_response, effective_mass_check, rod_table
+    from .plots import plot_bode, plot_couplings
+
+    bc = opts["bc"]
     count = max(config.modes.count, 40)
     with step(f"n = 0 modes, {bc} ({count})"):
         sol = solve_modes(system, bc, count)
@@ -125,9 +144,9 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
                                             [[r[k] for k in ("bc", "mode", "fe_hz", "rod_hz", "rod_over_fe",
                                                               "c_eff_m_s")] for r in table]))
     check = None
-    if args.check_frequencies > 0:
-        with step(f"full FE harmonic response at {args.check_frequencies} frequencies"):
-            check = check_response(system, rom, sol, n_frequencies=args.check_frequencies)
+    if check_frequencies > 0:
+        with step(f"full FE harmonic response at {check_frequencies} frequencies"):
+            check = check_response(system, rom, sol, n_frequencies=check_frequencies)
         write_json(out / "check.json", check.summary())
         write_text(out / "check.csv", _csv(
             ["frequency_hz", "fe_re", "fe_im", "rom_re", "rom_im", "rom_no_static_re", "rom_no_static_im",
@@ -151,6 +170,7 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
                 mass_check["cumulative_fraction"]))]))
     write_text(out / "summary.md", _summary(rom, rod_model, table, check, mass_check))
     progress(f"rom: wrote {out}")
+    return rom
 
 
 def _longitudinal_list(system, sol, bc: str) -> np.ndarray:

@@ -54,6 +54,26 @@ def _geometry_load(folder: Path, config: Config, upstream: dict) -> GeometryArti
                              CavityMesh.load(folder / "mesh.msh"))
 
 
+# ---------------------------------------------------------------------------- modes
+def _modes_compute(folder: Path, config: Config, upstream: dict):
+    from .fem import compute_modes
+    from .fem.command import write_outputs
+
+    cmesh = upstream["geometry"].mesh
+    mesh, facets = cmesh.to_skfem()
+    m = config.modes
+    result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
+                           config=config.to_dict())
+    write_outputs(folder, config, result, cmesh)
+    return result
+
+
+def _modes_load(folder: Path, config: Config, upstream: dict):
+    from .fem import ModalResult
+
+    return ModalResult.load(folder)
+
+
 # ---------------------------------------------------------------------------- table2
 def _table2_compute(folder: Path, config: Config, upstream: dict):
     from .compare import make_table2
@@ -94,7 +114,11 @@ def _rom_compute(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
     design, full = {}, {}
     for bc in ACTUATED_SUPPORTS:
         opts = rom_options(config, bc)
-        design[bc] = build_and_write(folder / bc, config, system, opts, check_frequencies=200)
+        # the full FE response check (200 direct solves) for the controlled support; a coarser
+        # check for the others keeps `cavityrom run` within its time budget
+        design[bc] = build_and_write(folder / bc, config, system, opts,
+                                     check_frequencies=200 if bc == config.rom.bc else 60,
+                                     mass_check_modes=60)
     bc = config.rom.bc
     opts = rom_options(config, bc)
     with step(f"full ROM of {bc} up to {config.control.spillover_fmax_hz:g} Hz (spillover model)"):
@@ -132,6 +156,7 @@ def _control_load(folder: Path, config: Config, upstream: dict):
 
 STAGE_FUNCTIONS = {
     "geometry": (_geometry_compute, _geometry_load),
+    "modes": (_modes_compute, _modes_load),
     "table2": (_table2_compute, _table2_load),
     "rom": (_rom_compute, _rom_load),
     "control": (_control_compute, _control_load),

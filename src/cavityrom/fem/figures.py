@@ -145,7 +145,7 @@ def _outer_chain(mesh: skfem.Mesh, facets: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.ndarray],
-               path: str | Path, n_theta: int = 36, max_points: int = 240) -> Path:
+               path: str | Path, n_theta: int = 24, max_points: int = 150) -> Path:
     """3-D view of the outer surface in the first n = 1 (bending) mode of every support.
 
     u_r = U_r cos θ, u_θ = U_θ sin θ, u_z = U_z cos θ on the surface of revolution of the outer
@@ -158,7 +158,7 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
     modes = [m for bc in result.supports for m in first_of_each_family(result, bc)
              if m.family == "bending" and m.harmonic == 1]
     ncol, nrow = 1, max(1, len(modes))   # long bodies: one view per row
-    fig = plt.figure(figsize=(11, 3.4 * nrow))
+    fig = plt.figure(figsize=(12, 2.6 * nrow))
     theta = np.linspace(0, 2 * np.pi, n_theta + 1)
     for k, mode in enumerate(modes):
         U = nodes.field(result.shape(mode))[chain]
@@ -178,8 +178,8 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
         ax.set_xlabel("z (mm)")
         ax.set_ylabel("y (mm)")
         ax.set_zlabel("x (mm)")
-        ax.set_box_aspect((np.ptp(Z), np.ptp(Y), np.ptp(X)))
-        ax.view_init(elev=12, azim=-75)
+        ax.set_box_aspect((np.ptp(Z), np.ptp(Y), np.ptp(X)), zoom=1.35)
+        ax.view_init(elev=18, azim=-80)
         ax.set_title(f"{mode.bc}: first bending mode, {mode.frequency_hz:.2f} Hz (n = 1, pair)\n"
                      f"colour: |u|, deformation x{s:.3g} (φᵀMφ = 1 kg)", fontsize=9)
     fig.tight_layout()

@@ -105,7 +105,8 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     build_and_write(out, config, system, opts, args.check_frequencies)
 
 
-def build_and_write(out: Path, config: Config, system, opts: dict, check_frequencies: int = 200):
+def build_and_write(out: Path, config: Config, system, opts: dict, check_frequencies: int = 200,
+                    mass_check_modes: int = 150):
     """Solve the n = 0 modes of ``opts["bc"]``, build and check the ROM, write every file.
 
     ``system`` is the n = 0 :class:`~cavityrom.fem.HarmonicSystem`; ``opts`` the validated
@@ -161,8 +162,8 @@ def build_and_write(out: Path, config: Config, system, opts: dict, check_frequen
     plot_couplings(out / "couplings.png", rom)
     mass_check = None
     if bc == "fixed-free":
-        with step("effective axial masses (150 n = 0 modes)"):
-            mass_check = effective_mass_check(system, bc, count=150)
+        with step(f"effective axial masses ({mass_check_modes} n = 0 modes)"):
+            mass_check = effective_mass_check(system, bc, count=mass_check_modes)
         write_text(out / "effective_mass.csv", _csv(
             ["mode", "frequency_hz", "family", "effective_axial_mass_kg", "cumulative_fraction"],
             [[i + 1, float(f), fam, float(g), float(c)] for i, (f, fam, g, c) in enumerate(zip(

@@ -179,6 +179,9 @@ def _section_from_summary(title: str, folder: Path, intro: str = "") -> Section:
         if (folder / name).is_file():
             figures.append(Figure(folder / name, caption or name))
     text = _IMAGE.sub("", text)
+    captions = {f.caption.strip() for f in figures}
+    text = "\n".join(line for line in text.splitlines() if line.strip() not in captions)
+    text = re.sub(r"\n{3,}", "\n\n", text)
     # the stage summary's own top heading gives way to the report's section title
     text = re.sub(r"^# .*\n", "", text, count=1)
     text = re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + 1) + " ", text, flags=re.M)

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
-    with step("geometry: half-cells, tangent walls, wall offset"):
-        geom = build_geometry(config.geometry)
-    mesh = mesh_geometry(geom, config.mesh.size_mm)  # validates mesh.size_mm first
+    # validation first, silently: a bad input gives one line on stderr and nothing else
+    geom = build_geometry(config.geometry)
+    mesh = mesh_geometry(geom, config.mesh.size_mm)  # validates mesh.size_mm before any message
     write_outputs(out, config, geom, mesh)

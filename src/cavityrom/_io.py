@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable"]
+__all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable", "save_figure"]
 
 
 @contextlib.contextmanager
@@ -88,3 +88,14 @@ def read_json(path: str | Path) -> Any:
         return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise InputError(str(path), f"is not valid JSON (truncated or corrupted?): {exc}") from None
+
+
+def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+    return path

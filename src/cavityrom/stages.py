@@ -8,6 +8,7 @@ from those files). ``upstream`` maps earlier stage names to their artifacts.
 from __future__ import annotations
 
 import re
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -62,9 +63,11 @@ def _modes_compute(folder: Path, config: Config, upstream: dict):
     cmesh = upstream["geometry"].mesh
     mesh, facets = cmesh.to_skfem()
     m = config.modes
+    t0 = time.perf_counter()
     result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
                            config=config.to_dict())
-    write_outputs(folder, config, result, cmesh)
+    write_outputs(folder, config, result, cmesh,
+                  timings={"assembly and eigen solves": time.perf_counter() - t0})
     return result
 
 

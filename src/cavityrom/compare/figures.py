@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .._io import atomic_path  # noqa: E402
+from .._io import save_figure  # noqa: E402
 from .comparison import Table2Comparison  # noqa: E402
 from .reference import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
 
@@ -78,7 +78,7 @@ def plot_table2(cmp: Table2Comparison, path: str | Path) -> Path:
     fig.legend(loc="upper center", bbox_to_anchor=(0.5, 0.96), fontsize=8, ncol=max(1, len(used)),
                frameon=False, title="computed family (filled: n = 1, a 3-D pair; open: n = 0)",
                title_fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
@@ -124,12 +124,8 @@ def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
     fig.tight_layout(rect=(0, 0, 1, 0.90))
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.955), fontsize=8,
                ncol=len(labels), frameon=False)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
-    plt.close(fig)
-    return path
+def save_figure(fig, path: str | Path) -> Path:
+    return save_figure(fig, path)

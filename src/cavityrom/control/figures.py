@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .._io import atomic_path  # noqa: E402
+from .._io import save_figure  # noqa: E402
 from .closed_loop import open_loop  # noqa: E402
 from .disturbance import MEASURED_LINES_HZ  # noqa: E402
 
@@ -23,11 +23,8 @@ UM = 1e6
 
 
 def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.tight_layout()
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return path
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=100)
 
 
 def _mode_share(rom, r, i):

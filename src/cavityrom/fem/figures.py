@@ -16,7 +16,7 @@ import skfem  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
-from .._io import atomic_path  # noqa: E402
+from .._io import save_figure  # noqa: E402
 from .classify import FAMILIES  # noqa: E402
 from .export import p2_nodes  # noqa: E402
 from .result import ModalResult, Mode  # noqa: E402
@@ -27,13 +27,6 @@ FAMILY_COLOURS = {"rigid": "0.5", "longitudinal": "tab:blue", "torsional": "tab:
                   "bending": "tab:red", "shell": "tab:purple"}
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
-
-def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
-    plt.close(fig)
-    return path
 
 
 def frequency_chart(result: ModalResult, path: str | Path) -> Path:
@@ -65,7 +58,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
     axes[-1, 0].set_xlabel("frequency (Hz)")
     fig.suptitle("Natural frequencies per support and mode family")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def first_of_each_family(result: ModalResult, bc: str) -> list[Mode]:
@@ -119,7 +112,7 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
         ax.set_xlabel("z (mm)")
         ax.set_ylabel("r (mm)")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _outer_chain(mesh: skfem.Mesh, facets: dict[str, np.ndarray]) -> np.ndarray:
@@ -183,4 +176,4 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
         ax.set_title(f"{mode.bc}: first bending mode, {mode.frequency_hz:.2f} Hz (n = 1, pair)\n"
                      f"colour: |u|, deformation x{s:.3g} (φᵀMφ = 1 kg)", fontsize=9)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_path
+from .._io import save_figure
 from .cavity import CavityGeometry
 from .mesh import CavityMesh
 
@@ -111,7 +111,4 @@ def plot_profile(geom: CavityGeometry, mesh: CavityMesh, path: str | Path) -> Pa
         _draw_mesh(ax2, mesh, (-0.5 * w, 1.5 * w, r_mid - 0.5 * w, r_mid + 0.5 * w + t))
         ax2.set_title("mesh at the left end face", fontsize=9)
     ax2.legend(loc="upper center", fontsize=7, ncol=2)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)

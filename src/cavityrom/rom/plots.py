@@ -11,17 +11,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .._io import atomic_path  # noqa: E402
+from .._io import save_figure  # noqa: E402
 from .model import ModalROM  # noqa: E402
 
 __all__ = ["plot_bode", "plot_couplings"]
 
-
-def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
 
 
 def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> Path:
@@ -58,7 +52,7 @@ def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> 
             ax.axvspan(x * (1 - check.band), x * (1 + check.band), color="0.85", lw=0)
     ax1.set_title(title or "tuner force to left-end displacement")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_couplings(path, rom: ModalROM, title: str = "") -> Path:
@@ -78,4 +72,4 @@ def plot_couplings(path, rom: ModalROM, title: str = "") -> Path:
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=120)

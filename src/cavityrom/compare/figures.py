@@ -127,5 +127,3 @@ def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def save_figure(fig, path: str | Path) -> Path:
-    return save_figure(fig, path)

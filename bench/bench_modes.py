@@ -97,11 +97,10 @@ def calculix(cfg, size_mm: float, count: int, all_supports: bool) -> None:
         print("== CalculiX: ccx not installed (apt-get install calculix-ccx), skipped")
         return
     cmesh = mesh_geometry(build_geometry(cfg.geometry), size_mm)
-    if not all_supports:
-        ccx_peer.CCX_SUPPORTS = {"fixed-free": ccx_peer.CCX_SUPPORTS["fixed-free"]}
+    supports = ccx_peer.CCX_SUPPORTS if all_supports else ("fixed-free",)
     print(f"== CalculiX CAX8 peer, n = 0 r-z modes, {count} modes, our mesh {size_mm} mm "
           "(each triangle6 split into 3 quad8 for ccx)")
-    for row in ccx_peer.compare(cmesh, cfg.material, count):
+    for row in ccx_peer.compare(cmesh, cfg.material, count, supports):
         ok = "within" if row["max_rel_diff"] < 2e-3 else "NOT within"
         print(f"  {row['bc']:12s} max |Δf|/f = {row['max_rel_diff']:.1e} ({ok} 0.2 %)   "
               f"time: cavityrom {row['cavityrom_s']:.2f} s, ccx {row['ccx_s']:.2f} s")

@@ -24,19 +24,19 @@ from pathlib import Path
 
 import numpy as np
 
+from cavityrom.fem.supports import CLAMPED_BOUNDARIES
+from cavityrom.geometry.mesh import triangle6_shape_functions
+
 CCX = shutil.which("ccx")
 
-#: support -> boundaries clamped (DESIGN.md); free-free needs a shift CalculiX does not take
-CCX_SUPPORTS = {"fixed-free": ("end_right",), "mid-fixed": ("mid",), "fixed-fixed": ("end_left", "end_right")}
+#: the clamped supports (free-free needs a shift CalculiX does not take)
+CCX_SUPPORTS = ("fixed-free", "mid-fixed", "fixed-fixed")
 
 
 def _p2_map(xy6: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """Quadratic triangle map: (M, 6, 2) node coordinates at reference points (P, 2) -> (M, P, 2)."""
-    x, y = ref[:, 0], ref[:, 1]
-    l0, l1, l2 = 1 - x - y, x, y
-    N = np.stack([l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1),
-                  4 * l0 * l1, 4 * l1 * l2, 4 * l2 * l0], axis=1)  # (P, 6), gmsh order
-    return np.einsum("pk,mkd->mpd", N, xy6)
+    N, _, _ = triangle6_shape_functions(ref[:, 0], ref[:, 1])  # (6, P), gmsh order
+    return np.einsum("kp,mkd->mpd", N, xy6)
 
 
 def quad8_mesh(cmesh) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
@@ -82,7 +82,7 @@ def write_deck(path: Path, cmesh, material, bc: str, count: int) -> int:
     lines += [f"{i + 1}, {r:.13g}, {z:.13g}" for i, (r, z) in enumerate(nodes)]
     lines.append("*ELEMENT, TYPE=CAX8, ELSET=EALL")
     lines += [f"{e + 1}, " + ", ".join(str(int(n) + 1) for n in q) for e, q in enumerate(quads)]
-    clamped = np.unique(np.concatenate([boundary[name] for name in CCX_SUPPORTS[bc]]))
+    clamped = np.unique(np.concatenate([boundary[name] for name in CLAMPED_BOUNDARIES[bc]]))
     lines.append("*NSET, NSET=FIX")
     lines += [", ".join(str(int(n) + 1) for n in clamped[i:i + 12]) for i in range(0, clamped.size, 12)]
     lines += ["*BOUNDARY", "FIX, 1, 2",
@@ -128,8 +128,8 @@ def run_ccx(cmesh, material, bc: str, count: int) -> tuple[np.ndarray, float]:
         return parse_frequencies(Path(tmp) / "job.dat"), seconds
 
 
-def compare(cmesh, material, count: int = 12) -> list[dict]:
-    """cavityrom n = 0 r-z modes vs CalculiX CAX6 on the same mesh, per clamped support."""
+def compare(cmesh, material, count: int = 12, supports: tuple[str, ...] = CCX_SUPPORTS) -> list[dict]:
+    """cavityrom n = 0 r-z modes vs CalculiX CAX8 on the same mesh, per clamped support."""
     from cavityrom.fem import assemble, modes_of
 
     mesh, facets = cmesh.to_skfem()
@@ -137,7 +137,7 @@ def compare(cmesh, material, count: int = 12) -> list[dict]:
     system = assemble(mesh, facets, material, 0)
     t_asm = time.perf_counter() - t
     rows = []
-    for bc in CCX_SUPPORTS:
+    for bc in supports:
         f_ccx, t_ccx = run_ccx(cmesh, material, bc, count)
         t = time.perf_counter()
         # torsion is not in CAX: ask enough n = 0 modes to hold `count` r-z modes
@@ -153,7 +153,7 @@ def compare(cmesh, material, count: int = 12) -> list[dict]:
         k = min(len(f_ccx), count)
         rows.append({"bc": bc, "cavityrom_hz": f_ours[:k], "ccx_hz": f_ccx[:k],
                      "max_rel_diff": float(np.max(np.abs(f_ours[:k] / f_ccx[:k] - 1))),
-                     "cavityrom_s": t_ours + t_asm / len(CCX_SUPPORTS), "ccx_s": t_ccx})
+                     "cavityrom_s": t_ours + t_asm / len(supports), "ccx_s": t_ccx})
     return rows
 
 

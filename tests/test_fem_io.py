@@ -63,6 +63,29 @@ def test_api_rejects_bad_input(small):
         solve_modes(assemble(mesh, {"end_left": facets["end_left"]}, NIOBIUM, 0), "mid-fixed", 3)
 
 
+@pytest.mark.parametrize("value", ["x", "2", float("nan"), float("inf"), 2.5, True])
+def test_api_rejects_non_integer_harmonic_and_count(small, value):
+    """Oracle: the interface contract — a harmonic or mode count that is not an integer is an
+    InputError naming it (never a ValueError or OverflowError from inside int())."""
+    mesh, facets = small
+    with pytest.raises(InputError) as exc:
+        assemble(mesh, facets, NIOBIUM, value)
+    assert exc.value.parameter == "harmonic"
+    with pytest.raises(InputError) as exc:
+        compute_modes(mesh, facets, NIOBIUM, [0], ["free-free"], value)
+    assert exc.value.parameter == "count"
+
+
+def test_tube_mesh_names_the_bad_parameter():
+    """Oracle: the interface contract — InputError naming the one bad tube_mesh argument."""
+    for kwargs, parameter in [({"n_radial": 0}, "n_radial"), ({"n_axial": 0}, "n_axial"),
+                              ({"thickness_m": 0.0}, "thickness_m")]:
+        args = {"inner_radius_m": 0.039, "thickness_m": 0.0028, "length_m": 0.3, **kwargs}
+        with pytest.raises(InputError) as exc:
+            tube_mesh(**args)
+        assert exc.value.parameter == parameter
+
+
 def test_non_converged_eigen_solve_is_a_solver_error(small):
     """Oracle: ARPACK stopped after one restart cannot converge 10 modes → SolverError (exit 1),
     not partial garbage."""

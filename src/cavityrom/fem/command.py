@@ -20,12 +20,18 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .._io import write_text
 from .._progress import progress, step
 from ..config import Config, ModesConfig
 from ..errors import InputError
-from .supports import SUPPORTS
+from .classify import FAMILIES
+from .supports import SUPPORTS, check_support
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..geometry import CavityMesh
+    from .result import ModalResult
 
 __all__ = ["add_arguments", "run", "write_outputs", "modes_config_from_args", "summary_markdown"]
 
@@ -51,6 +57,9 @@ def _parse_harmonics(text: str) -> tuple[int, ...]:
         raise InputError("--harmonics", f"must be comma-separated integers >= 0, got {text!r}") from None
     if not values:
         raise InputError("--harmonics", "must list at least one harmonic n >= 0")
+    for n in values:
+        if n < 0:
+            raise InputError("--harmonics", f"harmonics must be integers >= 0, got {n}")
     return values
 
 
@@ -59,9 +68,6 @@ def modes_config_from_args(args: argparse.Namespace, config: Config) -> ModesCon
     harmonics = config.modes.harmonics
     if getattr(args, "harmonics", None) is not None:
         harmonics = _parse_harmonics(args.harmonics)
-        for n in harmonics:
-            if n < 0:
-                raise InputError("--harmonics", f"harmonics must be integers >= 0, got {n}")
     count = config.modes.count
     if getattr(args, "count", None) is not None:
         try:
@@ -73,15 +79,14 @@ def modes_config_from_args(args: argparse.Namespace, config: Config) -> ModesCon
     supports = config.modes.supports
     if getattr(args, "bc", None):
         for bc in args.bc:
-            if bc not in SUPPORTS:
-                raise InputError("--bc", f"unknown support {bc!r}; allowed: {', '.join(SUPPORTS)}")
+            check_support(bc, "--bc")
         supports = tuple(dict.fromkeys(args.bc))
     modes = ModesConfig(harmonics=tuple(dict.fromkeys(harmonics)), count=count, supports=supports)
     modes.validate("modes")
     return modes
 
 
-def summary_markdown(result, timings: dict[str, float], mesh_info: dict) -> str:
+def summary_markdown(result: ModalResult, timings: dict[str, float], mesh_info: dict) -> str:
     """Short Markdown summary: mesh, timings, the lowest modes per support and family."""
     lines = ["# cavityrom modes", "",
              f"Mesh: {mesh_info.get('triangles')} P2 triangles, "
@@ -93,7 +98,7 @@ def summary_markdown(result, timings: dict[str, float], mesh_info: dict) -> str:
               "| support | family | n | f (Hz) | energy share r/z/θ | m_eff (kg) |",
               "|---|---|---|---|---|---|"]
     for bc in result.supports:
-        for fam in ("longitudinal", "torsional", "bending", "shell"):
+        for fam in FAMILIES[1:]:  # the elastic families
             for m in sorted(result.select(bc=bc, family=fam), key=lambda m: m.frequency_hz)[:3]:
                 s = m.energy_share
                 meff = "" if m.effective_axial_mass_kg is None else f"{m.effective_axial_mass_kg:.3f}"
@@ -103,8 +108,8 @@ def summary_markdown(result, timings: dict[str, float], mesh_info: dict) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(out: Path, config: Config, result, cmesh, timings: dict[str, float] | None = None,
-                  figures_too: bool = True) -> list[Path]:
+def write_outputs(out: Path, config: Config, result: ModalResult, cmesh: CavityMesh,
+                  timings: dict[str, float] | None = None, figures_too: bool = True) -> list[Path]:
     """Write every file of the modes stage for a computed :class:`ModalResult`.
 
     Parameters
@@ -112,7 +117,8 @@ def write_outputs(out: Path, config: Config, result, cmesh, timings: dict[str, f
     out : Path
         Output folder (created).
     config : Config
-        The run's configuration (only used for the record in ``summary.md``).
+        The run's configuration; not read (the record written is ``result.config``), kept so
+        that every stage's ``write_outputs(out, config, ...)`` has the same form.
     result : ModalResult
         From :func:`cavityrom.fem.compute_modes` on ``cmesh``.
     cmesh : CavityMesh
@@ -175,8 +181,8 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
         with step(f"reading mesh {mesh_file}"):
             cmesh = CavityMesh.load(mesh_file)
     else:
-        with step("geometry and mesh"):
-            cmesh = mesh_geometry(build_geometry(config.geometry), config.mesh.size_mm)
+        # validates geometry and mesh size before its first message, then reports its own steps
+        cmesh = mesh_geometry(build_geometry(config.geometry), config.mesh.size_mm)
     mesh, facets = cmesh.to_skfem()
     timings["geometry and mesh"] = time.perf_counter() - t
     t = time.perf_counter()

@@ -22,7 +22,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigsh, splu
 
 from ..errors import InputError, SolverError
-from .supports import check_support, rigid_body_fields, rigid_mode_count
+from .supports import check_count, check_support, rigid_body_fields, rigid_mode_count
 from .system import HarmonicSystem
 
 __all__ = ["EigenSolution", "solve_modes", "RESIDUAL_TOL", "RIGID_SUBSPACE_TOL"]
@@ -108,8 +108,6 @@ def _refine(lu, K: sp.spmatrix, M: sp.spmatrix, X: np.ndarray) -> tuple[np.ndarr
     return lam, Y @ Q
 
 
-
-
 def solve_modes(
     system: HarmonicSystem,
     bc: str,
@@ -157,9 +155,7 @@ def solve_modes(
     (2, 5)
     """
     check_support(bc)
-    if isinstance(count, bool) or int(count) != count or count <= 0:
-        raise InputError("count", f"must be an integer > 0 (elastic modes), got {count!r}")
-    count = int(count)
+    count = check_count(count)
     n_rigid = rigid_mode_count(bc, system.harmonic)
     k = count + n_rigid
     free = system.free_dofs(bc)
@@ -227,10 +223,10 @@ def solve_modes(
     # cantilever mode on a fine mesh), whatever the accuracy of φ.
     K_norm = float(abs(K).sum(axis=0).max())
     M_norm = float(abs(M).sum(axis=0).max())
-    R = np.linalg.norm(KX - MX * lam, axis=0)
-    residuals = R / ((K_norm + np.abs(lam) * M_norm) * np.linalg.norm(Xf, axis=0))
+    res_norm = np.linalg.norm(KX - MX * lam, axis=0)
+    residuals = res_norm / ((K_norm + np.abs(lam) * M_norm) * np.linalg.norm(Xf, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        relative = np.where(rigid, np.nan, R / np.linalg.norm(KX, axis=0))
+        relative = np.where(rigid, np.nan, res_norm / np.linalg.norm(KX, axis=0))
     bad = np.flatnonzero(~(residuals < RESIDUAL_TOL))
     if bad.size:
         raise SolverError(

@@ -17,7 +17,7 @@ import skfem
 from .._io import atomic_path
 from .result import ModalResult
 
-__all__ = ["P2Nodes", "p2_nodes", "write_vtu"]
+__all__ = ["P2Nodes", "write_vtu"]
 
 
 class P2Nodes:
@@ -45,11 +45,6 @@ class P2Nodes:
         return np.asarray(shape)[self.dofs].T
 
 
-def p2_nodes(basis: skfem.Basis) -> P2Nodes:
-    """:class:`P2Nodes` of a ``ElementVector(ElementTriP2(), 3)`` basis."""
-    return P2Nodes(basis)
-
-
 def write_vtu(path: str | Path, result: ModalResult, basis: skfem.Basis) -> Path:
     """Write every stored mode shape of ``result`` as point data of one ``.vtu`` file.
 
@@ -62,7 +57,7 @@ def write_vtu(path: str | Path, result: ModalResult, basis: skfem.Basis) -> Path
         The ``ElementVector(ElementTriP2(), 3)`` basis of the mesh (the same dof layout for
         every harmonic, see :func:`cavityrom.fem.system.harmonic_basis`).
     """
-    nodes = p2_nodes(basis)
+    nodes = P2Nodes(basis)
     points = np.column_stack([nodes.points[:, 1], nodes.points[:, 0], np.zeros(len(nodes.points))])
     data = {}
     for mode in result.modes:

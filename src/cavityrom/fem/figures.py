@@ -18,7 +18,7 @@ from matplotlib.tri import Triangulation  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
 from .classify import FAMILIES  # noqa: E402
-from .export import p2_nodes  # noqa: E402
+from .export import P2Nodes  # noqa: E402
 from .result import ModalResult, Mode  # noqa: E402
 
 __all__ = ["frequency_chart", "section_shapes", "bending_3d", "FAMILY_COLOURS"]
@@ -26,7 +26,6 @@ __all__ = ["frequency_chart", "section_shapes", "bending_3d", "FAMILY_COLOURS"]
 FAMILY_COLOURS = {"rigid": "0.5", "longitudinal": "tab:blue", "torsional": "tab:green",
                   "bending": "tab:red", "shell": "tab:purple"}
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-
 
 
 def frequency_chart(result: ModalResult, path: str | Path) -> Path:
@@ -44,8 +43,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
                 f = [m.frequency_hz for m in result.select(bc=bc, harmonic=n, family=fam)]
                 if f:
                     ax.scatter(f, np.full(len(f), j), marker=_MARKERS[n % len(_MARKERS)],
-                               color=FAMILY_COLOURS[fam], s=28, zorder=3,
-                               label=f"n = {n}" if j == 0 else None)
+                               color=FAMILY_COLOURS[fam], s=28, zorder=3)
         ax.set_yticks(range(len(families)), families)
         ax.set_ylim(-0.6, len(families) - 0.4)
         ax.set_title(bc, loc="left", fontsize=10)
@@ -61,13 +59,13 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def first_of_each_family(result: ModalResult, bc: str) -> list[Mode]:
-    """The lowest elastic mode of every family present for ``bc`` (in family order)."""
+def first_of_each_family(result: ModalResult, bc: str, per_family: int = 1) -> list[Mode]:
+    """The lowest ``per_family`` elastic modes of every family present for ``bc`` (in family
+    order), those whose shapes ``result`` holds."""
     out = []
     for fam in FAMILIES[1:]:
         modes = sorted(result.select(bc=bc, family=fam), key=lambda m: m.frequency_hz)
-        if modes and modes[0].key in result.shapes:
-            out.append(modes[0])
+        out += [m for m in modes[:per_family] if m.key in result.shapes]
     return out
 
 
@@ -78,18 +76,15 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
     In-plane motion (U_z, U_r) deforms the section (scaled to be visible); the colour is the
     circumferential amplitude U_θ for torsional modes and |U| otherwise.
     """
-    chosen = []
-    for fam in FAMILIES[1:]:
-        modes = sorted(result.select(bc=bc, family=fam), key=lambda m: m.frequency_hz)
-        chosen += [m for m in modes[:per_family] if m.key in result.shapes]
-    nodes = p2_nodes(basis)
+    chosen = first_of_each_family(result, bc, per_family)
+    nodes = P2Nodes(basis)
     # corner nodes only (P2 node k < number of vertices is mesh vertex k): at plotting scale the
     # straight-sided triangles are indistinguishable and 4x cheaper than the P2 sub-triangles
-    tris = basis.mesh.t.T
-    nv = int(basis.mesh.t.max()) + 1
+    mesh = basis.mesh
+    tris = mesh.t.T
+    nv = mesh.nvertices
     r_mm, z_mm = nodes.points[:nv, 0] * 1e3, nodes.points[:nv, 1] * 1e3
     extent = max(np.ptp(z_mm), np.ptp(r_mm))
-    mesh = basis.mesh
     edges = mesh.facets[:, mesh.boundary_facets()]
     outline = np.stack([mesh.p[::-1, edges[0]].T, mesh.p[::-1, edges[1]].T], axis=1) * 1e3
     fig, axes = plt.subplots(max(len(chosen), 1), 1, figsize=(11, 0.6 + 1.9 * max(len(chosen), 1)),
@@ -146,7 +141,7 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
     """
     chain = _outer_chain(basis.mesh, facets)
     chain = chain[np.unique(np.linspace(0, chain.size - 1, min(chain.size, max_points)).round().astype(int))]
-    nodes = p2_nodes(basis)  # P2 node k < number of vertices is mesh vertex k
+    nodes = P2Nodes(basis)  # P2 node k < number of vertices is mesh vertex k
     r, z = basis.mesh.p[0, chain], basis.mesh.p[1, chain]
     modes = [m for bc in result.supports for m in first_of_each_family(result, bc)
              if m.family == "bending" and m.harmonic == 1]

@@ -13,7 +13,7 @@ from ..errors import InputError
 from .classify import classify, effective_axial_mass, energy_shares, multiplicity
 from .eigen import solve_modes
 from .result import ModalResult, Mode
-from .supports import check_harmonic, check_support
+from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, HarmonicSystem, assemble
 
 __all__ = ["compute_modes", "modes_of"]
@@ -64,8 +64,8 @@ def compute_modes(
     count : int
         Elastic modes per harmonic and support.
     config : dict, optional
-        Stored in the result (the run's configuration, ``Config.to_dict()``); the FE mesh size
-        is added under ``"fe_mesh"``.
+        Stored in the result (the run's configuration, ``Config.to_dict()``); the FE mesh facts
+        (``triangles``, ``unknowns_per_harmonic``) are added under ``"fe_mesh"``.
 
     Returns
     -------
@@ -86,8 +86,7 @@ def compute_modes(
         raise InputError("harmonics", "must list at least one harmonic n >= 0")
     if not supports:
         raise InputError("bc", "must list at least one support")
-    if isinstance(count, bool) or int(count) != count or count <= 0:
-        raise InputError("count", f"must be an integer > 0 (elastic modes), got {count!r}")
+    count = check_count(count)
     modes: list[Mode] = []
     shapes: dict[tuple[str, int], np.ndarray] = {}
     by_support: dict[str, list[Mode]] = {bc: [] for bc in supports}

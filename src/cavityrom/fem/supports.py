@@ -10,13 +10,15 @@ Clamping fixes all three components (U_r, U_z, U_θ).
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from ..config import SUPPORTS
 from ..errors import InputError
 
-__all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "rigid_mode_count",
-           "rigid_body_fields"]
+__all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "check_count",
+           "rigid_mode_count", "rigid_body_fields"]
 
 #: support name -> names of the boundaries it clamps
 CLAMPED_BOUNDARIES: dict[str, tuple[str, ...]] = {
@@ -34,11 +36,31 @@ def check_support(bc: str, parameter: str = "bc") -> str:
     return bc
 
 
+def _as_integer(value) -> int | None:
+    """``value`` as int if it is an integral real number (``3``, ``3.0``, not ``True``), else None."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return None
+    try:
+        as_int = int(value)
+    except (ValueError, OverflowError):  # nan, inf
+        return None
+    return as_int if as_int == value else None
+
+
 def check_harmonic(n, parameter: str = "harmonic") -> int:
     """Return ``n`` as int if it is an integer >= 0, else raise :class:`InputError`."""
-    if isinstance(n, bool) or int(n) != n or n < 0:
+    value = _as_integer(n)
+    if value is None or value < 0:
         raise InputError(parameter, f"Fourier harmonic must be an integer >= 0, got {n!r}")
-    return int(n)
+    return value
+
+
+def check_count(count, parameter: str = "count") -> int:
+    """Return ``count`` (elastic modes wanted) as int if it is an integer > 0, else raise."""
+    value = _as_integer(count)
+    if value is None or value <= 0:
+        raise InputError(parameter, f"must be an integer > 0 (elastic modes), got {count!r}")
+    return value
 
 
 def rigid_mode_count(bc: str, harmonic: int) -> int:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from skfem import MeshTri, MeshTri2
 
+from ..config import _positive
 from ..errors import InputError
 
 __all__ = ["tube_mesh"]
@@ -51,10 +52,10 @@ def tube_mesh(
     """
     for name, value in (("inner_radius_m", inner_radius_m), ("thickness_m", thickness_m),
                         ("length_m", length_m)):
-        if not value > 0:
-            raise InputError(name, f"must be > 0 m, got {value!r}")
-    if n_radial < 1 or n_axial < 1:
-        raise InputError("n_radial/n_axial", "need at least one element in each direction")
+        _positive(name, value, "m")
+    for name, value in (("n_radial", n_radial), ("n_axial", n_axial)):
+        if not value >= 1:
+            raise InputError(name, f"must be >= 1 (elements in that direction), got {value!r}")
     n_axial += n_axial % 2
     a, t, L = inner_radius_m, thickness_m, length_m
     base = MeshTri.init_tensor(np.linspace(a, a + t, n_radial + 1), np.linspace(0, L, n_axial + 1))

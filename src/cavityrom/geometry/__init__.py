@@ -11,9 +11,10 @@ plot_profile(geom, mesh, png)               profile + mesh zooms
 Examples
 --------
 >>> from cavityrom.config import default_config
->>> geom = build_geometry(default_config().geometry)
->>> round(geom.active_length_mm, 3)
-1035.731
+>>> cfg = default_config()
+>>> geom = build_geometry(cfg.geometry)
+>>> round(geom.mid_plane_z_m, 6), round(geom.contour_mass_kg(cfg.material.density_kg_m3), 3)
+(0.637316, 21.762)
 """
 
 from .cavity import SCHEMA, CavityGeometry, Ring, build_geometry

@@ -28,13 +28,16 @@ import numpy as np
 from .._io import read_json, write_json
 from ..config import GeometryConfig, StiffeningRingsConfig, _build
 from ..errors import InputError
-from .contour import Line, Segment, contour_distance
+from .contour import Line, Segment, contour_distance, gauss_legendre
 from .halfcell import HalfCell, solve_half_cell
 
 __all__ = ["CavityGeometry", "Ring", "build_geometry", "SCHEMA"]
 
 SCHEMA = "cavityrom.geometry/1"
 _MM = 1e-3
+#: half-cell key (``CavityGeometry.half_cells``) -> its config section, named in errors
+_SECTION = {"mid": "geometry.mid_cell", "end_left": "geometry.end_cell_left",
+            "end_right": "geometry.end_cell_right"}
 
 
 @dataclass(frozen=True)
@@ -103,19 +106,17 @@ class CavityGeometry:
         Each segment contributes ``n_per_segment`` points uniform in its parameter; shared end
         points appear once.
         """
-        pts = [self.segments_mm[0].sample(n_per_segment)]
-        for seg in self.segments_mm[1:]:
-            pts.append(seg.sample(n_per_segment)[1:])
-        return np.vstack(pts) * _MM
+        return self._offset_contour(n_per_segment, 0.0)
 
     def outer_contour(self, n_per_segment: int = 33) -> np.ndarray:
         """The exact offset of the inner contour by the wall thickness (no rings), m."""
-        t = self.wall_thickness_mm
+        return self._offset_contour(n_per_segment, self.wall_thickness_mm)
+
+    def _offset_contour(self, n_per_segment: int, offset_mm: float) -> np.ndarray:
+        """The inner contour offset by ``offset_mm`` into the metal, sampled as :meth:`inner_contour`."""
         u = np.linspace(0.0, 1.0, n_per_segment)
-        pts = [self.segments_mm[0].offset_point(u, t)]
-        for seg in self.segments_mm[1:]:
-            pts.append(seg.offset_point(u, t)[1:])
-        return np.vstack(pts) * _MM
+        pts = [seg.offset_point(u, offset_mm) for seg in self.segments_mm]
+        return np.vstack([pts[0]] + [q[1:] for q in pts[1:]]) * _MM
 
     def distance_to_inner(self, points: np.ndarray) -> np.ndarray:
         """Exact distance (m) from ``points`` (K, 2) [r, z] in m to the inner contour."""
@@ -137,29 +138,31 @@ class CavityGeometry:
         t = self.wall_thickness_mm
         integral = sum(seg.integrate_r_ds(offset=t / 2) for seg in self.segments_mm)  # mm^2
         volume_mm3 = 2 * np.pi * t * integral
-        for ring in self.rings:
-            volume_mm3 += self._ring_extra_volume_mm3(ring)
+        if self.rings:
+            outer_mm = self.outer_contour(n_per_segment=801) / _MM
+            for ring in self.rings:
+                volume_mm3 += self._ring_extra_volume_mm3(ring, outer_mm)
         return float(density_kg_m3 * volume_mm3 * _MM**3)
 
-    def _ring_extra_volume_mm3(self, ring: Ring) -> float:
-        """Volume of a ring plate outside the wall: ∫ over the plate of 2 pi r, minus the overlap."""
+    def _ring_extra_volume_mm3(self, ring: Ring, outer_mm: np.ndarray) -> float:
+        """Volume of a ring plate outside the wall: ∫ over the plate of 2 pi r, minus the overlap.
+
+        ``outer_mm`` is a dense sample of the outer wall surface, [r, z] in mm.
+        """
         # plate slab z in [z0, z1], r in [r_in, r_out]; the part inside the wall or the vacuum is
         # r below the outer surface r_o(z). Integrate 2 pi r dr over [max(r_o(z), r_in), r_out] dz.
         z0 = ring.z_center_mm - ring.thickness_mm / 2
         z1 = ring.z_center_mm + ring.thickness_mm / 2
-        zq, wq = np.polynomial.legendre.leggauss(200)
-        zq = 0.5 * (zq + 1) * (z1 - z0) + z0
-        wq = 0.5 * wq * (z1 - z0)
-        r_o = np.interp(zq, *self._outer_profile_mm(z0 - 1.0, z1 + 1.0))
+        u, w = gauss_legendre(200)
+        zq = u * (z1 - z0) + z0
+        wq = w * (z1 - z0)
+        # near an iris the outer surface is a graph r_o(z)
+        near = ((outer_mm[:, 1] >= z0 - 1.0) & (outer_mm[:, 1] <= z1 + 1.0)
+                & (outer_mm[:, 0] < self.config.mid_cell.Req))
+        pts = outer_mm[near][np.argsort(outer_mm[near, 1])]
+        r_o = np.interp(zq, pts[:, 1], pts[:, 0])
         lo = np.clip(np.maximum(r_o, ring.r_inner_mm), None, ring.r_outer_mm)
         return float(np.sum(wq * np.pi * (ring.r_outer_mm**2 - lo**2)))
-
-    def _outer_profile_mm(self, z0: float, z1: float) -> tuple[np.ndarray, np.ndarray]:
-        """(z, r) of the outer wall surface for z0 <= z <= z1 (near an iris it is a graph r(z))."""
-        pts = self.outer_contour(n_per_segment=801) / _MM
-        pts = pts[(pts[:, 1] >= z0) & (pts[:, 1] <= z1) & (pts[:, 0] < self.config.mid_cell.Req)]
-        order = np.argsort(pts[:, 1])
-        return pts[order, 1], pts[order, 0]
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:
@@ -204,22 +207,50 @@ def _placed(hc: HalfCell, z0: float, falling: bool) -> list[Segment]:
     return segs
 
 
-def _check_rings(cfg: GeometryConfig, hc_mid: HalfCell | None) -> None:
+def _place_rings(cfg: GeometryConfig, placed: list[HalfCell]) -> list[Ring]:
+    """Validate the stiffening rings and place one at every iris between two cells.
+
+    ``placed`` are the half-cells in contour order (left end, mid ..., right end; empty for a
+    plain tube); the plate faces must sit on the mid-cell iris ellipse, inside the wall.
+    """
     rc: StiffeningRingsConfig = cfg.stiffening_rings
     if not rc.enabled:
-        return
+        return []
     p = "geometry.stiffening_rings"
-    if cfg.cells < 2 or hc_mid is None:
+    if cfg.cells < 2:
         raise InputError(f"{p}.enabled", f"rings sit between neighbouring cells: need cells >= 2, got {cfg.cells}")
     m = cfg.mid_cell
-    if not m.Ri + cfg.wall_thickness_mm < rc.outer_radius_mm < m.Req:
+    t = cfg.wall_thickness_mm
+    if not m.Ri + t < rc.outer_radius_mm < m.Req:
         raise InputError(
             f"{p}.outer_radius_mm",
-            f"must lie between the outer wall at the iris (Ri + t = {m.Ri + cfg.wall_thickness_mm:g} mm) "
+            f"must lie between the outer wall at the iris (Ri + t = {m.Ri + t:g} mm) "
             f"and the equator Req = {m.Req:g} mm, got {rc.outer_radius_mm}",
         )
     if not rc.thickness_mm < m.L:
         raise InputError(f"{p}.thickness_mm", f"must be < the half-cell length L = {m.L:g} mm, got {rc.thickness_mm}")
+    # inner surface at the faces of the plate, z = +-h/2 from the iris (iris ellipse)
+    half = rc.thickness_mm / 2
+    if half >= m.a:
+        raise InputError(
+            f"{p}.thickness_mm",
+            f"must be < 2a = {2 * m.a:g} mm (the plate must sit on the iris), got {rc.thickness_mm}",
+        )
+    r_face = m.Ri + m.b * (1 - np.sqrt(1 - (half / m.a) ** 2))
+    if r_face >= m.Ri + t:
+        raise InputError(
+            f"{p}.thickness_mm",
+            f"a plate {rc.thickness_mm:g} mm thick reaches below the wall at its faces "
+            f"(inner surface r = {r_face:.3f} mm >= Ri + t = {m.Ri + t:g} mm); use a thinner plate",
+        )
+    r_in = 0.5 * (r_face + m.Ri + t)  # inside the wall over the whole plate: the two fuse
+    rings = []
+    z = cfg.beam_pipe_length_mm[0]
+    for k, hc in enumerate(placed[:-1]):
+        z += hc.length_mm
+        if k % 2 == 1:  # a falling half-cell ends at an iris between two cells
+            rings.append(Ring(z, r_in, rc.outer_radius_mm, rc.thickness_mm))
+    return rings
 
 
 def build_geometry(cfg: GeometryConfig) -> CavityGeometry:
@@ -251,22 +282,22 @@ def build_geometry(cfg: GeometryConfig) -> CavityGeometry:
     segments: list[Segment] = []
     half_cells: dict[str, HalfCell] = {}
     angles: dict[str, float | None] = {"mid": None, "end_left": None, "end_right": None}
+    kinds: list[HalfCell] = []  # half-cells in contour order
     if cfg.cells == 0:
         total = lp_left + lp_right
         z_mid = total / 2
         segments = [Line((rp, 0.0), (rp, z_mid)), Line((rp, z_mid), (rp, total))]
         mid_index = 1
         active = 0.0
-        _check_rings(cfg, None)
     else:
-        left = solve_half_cell(cfg.end_cell_left, "geometry.end_cell_left")
-        right = solve_half_cell(cfg.end_cell_right, "geometry.end_cell_right")
+        left = solve_half_cell(cfg.end_cell_left, _SECTION["end_left"])
+        right = solve_half_cell(cfg.end_cell_right, _SECTION["end_right"])
         half_cells.update(end_left=left, end_right=right)
         angles["end_left"] = left.wall_angle_deg
         angles["end_right"] = right.wall_angle_deg
         mid = None
         if cfg.cells >= 2:
-            mid = solve_half_cell(cfg.mid_cell, "geometry.mid_cell")
+            mid = solve_half_cell(cfg.mid_cell, _SECTION["mid"])
             half_cells["mid"] = mid
             angles["mid"] = mid.wall_angle_deg
         _check_joints(cfg)
@@ -285,31 +316,7 @@ def build_geometry(cfg: GeometryConfig) -> CavityGeometry:
         if lp_right > 0:
             segments.append(Line((rp, z), (rp, z + lp_right)))
         total = z + lp_right
-        _check_rings(cfg, mid)
-    rings = []
-    if cfg.stiffening_rings.enabled:
-        rc = cfg.stiffening_rings
-        m = cfg.mid_cell
-        # inner surface at the faces of the plate, z = +-h/2 from the iris (iris ellipse)
-        half = rc.thickness_mm / 2
-        if half >= m.a:
-            raise InputError(
-                "geometry.stiffening_rings.thickness_mm",
-                f"must be < 2a = {2 * m.a:g} mm (the plate must sit on the iris), got {rc.thickness_mm}",
-            )
-        r_face = m.Ri + m.b * (1 - np.sqrt(1 - (half / m.a) ** 2))
-        if r_face >= m.Ri + t:
-            raise InputError(
-                "geometry.stiffening_rings.thickness_mm",
-                f"a plate {rc.thickness_mm:g} mm thick reaches below the wall at its faces "
-                f"(inner surface r = {r_face:.3f} mm >= Ri + t = {m.Ri + t:g} mm); use a thinner plate",
-            )
-        r_in = 0.5 * (r_face + m.Ri + t)  # inside the wall over the whole plate: the two fuse
-        z = lp_left
-        for k, hc in enumerate(kinds[:-1]):
-            z += hc.length_mm
-            if k % 2 == 1:  # a falling half-cell ends at an iris between two cells
-                rings.append(Ring(z, r_in, rc.outer_radius_mm, rc.thickness_mm))
+    rings = _place_rings(cfg, kinds)
     geom = CavityGeometry(
         active_length_mm=float(active),
         total_length_mm=float(total),
@@ -363,8 +370,6 @@ def _check_offset(geom: CavityGeometry) -> None:
     some offset point closer than t to the contour).
     """
     t = geom.wall_thickness_mm
-    names = {"mid": "geometry.mid_cell", "end_left": "geometry.end_cell_left",
-             "end_right": "geometry.end_cell_right"}
     radii = {key: min(s.min_concave_radius() for s in hc.segments) for key, hc in geom.half_cells.items()}
     if radii:
         key = min(radii, key=radii.get)
@@ -373,7 +378,7 @@ def _check_offset(geom: CavityGeometry) -> None:
             raise InputError(
                 "geometry.wall_thickness_mm",
                 f"must be < {rho:.4g} mm, the smallest concave radius of curvature of the iris of "
-                f"{names[key]} (a^2/b = {p.a**2 / p.b:.4g} mm at the iris bottom): a thicker wall "
+                f"{_SECTION[key]} (a^2/b = {p.a**2 / p.b:.4g} mm at the iris bottom): a thicker wall "
                 f"self-intersects; got {t:g}",
             )
     outer = geom.outer_contour(n_per_segment=65) / _MM

@@ -18,8 +18,8 @@ from .._io import write_text
 from .._progress import progress, step
 from ..config import Config
 from ..errors import InputError
-from .cavity import build_geometry
-from .mesh import mesh_geometry, outer_offset_error
+from .cavity import CavityGeometry, build_geometry
+from .mesh import CavityMesh, mesh_geometry, outer_offset_error
 from .plot import plot_profile
 
 __all__ = ["add_arguments", "run", "write_outputs"]
@@ -30,8 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = "mesh size: --set mesh.size_mm=1.4; plain tube: --set geometry.cells=0"
 
 
-def _summary(geom, mesh, mass_mesh: float, mass_contour: float, offset_err: float | None,
-             density: float) -> str:
+def _summary(geom: CavityGeometry, mesh: CavityMesh, mass_mesh: float, mass_contour: float,
+             offset_err: float | None, density: float) -> str:
     a = geom.wall_angle_deg
     fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
     lines = [
@@ -56,7 +56,7 @@ def _summary(geom, mesh, mass_mesh: float, mass_contour: float, offset_err: floa
     return "\n".join(lines)
 
 
-def write_outputs(out: Path, config: Config, geom, mesh) -> None:
+def write_outputs(out: Path, config: Config, geom: CavityGeometry, mesh: CavityMesh) -> None:
     """Write geometry.json, mesh.msh, mesh.vtu, profile.png and summary.md into ``out``."""
     rho = config.material.density_kg_m3
     mass_mesh = mesh.mass_kg(rho)

@@ -113,8 +113,6 @@ class Line(_SegmentBase):
     start: tuple[float, float]
     end: tuple[float, float]
 
-    kind = "line"
-
     def point(self, u: np.ndarray) -> np.ndarray:
         u = np.atleast_1d(np.asarray(u, dtype=float))[:, None]
         return (1.0 - u) * np.asarray(self.start) + u * np.asarray(self.end)
@@ -142,11 +140,8 @@ class Line(_SegmentBase):
         )
 
     def shifted(self, dz: float) -> "Line":
+        """The segment moved by ``dz`` along the axis."""
         return Line((self.start[0], self.start[1] + dz), (self.end[0], self.end[1] + dz))
-
-    def split(self, u: float) -> tuple["Line", "Line"]:
-        mid = tuple(self.point(np.array([u]))[0])
-        return Line(self.start, mid), Line(mid, self.end)
 
 
 @dataclass(frozen=True)
@@ -161,8 +156,6 @@ class EllipseArc(_SegmentBase):
     semi_z: float
     theta_start: float
     theta_end: float
-
-    kind = "ellipse"
 
     def _theta(self, u: np.ndarray) -> np.ndarray:
         u = np.atleast_1d(np.asarray(u, dtype=float))
@@ -262,6 +255,7 @@ class EllipseArc(_SegmentBase):
         )
 
     def shifted(self, dz: float) -> "EllipseArc":
+        """The arc moved by ``dz`` along the axis."""
         return EllipseArc(
             (self.center[0], self.center[1] + dz), self.semi_r, self.semi_z,
             self.theta_start, self.theta_end,

@@ -49,13 +49,38 @@ if TYPE_CHECKING:  # pragma: no cover
     import meshio
     import skfem
 
-__all__ = ["CavityMesh", "mesh_geometry", "outer_offset_error", "BOUNDARY_NAMES", "gmsh_session"]
+__all__ = ["CavityMesh", "mesh_geometry", "outer_offset_error", "BOUNDARY_NAMES", "gmsh_session",
+           "triangle6_shape_functions"]
 
 #: Named boundary lines of every cavity mesh (physical curve groups in the .msh file).
 BOUNDARY_NAMES = ("end_left", "end_right", "mid", "inner", "outer")
 _MM = 1e-3
 _TRIANGLE6 = 9  # gmsh element type codes
 _LINE3 = 8
+
+
+def triangle6_shape_functions(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quadratic triangle shape functions in gmsh/meshio node order, and their derivatives.
+
+    ``x``, ``y``: reference coordinates (same shape); returns ``N``, ``dN/dx``, ``dN/dy``, each
+    ``(6, *x.shape)``: 3 corners (0,0), (1,0), (0,1), then the mid-side nodes of edges 0-1, 1-2, 2-0.
+    """
+    l1 = 1 - x - y
+    N = np.array([l1 * (2 * l1 - 1), x * (2 * x - 1), y * (2 * y - 1), 4 * l1 * x, 4 * x * y, 4 * y * l1])
+    dNx = np.array([-(4 * l1 - 1), 4 * x - 1, 0 * x, 4 * (l1 - x), 4 * y, -4 * y])
+    dNy = np.array([-(4 * l1 - 1), 0 * x, 4 * y - 1, -4 * x, 4 * x, 4 * (l1 - y)])
+    return N, dNx, dNy
+
+
+def _triangle_nodes_only(
+    nodes: np.ndarray, triangles: np.ndarray, boundaries: dict[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Drop the nodes no triangle uses (gmsh keeps geometry points) and renumber the rest."""
+    used = np.unique(triangles)
+    new = np.full(nodes.shape[0], -1, dtype=np.int64)
+    new[used] = np.arange(used.size)
+    return (np.ascontiguousarray(nodes[used]), new[triangles],
+            {k: new[v] for k, v in boundaries.items()})
 
 
 @contextlib.contextmanager
@@ -153,13 +178,8 @@ class CavityMesh:
         from skfem.quadrature import get_quadrature
         from skfem.refdom import RefTri
 
-        X, W = get_quadrature(RefTri, 6)
-        x, y = X
-        l1 = 1 - x - y
-        # P2 shape functions (gmsh order) and their derivatives on the reference triangle
-        N = np.array([l1 * (2 * l1 - 1), x * (2 * x - 1), y * (2 * y - 1), 4 * l1 * x, 4 * x * y, 4 * y * l1])
-        dNx = np.array([-(4 * l1 - 1), 4 * x - 1, 0 * x, 4 * (l1 - x), 4 * y, -4 * y])
-        dNy = np.array([-(4 * l1 - 1), 0 * x, 4 * y - 1, -4 * x, 4 * x, 4 * (l1 - y)])
+        X, W = get_quadrature(RefTri, 6)  # degree 6 > 4 = degree of r det(J): exact
+        N, dNx, dNy = triangle6_shape_functions(*X)
         P = self.nodes[self.triangles]  # (M, 6, 2)
         r = np.einsum("mk,kq->mq", P[:, :, 0], N)
         J11 = np.einsum("mk,kq->mq", P[:, :, 0], dNx)
@@ -238,15 +258,10 @@ class CavityMesh:
             for tag in np.unique(tags):
                 if int(tag) in names:
                     boundaries.setdefault(names[int(tag)], []).append(block.data[tags == tag])
-        # keep only the nodes used by triangles (gmsh may store extra geometry points)
-        used = np.unique(triangles)
-        new = np.full(m.points.shape[0], -1, dtype=np.int64)
-        new[used] = np.arange(used.size)
-        return cls(
-            nodes=np.ascontiguousarray(m.points[used, :2]),
-            triangles=new[triangles],
-            boundaries={k: new[np.vstack(v).astype(np.int64)] for k, v in boundaries.items()},
-        )
+        nodes, triangles, lines = _triangle_nodes_only(
+            m.points[:, :2], triangles,
+            {k: np.vstack(v).astype(np.int64) for k, v in boundaries.items()})
+        return cls(nodes=nodes, triangles=triangles, boundaries=lines)
 
 
 # ---------------------------------------------------------------------------- gmsh model
@@ -376,13 +391,7 @@ def _extract(gmsh, groups: dict[str, list[int]], size_mm: float) -> CavityMesh:
                     raise SolverError(f"unexpected element type {et} on curve {c}")
                 blocks.append(index[np.asarray(en, dtype=np.int64)].reshape(-1, 3))
         boundaries[name] = np.vstack(blocks)
-    # compact the node numbering to the nodes of the triangles
-    used = np.unique(tri)
-    new = np.full(coords.shape[0], -1, dtype=np.int64)
-    new[used] = np.arange(used.size)
-    tri = new[tri]
-    nodes = coords[used]
-    boundaries = {k: new[v] for k, v in boundaries.items()}
+    nodes, tri, boundaries = _triangle_nodes_only(coords, tri, boundaries)
     # counter-clockwise corners (flip: 0,2,1 with mid nodes of 0-2, 2-1, 1-0)
     p = nodes[tri[:, :3]]
     area2 = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
@@ -420,10 +429,9 @@ def mesh_geometry(geom: CavityGeometry, size_mm: float) -> CavityMesh:
     if isinstance(size_mm, bool) or not isinstance(size_mm, numbers.Real) or not size_mm > 0:
         raise InputError("mesh.size_mm", f"must be a number > 0 mm, got {size_mm!r}")
     t = geom.wall_thickness_mm
-    contour_mm = sum(s.length() for s in geom.segments_mm)
-    estimate = 2.3 * contour_mm * t / size_mm**2 + sum(
-        (g.r_outer_mm - g.r_inner_mm) * g.thickness_mm for g in geom.rings
-    ) * 2.3 / size_mm**2
+    area_mm2 = sum(s.length() for s in geom.segments_mm) * t + sum(
+        (g.r_outer_mm - g.r_inner_mm) * g.thickness_mm for g in geom.rings)
+    estimate = 2.3 * area_mm2 / size_mm**2  # equilateral triangles of side h: 4/sqrt(3) per h^2
     if estimate > 5e6:
         raise InputError(
             "mesh.size_mm",

@@ -44,6 +44,7 @@ def test_overrides_are_typed_toml_values():
         ("modes.count=0", "modes.count"),
         ("modes.harmonics=[-1]", "modes.harmonics"),
         ("modes.supports=['pinned']", "modes.supports"),
+        ("modes.supports=[]", "modes.supports"),
         ("rom.bc=fixed-fixed", "rom.bc"),
         ("rom.normalisation=unit", "rom.normalisation"),
         ("control.observer=magic", "control.observer"),

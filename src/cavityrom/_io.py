@@ -16,6 +16,10 @@ from typing import Any
 
 import numpy as np
 
+# read once: os.umask can only be read by setting it, which would race with writer threads
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
 __all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable", "save_figure"]
 
 
@@ -37,9 +41,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
     os.close(fd)
     tmp = Path(name)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary readable files
+    os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are ordinary readable files
     try:
         yield tmp
         os.replace(tmp, path)
@@ -68,7 +70,7 @@ def to_jsonable(obj: Any) -> Any:
 def write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` atomically."""
     with atomic_path(path) as tmp:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
     return Path(path)
 
 
@@ -85,7 +87,7 @@ def read_json(path: str | Path) -> Any:
     if not path.is_file():
         raise InputError(str(path), "no such file")
     try:
-        return json.loads(path.read_text())
+        return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise InputError(str(path), f"is not valid JSON (truncated or corrupted?): {exc}") from None
 

@@ -71,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     except SolverError as exc:
         print(f"cavityrom {args.command}: solver error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:  # e.g. --out on a read-only disk: one line, no traceback
+        print(f"cavityrom {args.command}: cannot write or read a file: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -185,6 +185,8 @@ class ModesConfig:
                 raise InputError(f"{prefix}.harmonics", f"harmonics must be >= 0, got {n}")
         if self.count <= 0:
             raise InputError(f"{prefix}.count", f"must be an integer > 0, got {self.count}")
+        if not self.supports:
+            raise InputError(f"{prefix}.supports", f"must list at least one of {', '.join(SUPPORTS)}")
         for s in self.supports:
             if s not in SUPPORTS:
                 raise InputError(

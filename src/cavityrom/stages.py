@@ -81,9 +81,16 @@ def _modes_load(folder: Path, config: Config, upstream: dict):
 def _table2_compute(folder: Path, config: Config, upstream: dict):
     from .compare import make_table2
 
+    from ._progress import progress
+    from .errors import InputError
+
     geo = upstream["geometry"]
-    return make_table2(config, folder, result=upstream["modes"], geometry=geo.geometry,
-                       cavity_mesh=geo.mesh, sensitivity=True)
+    try:
+        return make_table2(config, folder, result=upstream["modes"], geometry=geo.geometry,
+                           cavity_mesh=geo.mesh)
+    except InputError as exc:  # e.g. modes.count too small to reach the top of Table 2
+        progress(f"table2: the modes stage's result does not serve ({exc}); solving its own")
+        return make_table2(config, folder, geometry=geo.geometry, cavity_mesh=geo.mesh)
 
 
 def _table2_load(folder: Path, config: Config, upstream: dict):
@@ -123,7 +130,7 @@ def _rom_compute(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
                                      check_frequencies=200 if bc == config.rom.bc else 60,
                                      mass_check_modes=60)
     bc = config.rom.bc
-    opts = rom_options(config, bc)
+    opts = rom_options(config, bc)  # the options of the controlled support, for its full ROM
     with step(f"full ROM of {bc} up to {config.control.spillover_fmax_hz:g} Hz (spillover model)"):
         full[bc] = build_rom(system, None, bc, fmax_hz=config.control.spillover_fmax_hz,
                              damping_ratio=opts["damping_ratio"], normalisation=opts["normalisation"],
@@ -176,7 +183,7 @@ def _section_from_summary(title: str, folder: Path, intro: str = "") -> Section:
     folder that the summary does not link are added after them, so no figure is left out.
     """
     summary = folder / "summary.md"
-    text = summary.read_text() if summary.is_file() else ""
+    text = summary.read_text(encoding="utf-8") if summary.is_file() else ""
     figures: list[Figure] = []
     for caption, name in _IMAGE.findall(text):
         if (folder / name).is_file():
@@ -236,6 +243,8 @@ def build_report(config: Config, out: Path, artifacts: dict[str, Any], records: 
 
     preamble = (f"cavityrom {__version__}: {config.geometry.cells}-cell cavity, wall "
                 f"{config.geometry.wall_thickness_mm:g} mm, mesh {config.mesh.size_mm:g} mm, "
-                f"config hash `{config.digest()}`. Every number below was computed by this run; "
-                "the stage folders hold the machine-readable files (JSON, CSV) behind it.")
+                f"config hash `{config.digest()}`. Every number below was computed by this run or, "
+                "for stages marked reused under *Stages and timings*, by the earlier run with the "
+                "same config whose files it reused; the stage folders hold the machine-readable "
+                "files (JSON, CSV) behind it.")
     return Report("cavityrom report", sections, preamble)

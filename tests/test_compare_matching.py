@@ -194,3 +194,40 @@ def test_near_tie_is_flagged():
     assert [r.computed_hz for r in rows] == [82.0, 86.0, 250.0, 160.0, 300.0, 342.0]
     assert [r.near_tie_hz for r in rows[2:4]] == [160.0, 250.0]
     assert all(math.isnan(r.near_tie_hz) for r in rows[:2] + rows[4:])
+
+
+def test_verdict_p_value_corrects_for_the_best_of_several_supports():
+    """Oracles: the max-statistic correction on one set of random lines. Four identical spectra
+    are one test, so the corrected p equals the single p; for four different spectra it lies
+    between the best support's own p and the union bound (sum of the four p-values)."""
+    from cavityrom.compare import lines_verdict
+
+    same = [_mode(bc, 1, i, f, "bending") for bc in PAPER_TABLE2_HZ
+            for i, f in enumerate([18.0, 55.0, 150.0, 280.0])]
+    v = lines_verdict(same, list(PAPER_TABLE2_HZ))
+    assert len({s.p_value for s in v.scores}) == 1
+    assert v.best_p_value == v.scores[0].p_value
+    spread = {"free-free": [18.0, 55.0, 150.0], "fixed-free": [21.0, 47.0, 130.0, 290.0],
+              "mid-fixed": [25.0, 62.0, 140.0], "fixed-fixed": [41.0, 120.0, 310.0]}
+    modes = [_mode(bc, 0, i, f, "longitudinal") for bc, fs in spread.items() for i, f in enumerate(fs)]
+    v = lines_verdict(modes, list(spread))
+    best = min(v.scores, key=lambda s: s.score)
+    assert best.support == v.best_support
+    assert best.p_value <= v.best_p_value <= min(1.0, sum(s.p_value for s in v.scores))
+    assert v.best_p_value > best.p_value  # picking the best of four costs something here
+    assert f"p = {v.best_p_value:.2f} for the best of 4 supports" in v.text
+
+
+def test_short_column_is_extended_by_elastic_modes_not_rigid_ones():
+    """Oracle: counting. A free-free body whose elastic modes all lie above fmax (6 rigid modes
+    below it): the 3 zeros take rigid modes and the 3 non-zero entries the next 3 elastic 3-D
+    entries above fmax (one n = 1 pair, one n = 0 mode), so no entry stays unmatched. (All
+    three lie above every entry, so each permutation costs the same: only the set is fixed.)"""
+    modes = [_mode("free-free", 0, i, 0.0, "rigid") for i in (1, 2)]
+    modes += [_mode("free-free", 1, i, 0.0, "rigid") for i in (1, 2)]
+    modes += [_mode("free-free", 1, 3, 900.0, "bending"), _mode("free-free", 0, 3, 1200.0, "longitudinal"),
+              _mode("free-free", 0, 4, 2000.0, "torsional")]
+    rows = match_table2(modes, ["free-free"], fmax_hz=376.0)
+    assert [r.family for r in rows[:3]] == ["rigid"] * 3
+    assert sorted((r.computed_hz, r.family, r.copy) for r in rows[3:]) == [
+        (900.0, "bending", 0), (900.0, "bending", 1), (1200.0, "longitudinal", 0)]

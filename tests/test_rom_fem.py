@@ -20,6 +20,7 @@ from cavityrom.rom import (ModalROM, actuator_load_vector, build_rom, check_resp
                            effective_mass_check, face_load_vector, harmonic_response, rod_table,
                            sensor_row, static_response)
 from cavityrom.rom.boundary import face_area_m2, rigid_modes_n0
+from cavityrom.rom.build import elastic_modes_below
 from cavityrom.rom.selection import rotate_degenerate
 
 MAT = default_config().material
@@ -66,12 +67,34 @@ def test_free_free_static_squeeze_of_a_tube_is_exact(tube):
     assert np.abs(rigid_modes_n0(tube).T @ (tube.M @ x)).max() < 1e-12 * np.abs(x).max()
 
 
+def test_sturm_count_matches_the_eigen_solve(tesla):
+    """Oracle: Sylvester's law of inertia -- the number of negative pivots of K - (2 pi f)^2 M
+    equals the number of eigenvalues below f, i.e. the elastic modes the eigen solver finds
+    below f (60 solved per support; bounds between two modes, away from any eigenvalue)."""
+    system, sols = tesla
+    for bc, sol in sols.items():
+        f_el = sol.frequencies_hz[~sol.rigid]
+        for k in (1, 10, 40):
+            bound = 0.5 * (f_el[k - 1] + f_el[k])
+            assert elastic_modes_below(system, bc, bound) == k, (bc, k)
+
+
 def test_fixed_fixed_is_refused(tube):
     """Oracle: DESIGN.md -- a clamped end cannot be actuated, so fixed-fixed has no ROM."""
     with pytest.raises(InputError, match="clamped end"):
         build_rom(tube, bc="fixed-fixed", modes=2)
     with pytest.raises(InputError, match="clamped end"):
         actuator_load_vector(tube, "fixed-fixed")
+
+
+def test_damping_ratio_per_mode_must_match_the_kept_modes(tube):
+    """Oracle: the docstring's contract -- one damping ratio, or one per kept mode; three values
+    for two kept modes are refused naming the parameter, two are used as given."""
+    with pytest.raises(InputError, match="one per kept mode") as err:
+        build_rom(tube, bc="fixed-free", modes=2, damping_ratio=[0.01, 0.02, 0.03])
+    assert err.value.parameter == "rom.damping_ratio"
+    rom = build_rom(tube, bc="fixed-free", modes=2, damping_ratio=[0.01, 0.02])
+    assert rom.damping_ratio.tolist() == [0.01, 0.02]
 
 
 # ------------------------------------------------------------------ selection and normalisation

@@ -40,6 +40,7 @@ __all__ = [
     "Config",
     "SUPPORTS",
     "ACTUATED_SUPPORTS",
+    "ROM_KEEP_CHOICES",
     "load_config",
     "default_config",
     "config_from_dict",
@@ -49,6 +50,8 @@ __all__ = [
 SUPPORTS = ("free-free", "fixed-free", "mid-fixed", "fixed-fixed")
 #: Supports whose ends can carry the tuner (a clamped end cannot be actuated).
 ACTUATED_SUPPORTS = ("free-free", "fixed-free", "mid-fixed")
+#: Which longitudinal modes a ROM keeps (``rom.keep``).
+ROM_KEEP_CHOICES = ("all", "driven", "observed", "driven-observed")
 
 
 def _positive(name: str, value: float, unit: str = "") -> None:
@@ -207,7 +210,7 @@ class RomConfig:
     keep: str = "driven-observed"
 
     def validate(self, prefix: str) -> None:
-        if self.keep not in ("all", "driven", "observed", "driven-observed"):
+        if self.keep not in ROM_KEEP_CHOICES:
             raise InputError(
                 f"{prefix}.keep",
                 f"must be 'all', 'driven', 'observed' or 'driven-observed', got {self.keep!r}",

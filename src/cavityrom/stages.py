@@ -115,8 +115,7 @@ def _full_rom_name(bc: str) -> str:
 def _rom_compute(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
     from ._progress import step
     from .fem import assemble
-    from .rom.build import build_rom
-    from .rom.command import build_and_write, rom_options
+    from .rom.command import build_and_write, rom_options, spillover_rom
 
     mesh, facets = upstream["geometry"].to_skfem()
     with step("assemble n = 0 for the ROMs"):
@@ -130,12 +129,8 @@ def _rom_compute(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
                                      check_frequencies=200 if bc == config.rom.bc else 60,
                                      mass_check_modes=60)
     bc = config.rom.bc
-    opts = rom_options(config, bc)  # the options of the controlled support, for its full ROM
     with step(f"full ROM of {bc} up to {config.control.spillover_fmax_hz:g} Hz (spillover model)"):
-        full[bc] = build_rom(system, None, bc, fmax_hz=config.control.spillover_fmax_hz,
-                             damping_ratio=opts["damping_ratio"], normalisation=opts["normalisation"],
-                             static_correction=False, keep=opts["keep"],
-                             source={"role": "spillover model", "config_digest": config.digest()})
+        full[bc] = spillover_rom(system, config, bc)
     full[bc].save(folder / _full_rom_name(bc))
     return RomArtifacts(design, full)
 

@@ -27,7 +27,7 @@ from ..errors import InputError
 from .lines import LineMatch, LinesVerdict, SupportLineScore, lines_verdict
 from .listing import ListedMode, listing_3d
 from .matching import Table2Row, match_table2
-from .reference import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_TABLE2_HZ, table2_max_hz
+from .reference import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_TABLE2_HZ, check_supports, table2_max_hz
 from .sensitivity import SensitivityRow
 
 __all__ = ["Table2Comparison", "compare_table2", "default_fmax_hz", "COMPARISON_SCHEMA"]
@@ -137,6 +137,7 @@ class Table2Comparison:
                 "paper_claim_support": self.verdict.paper_claim_support,
                 "agrees_with_paper": self.verdict.agrees_with_paper,
                 "better_than_chance": self.verdict.better_than_chance,
+                "best_p_value": self.verdict.best_p_value,
                 "text": self.verdict.text,
                 "scores": [asdict(s) for s in self.verdict.scores],
             },
@@ -174,7 +175,7 @@ class Table2Comparison:
             ]
             verdict = LinesVerdict(scores, lines["best_support"], lines["paper_claim_support"],
                                    lines["agrees_with_paper"], lines["better_than_chance"],
-                                   lines["text"])
+                                   lines["text"], lines.get("best_p_value", math.nan))
             return cls(
                 rows=[Table2Row(**{k: (math.nan if v is None else v) for k, v in r.items()})
                       for r in data["rows"]],
@@ -213,9 +214,7 @@ def compare_table2(
     """
     modes = list(modes)
     fmax = default_fmax_hz() if fmax_hz is None else float(fmax_hz)
-    for bc in supports:
-        if bc not in PAPER_TABLE2_HZ:
-            raise InputError("supports", f"unknown support {bc!r}; allowed: {', '.join(PAPER_TABLE2_HZ)}")
+    for bc in check_supports(supports):
         if not any(m.bc == bc for m in modes):
             raise InputError("modes", f"no computed mode for support {bc!r}")
     rows = match_table2(modes, supports, fmax)

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
 from .comparison import Table2Comparison  # noqa: E402
+from .listing import distinct_elastic  # noqa: E402
 from .reference import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
 
 __all__ = ["FAMILY_STYLE", "plot_table2", "plot_lines"]
@@ -53,14 +54,15 @@ def plot_table2(cmp: Table2Comparison, path: str | Path) -> Path:
                 if not np.isnan(r.computed_hz) and r.computed_hz > 0:
                     ax.plot([r.paper_hz, r.computed_hz], [1.0, 0.0], color="0.6", lw=0.8, zorder=0)
         listed = {(e.harmonic, e.index) for e in cmp.listings[bc]}
-        beyond = [r for r in cmp.rows_of(bc)  # assigned modes above fmax (short spectra)
+        marks = [(e.frequency_hz, e.family, e.harmonic) for e in distinct_elastic(cmp.listings[bc])]
+        # and the assigned modes above fmax (a column that ran short of candidates below it)
+        marks += [(r.computed_hz, r.family, r.harmonic) for r in cmp.rows_of(bc)
                   if r.family and r.family != "rigid" and (r.harmonic, r.index) not in listed]
-        for e in [e for e in cmp.listings[bc] if not e.is_rigid and not e.copy] + beyond:
-            f = e.frequency_hz if hasattr(e, "frequency_hz") else e.computed_hz
-            c, mk = _style(e.family)
-            label = e.family if e.family not in used else None
-            used.add(e.family)
-            ax.plot(f, 0.0, mk, color=c, ms=7, mfc="none" if e.harmonic == 0 else c, label=label)
+        for f, family, harmonic in marks:
+            c, mk = _style(family)
+            label = family if family not in used else None
+            used.add(family)
+            ax.plot(f, 0.0, mk, color=c, ms=7, mfc="none" if harmonic == 0 else c, label=label)
         n_zero = sum(r.paper_hz == 0 for r in cmp.rows_of(bc))
         n_rigid = sum(e.is_rigid for e in cmp.listings[bc])
         ax.text(0.005, 0.5, f"paper zeros: {n_zero}\nrigid (3-D): {n_rigid}", transform=ax.transAxes,
@@ -93,9 +95,7 @@ def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
     for ax, bc in zip(axes[:, 0], supports):
         for line in MEASURED_LINES_HZ:
             ax.axvline(line, color="k", ls="--", lw=1.0, alpha=0.7)
-        for e in cmp.listings[bc]:
-            if e.is_rigid or e.copy:
-                continue
+        for e in distinct_elastic(cmp.listings[bc]):
             c, mk = _style(e.family)
             label = e.family if e.family not in used else None
             used.add(e.family)

@@ -23,6 +23,12 @@ seven log-uniform random "lines" in the band (fixed seed, 4000 sets) whose mean 
 no larger than that of the measured lines. A small p (say < 0.05) means the measured lines sit
 closer to that spectrum than chance explains; p near 0.5 or above means no evidence either way.
 
+The verdict picks the best of several supports, and the best of k p-values is small by chance
+more often than one is. Whether the best match beats chance is therefore decided by
+``best_p_value``: the fraction of the same random sets whose *best* score over all the scored
+supports is no larger than the best measured score (the max-statistic correction; the same
+4000 sets serve every support).
+
 Examples
 --------
 >>> res = nearest_modes([10.0, 31.0], [9.5, 30.0, 100.0])
@@ -39,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .listing import listing_3d
+from .listing import distinct_elastic, listing_3d
 from .reference import MEASURED_LINES_HZ
 
 __all__ = [
@@ -98,6 +104,7 @@ class LinesVerdict:
     agrees_with_paper: bool
     better_than_chance: bool
     text: str
+    best_p_value: float = float("nan")  # chance of random lines scoring as well on any support
 
 
 def nearest_modes(
@@ -128,9 +135,22 @@ def nearest_modes(
     return out
 
 
-def _mean_log_distance(targets: np.ndarray, f: np.ndarray) -> float:
-    f = np.sort(f[f > 0])
-    return float(np.mean(np.min(np.abs(np.log(targets[:, None] / f[None, :])), axis=1)))
+def _nearest_log_distance(targets: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """|ln(target / f_nearest)| of every target (any shape) to the modes ``f`` (all > 0)."""
+    return np.min(np.abs(np.log(targets[..., None] / f)), axis=-1)
+
+
+def _band(lines: np.ndarray) -> tuple[float, float]:
+    return lines.min() / _BAND_MARGIN, lines.max() * _BAND_MARGIN
+
+
+def _random_sets_distance(lines: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Mean nearest log distance of each of the ``_RANDOM_SETS`` sets of random lines (as many
+    as ``lines``, log-uniform in the band, fixed seed: the same sets for every spectrum)."""
+    lo, hi = _band(lines)
+    rng = np.random.default_rng(_SEED)
+    random_lines = np.exp(rng.uniform(np.log(lo), np.log(hi), (_RANDOM_SETS, lines.size)))
+    return _nearest_log_distance(random_lines, f).mean(axis=1)
 
 
 def line_score(
@@ -143,22 +163,25 @@ def line_score(
     indices: Sequence[int] | None = None,
 ) -> SupportLineScore:
     """Score one spectrum against the lines (see the module docstring for the definition)."""
+    return _line_score(support, mode_hz, lines_hz, source, families, harmonics, indices)[0]
+
+
+def _line_score(support, mode_hz, lines_hz, source, families=None, harmonics=None, indices=None):
+    """:func:`line_score` and the scores of the random sets of lines (for the verdict)."""
     lines = np.asarray(lines_hz, dtype=float)
     f = np.asarray(mode_hz, dtype=float)
     matches = nearest_modes(lines, f, families, harmonics, indices)
-    lo, hi = lines.min() / _BAND_MARGIN, lines.max() * _BAND_MARGIN
-    grid = np.geomspace(lo, hi, _GRID_POINTS)
-    mean = float(np.mean([abs(np.log(m.nearest_hz / m.line_hz)) for m in matches]))
-    chance = _mean_log_distance(grid, f)
+    fe = f[f > 0]
+    lo, hi = _band(lines)
+    mean = float(_nearest_log_distance(lines, fe).mean())
+    chance = float(_nearest_log_distance(np.geomspace(lo, hi, _GRID_POINTS), fe).mean())
     in_band = np.unique(np.round(f[(f >= lo) & (f <= hi)], 9)).size
     close = sum(abs(m.relative_distance) <= CLOSE_RELATIVE for m in matches)
-    rng = np.random.default_rng(_SEED)
-    random_lines = np.exp(rng.uniform(np.log(lo), np.log(hi), (_RANDOM_SETS, lines.size)))
-    fe = np.sort(f[f > 0])
-    d = np.min(np.abs(np.log(random_lines[..., None] / fe[None, None, :])), axis=2).mean(axis=1)
-    p = float(np.mean(d <= mean + 1e-12))
-    return SupportLineScore(support, source, mean, chance, mean / chance, int(close), int(in_band),
-                            p, matches)
+    random_d = _random_sets_distance(lines, fe)
+    p = float(np.mean(random_d <= mean + 1e-12))
+    score = SupportLineScore(support, source, mean, chance, mean / chance, int(close), int(in_band),
+                             p, matches)
+    return score, random_d / chance
 
 
 def lines_verdict(
@@ -185,18 +208,17 @@ def lines_verdict(
         The support the paper says matches best (free-mid-fixed).
     """
     modes = list(modes)
-    scores = []
+    lines = np.asarray(lines_hz, dtype=float)
+    scores, random_scores = [], []
     for bc in supports:
-        elastic = [e for e in listing_3d(modes, bc) if not e.is_rigid and e.copy == 0]
+        elastic = distinct_elastic(listing_3d(modes, bc))
         if not elastic:
             raise InputError("modes", f"no elastic mode computed for support {bc!r}")
-        scores.append(
-            line_score(
-                bc, [e.frequency_hz for e in elastic], lines_hz, "computed",
-                [e.family for e in elastic], [e.harmonic for e in elastic],
-                [e.index for e in elastic],
-            )
-        )
+        score, random_score = _line_score(
+            bc, [e.frequency_hz for e in elastic], lines, "computed", [e.family for e in elastic],
+            [e.harmonic for e in elastic], [e.index for e in elastic])
+        scores.append(score)
+        random_scores.append(random_score)
     paper_scores = []
     if paper_table is not None:
         for bc in supports:
@@ -205,7 +227,9 @@ def lines_verdict(
     ranked = sorted(scores, key=lambda s: s.score)
     best = ranked[0]
     agrees = best.support == paper_claim_support
-    significant = best.score < 1 and best.p_value < 0.05
+    best_p = float(np.mean(np.min(random_scores, axis=0) <= best.score + 1e-12))
+    significant = best.score < 1 and best_p < 0.05
+    chosen = f"p = {best_p:.2f} for the best of {len(scores)} supports"
     ranking = ", ".join(f"{s.support} {s.score:.2f} (p = {s.p_value:.2f})" for s in ranked)
     text = (
         f"Score of each computed spectrum (mean log distance of the {len(lines_hz)} lines to the "
@@ -220,10 +244,10 @@ def lines_verdict(
         text += (f"{best.support} ranks first, not {paper_claim_support} as the paper claims "
                  f"({paper_claim_support} ranks {rank})")
     if significant:
-        text += f", and its match is better than chance (p = {best.p_value:.2f})."
+        text += f", and its match is better than chance ({chosen})."
     else:
         text += (f"; but {'no' if best.score >= 1 else 'not even the best'} spectrum matches the "
-                 f"lines significantly better than chance (best p = {best.p_value:.2f}), so this "
+                 f"lines significantly better than chance ({chosen}), so this "
                  "model gives no evidence for (or against) the paper's claim.")
     if paper_scores:
         pranked = sorted(paper_scores, key=lambda s: s.score)
@@ -232,4 +256,4 @@ def lines_verdict(
             + ", ".join(f"{s.support} {s.score:.2f} (p = {s.p_value:.2f})" for s in pranked) + "."
         )
     return LinesVerdict(scores + paper_scores, best.support, paper_claim_support, agrees,
-                        significant, text)
+                        significant, text, best_p)

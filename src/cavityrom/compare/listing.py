@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ListedMode", "listing_3d", "copies_3d"]
+__all__ = ["ListedMode", "listing_3d", "copies_3d", "distinct_elastic"]
 
 
 @dataclass(frozen=True)
@@ -81,3 +81,8 @@ def listing_3d(modes: Iterable[Any], bc: str) -> list[ListedMode]:
             out.append(ListedMode(bc, int(m.harmonic), int(m.index), copy, f, str(m.family)))
     out.sort(key=lambda e: (e.frequency_hz, e.harmonic, e.index, e.copy))
     return out
+
+
+def distinct_elastic(listing: Iterable[ListedMode]) -> list[ListedMode]:
+    """The elastic entries of a listing, one per computed mode (the first 3-D copy)."""
+    return [e for e in listing if not e.is_rigid and e.copy == 0]

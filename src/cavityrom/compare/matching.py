@@ -28,7 +28,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError
 from .listing import ListedMode, listing_3d
-from .reference import PAPER_TABLE2_HZ
+from .reference import PAPER_TABLE2_HZ, check_supports
 
 __all__ = ["UNMATCHED", "NEAR_TIE", "assign_one_to_one", "assignment_cost", "Table2Row", "match_table2"]
 
@@ -127,14 +127,14 @@ class Table2Row:
     )
 
 
-def _candidates(listing: list[ListedMode], fmax_hz: float | None, needed: int) -> list[ListedMode]:
-    """Listed modes up to ``fmax_hz``, extended by the next ones if fewer than ``needed``."""
+def _candidates(listing: list[ListedMode], fmax_hz: float | None, paper_hz) -> list[ListedMode]:
+    """Listed modes up to ``fmax_hz``, extended by the next elastic ones if fewer elastic modes
+    than non-zero paper entries lie below it (rigid modes, all at 0 Hz, serve only zeros)."""
     if fmax_hz is None:
         return listing
     inside = [e for e in listing if e.frequency_hz <= fmax_hz]
-    if len(inside) < needed:
-        inside = listing[: max(needed, len(inside))]
-    return inside
+    short = sum(f > 0 for f in paper_hz) - sum(not e.is_rigid for e in inside)
+    return inside + [e for e in listing if e.frequency_hz > fmax_hz][: max(short, 0)]
 
 
 def match_table2(
@@ -163,11 +163,9 @@ def match_table2(
     """
     modes = list(modes)
     rows: list[Table2Row] = []
-    for bc in PAPER_TABLE2_HZ if supports is None else supports:
-        if bc not in PAPER_TABLE2_HZ:
-            raise InputError("supports", f"unknown support {bc!r}; allowed: {', '.join(PAPER_TABLE2_HZ)}")
+    for bc in check_supports(PAPER_TABLE2_HZ if supports is None else supports):
         paper = PAPER_TABLE2_HZ[bc]
-        cand = _candidates(listing_3d(modes, bc), fmax_hz, len(paper))
+        cand = _candidates(listing_3d(modes, bc), fmax_hz, paper)
         assigned = assign_one_to_one(
             paper, [e.frequency_hz for e in cand], [e.is_rigid for e in cand]
         )

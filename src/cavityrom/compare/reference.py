@@ -26,7 +26,10 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+
+from ..errors import InputError
 
 __all__ = [
     "PAPER_CITATION",
@@ -36,6 +39,7 @@ __all__ = [
     "PaperEntry",
     "paper_entries",
     "table2_max_hz",
+    "check_supports",
 ]
 
 PAPER_CITATION = (
@@ -85,3 +89,12 @@ def paper_entries(supports: tuple[str, ...] | None = None) -> list[PaperEntry]:
 def table2_max_hz() -> float:
     """The largest frequency in Table 2 (342.29 Hz, fixed-fixed mode 6)."""
     return max(max(v) for v in PAPER_TABLE2_HZ.values())
+
+
+def check_supports(supports: Iterable[str]) -> list[str]:
+    """The support names, each a column of Table 2 (else :class:`InputError` naming ``supports``)."""
+    supports = list(supports)
+    for bc in supports:
+        if bc not in PAPER_TABLE2_HZ:
+            raise InputError("supports", f"unknown support {bc!r}; allowed: {', '.join(PAPER_TABLE2_HZ)}")
+    return supports

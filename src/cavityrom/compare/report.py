@@ -13,7 +13,8 @@ from typing import Any
 
 from ..config import Config
 from .comparison import Table2Comparison
-from .reference import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_COLUMN
+from .listing import distinct_elastic
+from .reference import PAPER_CITATION, PAPER_COLUMN
 
 __all__ = ["model_assumptions", "assumptions_markdown", "table2_markdown", "summary_markdown"]
 
@@ -155,7 +156,7 @@ def _support_paragraph(cmp: Table2Comparison, bc: str) -> str:
                 text += ("; by the sensitivity of the family's first mode, the change of one "
                          "parameter alone that would close this is " + ", ".join(s_parts))
             parts.append(text + ".")
-    single = [e for e in listing if not e.is_rigid and e.copy == 0]
+    single = distinct_elastic(listing)
     near = [(a, b) for a, b in zip(single, single[1:])
             if a.harmonic == b.harmonic and a.family == b.family
             and b.frequency_hz / a.frequency_hz - 1 < 0.01]
@@ -223,9 +224,10 @@ def table2_markdown(cmp: Table2Comparison) -> str:
 def lines_markdown(cmp: Table2Comparison) -> str:
     """Nearest computed mode per line and support, the scores and the verdict."""
     scores = cmp.scores("computed")
+    n_lines = len(scores[0].matches) if scores else 0
     head = "| line (Hz) | " + " | ".join(s.support for s in scores) + " |"
     out = [head, "|---:|" + "---|" * len(scores)]
-    for i, line in enumerate(MEASURED_LINES_HZ[: len(scores[0].matches)] if scores else []):
+    for i, line in enumerate(x.line_hz for x in (scores[0].matches if scores else [])):
         cells = []
         for s in scores:
             m = s.matches[i]
@@ -240,10 +242,14 @@ def lines_markdown(cmp: Table2Comparison) -> str:
     out += ["", "Score = mean |ln(f_line / f_nearest mode)| over the lines, divided by the same mean "
             "for frequencies spread log-uniformly over the band of the lines (±10 %): 1 is chance, "
             "smaller is better. Dividing by the chance value keeps a support from winning only "
-            "because its spectrum is denser. p = fraction of 4000 sets of seven random log-uniform "
+            f"because its spectrum is denser. p = fraction of 4000 sets of {n_lines} random log-uniform "
             "lines in the band that sit at least as close to that spectrum (small p = a match "
-            "chance does not explain). Rows marked (paper) score the paper's own Table 2 column "
-            "(six modes) the same way.", "", f"**Verdict.** {cmp.verdict.text}"]
+            "chance does not explain); the verdict corrects the best support's p for picking the "
+            "best of all supports scored (the same random sets, scored on every support). Rows "
+            "marked (paper) score the non-zero entries of the paper's own Table 2 column the same "
+            "way; the table stops after six modes, so the band above a column's last entry holds "
+            "no modes there, which the chance value of that column includes.", "",
+            f"**Verdict.** {cmp.verdict.text}"]
     return "\n".join(out)
 
 

@@ -32,6 +32,7 @@ from ..errors import InputError
 __all__ = [
     "SENSITIVITY_PARAMETERS",
     "SensitivityRow",
+    "check_step",
     "perturbed_config",
     "first_of_each_family",
     "sensitivity_table",
@@ -69,13 +70,24 @@ class SensitivityRow:
     )
 
 
-def perturbed_config(config: Config, parameter: str, factor: float) -> Config:
-    """``config`` with ``parameter`` (a key of :data:`SENSITIVITY_PARAMETERS`) times ``factor``."""
+def check_step(step: float, parameter: str = "sensitivity.step") -> float:
+    """The relative step h in ln p, checked: 0 < h <= 0.3 (else :class:`InputError`)."""
+    if not 0 < step <= 0.3:
+        raise InputError(parameter, f"must lie in (0, 0.3], got {step}")
+    return float(step)
+
+
+def _check_parameter(parameter: str) -> None:
     if parameter not in SENSITIVITY_PARAMETERS:
         raise InputError(
             "sensitivity.parameters",
             f"unknown parameter {parameter!r}; allowed: {', '.join(SENSITIVITY_PARAMETERS)}",
         )
+
+
+def perturbed_config(config: Config, parameter: str, factor: float) -> Config:
+    """``config`` with ``parameter`` (a key of :data:`SENSITIVITY_PARAMETERS`) times ``factor``."""
+    _check_parameter(parameter)
     g, m = config.geometry, config.material
     if parameter == "wall_thickness":
         return config.replace(geometry=dataclasses.replace(g, wall_thickness_mm=g.wall_thickness_mm * factor))
@@ -190,14 +202,9 @@ def sensitivity_table(
     Each parameter costs two full solves (two re-meshes for the geometric ones); progress is
     reported per solve.
     """
-    if not 0 < step <= 0.3:
-        raise InputError("sensitivity.step", f"must lie in (0, 0.3], got {step}")
+    check_step(step)
     for p in parameters:
-        if p not in SENSITIVITY_PARAMETERS:
-            raise InputError(
-                "sensitivity.parameters",
-                f"unknown parameter {p!r}; allowed: {', '.join(SENSITIVITY_PARAMETERS)}",
-            )
+        _check_parameter(p)
     for fam in families:
         if fam not in _FAMILY_HARMONIC:
             raise InputError("sensitivity.families", f"unknown family {fam!r}; allowed: {', '.join(_FAMILY_HARMONIC)}")

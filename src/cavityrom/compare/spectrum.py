@@ -19,7 +19,7 @@ from .._progress import progress
 from ..config import MaterialConfig
 from ..errors import SolverError
 
-__all__ = ["Table2Spectrum", "table2_modes", "covers", "MAX_COUNT"]
+__all__ = ["Table2Spectrum", "table2_modes", "probe_harmonic_modes", "covers", "MAX_COUNT"]
 
 #: upper limit of elastic modes per (support, harmonic) when extending a spectrum
 MAX_COUNT = 400
@@ -29,28 +29,54 @@ MAX_COUNT = 400
 class Table2Spectrum:
     """Modes of all supports up to ``fmax_hz`` (n = 0, 1 and, if needed, 2).
 
-    ``result`` is the :class:`~cavityrom.fem.ModalResult` of n = 0, 1 at ``config.modes.count``
-    (or the count that reached ``fmax_hz``); ``modes`` all modes used, n = 2 included if kept;
+    ``modes`` all modes used, n = 2 included if kept; ``harmonics`` the harmonics listed;
+    ``counts`` the elastic-mode count that reached ``fmax_hz`` per (support, harmonic);
     ``lowest_hz`` the lowest elastic frequency per (support, harmonic) computed (for the probed
     harmonic only free-free, unless it was kept).
     """
 
     modes: list[Any]
-    result: Any
     harmonics: list[int]
     counts: dict[tuple[str, int], int] = field(default_factory=dict)
     lowest_hz: dict[tuple[str, int], float] = field(default_factory=dict)
 
 
+def _elastic_hz(modes: Sequence[Any], bc: str, harmonic: int) -> list[float]:
+    return [m.frequency_hz for m in modes if m.bc == bc and m.harmonic == harmonic and m.family != "rigid"]
+
+
 def covers(modes: Sequence[Any], bc: str, harmonic: int, fmax_hz: float) -> bool:
     """True if the elastic modes of (bc, harmonic) reach above ``fmax_hz`` (listing complete)."""
-    f = [m.frequency_hz for m in modes if m.bc == bc and m.harmonic == harmonic and m.family != "rigid"]
+    f = _elastic_hz(modes, bc, harmonic)
     return bool(f) and max(f) > fmax_hz
 
 
 def _lowest(modes, bc, n) -> float:
-    f = [m.frequency_hz for m in modes if m.bc == bc and m.harmonic == n and m.family != "rigid"]
+    f = _elastic_hz(modes, bc, n)
     return min(f) if f else float("nan")
+
+
+def probe_harmonic_modes(
+    mesh, facets: dict[str, np.ndarray], material: MaterialConfig, supports: Sequence[str],
+    count: int, fmax_hz: float, harmonic: int = 2,
+) -> tuple["Table2Spectrum | None", float]:
+    """The modes of ``harmonic`` up to ``fmax_hz`` if it has any there, else ``None``.
+
+    Adding supports can only raise eigenvalues (Courant-Fischer minimax), so the lowest
+    free-free mode of the harmonic bounds those of every support from below: one free-free
+    solve decides. Returns the spectrum of the harmonic (all ``supports``, complete up to
+    ``fmax_hz``) or ``None``, and that lowest free-free frequency.
+    """
+    from ..fem import compute_modes
+
+    probe = compute_modes(mesh, facets, material, [harmonic], ["free-free"], 1).modes
+    low = _lowest(probe, "free-free", harmonic)
+    if low > fmax_hz:
+        progress(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz > {fmax_hz:.1f} Hz "
+                 "(a lower bound for every support), not listed")
+        return None, low
+    progress(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz is inside the range, kept")
+    return table2_modes(mesh, facets, material, supports, count, fmax_hz, [harmonic], None), low
 
 
 def table2_modes(
@@ -62,7 +88,6 @@ def table2_modes(
     fmax_hz: float,
     harmonics: Sequence[int] = (0, 1),
     probe_harmonic: int | None = 2,
-    config: dict | None = None,
 ) -> Table2Spectrum:
     """Modes of every support up to ``fmax_hz`` for the given harmonics (plus a probed one).
 
@@ -81,14 +106,11 @@ def table2_modes(
     probe_harmonic : int or None
         Also solve this harmonic (n = 2, the lowest shell harmonic) and keep it if a mode lies
         below ``fmax_hz``.
-    config : dict, optional
-        Stored in the ModalResult.
     """
     from ..fem import compute_modes
 
     harmonics = sorted(set(harmonics))
-    result = compute_modes(mesh, facets, material, harmonics, list(supports), count, config=config)
-    modes = list(result.modes)
+    modes = list(compute_modes(mesh, facets, material, harmonics, list(supports), count).modes)
     counts = {(bc, n): count for bc in supports for n in harmonics}
     for bc in supports:
         for n in harmonics:
@@ -106,22 +128,15 @@ def table2_modes(
     used = list(harmonics)
     lowest_probe: dict[tuple[str, int], float] = {}
     if probe_harmonic is not None and probe_harmonic not in harmonics:
-        # Adding supports can only raise eigenvalues (Courant-Fischer minimax), so the lowest
-        # free-free mode of the harmonic bounds those of every support from below: one solve.
-        probe = compute_modes(mesh, facets, material, [probe_harmonic], ["free-free"], 1).modes
-        low = min(m.frequency_hz for m in probe if m.family != "rigid")
+        sub, low = probe_harmonic_modes(mesh, facets, material, supports, count, fmax_hz,
+                                        probe_harmonic)
         lowest_probe[("free-free", probe_harmonic)] = low
-        if low <= fmax_hz:
-            progress(f"n = {probe_harmonic}: lowest free-free mode {low:.1f} Hz is inside the range, kept")
+        if sub is not None:
             used.append(probe_harmonic)
-            sub = table2_modes(mesh, facets, material, supports, count, fmax_hz, [probe_harmonic], None)
             modes += sub.modes
             counts.update(sub.counts)
             lowest_probe.update(sub.lowest_hz)
-        else:
-            progress(f"n = {probe_harmonic}: lowest free-free mode {low:.1f} Hz > {fmax_hz:.1f} Hz "
-                     "(a lower bound for every support), not listed")
     lowest = {(bc, n): _lowest(modes, bc, n) for bc in supports for n in harmonics}
     lowest.update(lowest_probe)
     modes.sort(key=lambda m: (list(supports).index(m.bc), m.harmonic, m.index))
-    return Table2Spectrum(modes, result, used, counts, lowest)
+    return Table2Spectrum(modes, used, counts, lowest)

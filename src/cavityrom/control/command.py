@@ -37,28 +37,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def roms_from_config(config: Config, bc: str, full: bool = True) -> tuple[ModalROM, ModalROM | None]:
-    """Design ROM and full ROM of ``bc`` through geometry -> mesh -> n = 0 FE system -> build_rom."""
+    """Design ROM and full ROM of ``bc`` through geometry -> mesh -> n = 0 FE system -> build_rom.
+
+    The options are those of ``cavityrom rom`` (:func:`cavityrom.rom.command.rom_options`) and of
+    the pipeline's spillover model (:func:`cavityrom.rom.command.spillover_rom`).
+    """
     from .._progress import step
     from ..fem import assemble
     from ..geometry import build_geometry, mesh_geometry
     from ..rom.build import build_rom
+    from ..rom.command import rom_options, spillover_rom
 
     with step("geometry and mesh"):
         geom = build_geometry(config.geometry)
         mesh, facets = mesh_geometry(geom, config.mesh.size_mm).to_skfem()
     with step("n = 0 FE system"):
         system = assemble(mesh, facets, config.material, 0)
-    r = config.rom
-    sel = {"fmax_hz": r.fmax_hz} if r.fmax_hz > 0 else {"modes": r.modes}
     with step(f"design ROM ({bc})"):
-        design = build_rom(system, None, bc, damping_ratio=r.damping_ratio,
-                           normalisation=r.normalisation, static_correction=r.static_correction, **sel)
+        design = build_rom(system, None, **rom_options(config, bc))
     full_rom = None
     if full:
         with step(f"full ROM up to {config.control.spillover_fmax_hz:g} Hz"):
-            full_rom = build_rom(system, None, bc, fmax_hz=config.control.spillover_fmax_hz,
-                                 damping_ratio=r.damping_ratio, normalisation=r.normalisation,
-                                 static_correction=False)
+            full_rom = spillover_rom(system, config, bc)
     return design, full_rom
 
 

@@ -38,7 +38,7 @@ import numpy as np
 import scipy.linalg
 
 from ..rom.model import ModalROM
-from .statespace import energy_transform, mass_normalised_b_c, plant_matrices
+from .statespace import energy_coordinates, mass_normalised_b_c, plant_matrices
 
 __all__ = [
     "ZERO_RELATIVE",
@@ -176,10 +176,7 @@ def pbh_test(rom: ModalROM) -> tuple[np.ndarray, np.ndarray]:
     ``σ_min([(λI − A)/|λ|; C/|C|])``; zero iff the mode is uncontrollable (unobservable).
     Returns one value per mode (the smaller of the pair's two eigenvalues).
     """
-    A, B, C, _ = plant_matrices(rom)
-    T = energy_transform(rom)
-    Ti = np.diag(1.0 / np.diag(T))
-    Ae, Be, Ce = T @ A @ Ti, T @ B, C @ Ti
+    Ae, Be, Ce, _ = energy_coordinates(rom)
     Be = Be / np.linalg.norm(Be)
     Ce = Ce / np.linalg.norm(Ce)
     k = rom.n_modes
@@ -237,7 +234,8 @@ def kalman_rank(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[int, float
     for Q in (control.ctrb(A, B), control.obsv(A, C)):
         s = np.linalg.svd(Q, compute_uv=False)
         cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-        out += [int(np.linalg.matrix_rank(Q)), cond]
+        rank = int(np.count_nonzero(s > s[0] * max(Q.shape) * np.finfo(float).eps))  # matrix_rank's tol
+        out += [rank, cond]
     return tuple(out)  # type: ignore[return-value]
 
 

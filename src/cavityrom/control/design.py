@@ -65,17 +65,22 @@ def kept_modes(report: ControllabilityReport) -> np.ndarray:
                      if m.controllable == "controllable" and m.observable == "observable"], dtype=int)
 
 
-def make_observer(rom: ModalROM, cfg: ControlConfig) -> Observer:
-    """Observer from the config: user poles, default poles (``place``) or a Kalman filter."""
+def make_observer(rom: ModalROM, cfg: ControlConfig,
+                  report: ControllabilityReport | None = None) -> Observer:
+    """Observer from the config: user poles, default poles (``place``) or a Kalman filter.
+
+    ``report``: :func:`~cavityrom.control.controllability.assess` of ``rom``, if already at hand.
+    """
     if cfg.observer == "kalman":
         return kalman_observer(rom, max(cfg.disturbance_force_n, 1e-12), cfg.sensor_noise_m)
+    report = assess(rom) if report is None else report
     if cfg.observer_poles:
         poles = poles_from_pairs(cfg.observer_poles)
     else:
-        weak = np.array([m.controllable != "controllable" for m in assess(rom).modes])
+        weak = np.array([m.controllable != "controllable" for m in report.modes])
         poles = default_observer_poles(rom, cfg.observer_damping_ratio, cfg.observer_frequency_ratio,
                                        weakly_driven=weak)
-    return place_observer(rom, poles)
+    return place_observer(rom, poles, report)
 
 
 def choose_gamma(rom: ModalROM, observer: Observer, target_db: float,
@@ -252,7 +257,7 @@ def design_controller(rom: ModalROM, cfg: ControlConfig | None = None,
     check_rom_for_control(rom)
     report = assess(rom)
     warnings: list[str] = [f"not fully controllable/observable: {w}" for w in report.weak_modes()]
-    observer = make_observer(rom, cfg)
+    observer = make_observer(rom, cfg, report)
     if observer.placement_error > 1e-8:
         warnings.append(f"observer poles placed to {observer.placement_error:.1e} relative only")
     kept = kept_modes(report)

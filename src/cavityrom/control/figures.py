@@ -50,7 +50,10 @@ def write_figures(study, out: Path) -> list[Path]:
     ax.plot(t, dist["open"].y * UM, lw=0.7, color="tab:blue", label="without control")
     ax.plot(t, dist["closed"].y * UM, lw=0.7, color="tab:red", label="observer-based controller")
     if "full_closed" in dist:
-        ax.plot(t, dist["full_closed"].y * UM, lw=0.6, ls="--", color="k", label="controller on the full model")
+        # an unstable full-model loop is not simulated; the run then holds the collocated remedy
+        label = ("controller on the full model" if study.full_closed_loop.is_stable
+                 else "collocated velocity remedy on the full model")
+        ax.plot(t, dist["full_closed"].y * UM, lw=0.6, ls="--", color="k", label=label)
     ax.set(xlabel="time (s)", ylabel="end displacement y (µm)",
            title="Fig. 10: end displacement with the observer-based controller")
     ax.legend(loc="upper right", fontsize=8)

@@ -39,7 +39,8 @@ import numpy as np
 
 from ..errors import InputError, SolverError
 from ..rom.model import ModalROM
-from .statespace import energy_transform, plant_matrices
+from .controllability import ControllabilityReport, assess
+from .statespace import energy_coordinates, plant_matrices
 
 __all__ = ["Observer", "WEAK_MODE_OBSERVER_DAMPING", "default_observer_poles", "poles_from_pairs", "validate_poles",
            "place_observer", "kalman_observer"]
@@ -149,8 +150,12 @@ def _match_error(achieved: np.ndarray, requested: np.ndarray) -> float:
     return err
 
 
-def place_observer(rom: ModalROM, poles: Sequence[complex] | np.ndarray) -> Observer:
+def place_observer(rom: ModalROM, poles: Sequence[complex] | np.ndarray,
+                   report: ControllabilityReport | None = None) -> Observer:
     """Luenberger gain by pole placement on (A, C): ``L = control.place(A.T, C.T, poles).T``.
+
+    ``report`` is :func:`~cavityrom.control.controllability.assess` of ``rom`` if already at hand
+    (it decides observability); computed here otherwise.
 
     Raises
     ------
@@ -162,16 +167,12 @@ def place_observer(rom: ModalROM, poles: Sequence[complex] | np.ndarray) -> Obse
 
     A, _, C, _ = plant_matrices(rom)
     p = validate_poles(poles, A.shape[0])
-    from .controllability import assess
-
-    report = assess(rom)
+    report = assess(rom) if report is None else report
     if not report.fully_observable:
         raise InputError("rom.c", "the end sensor cannot observe "
                          + "; ".join(report.weak_modes())
                          + " - remove these modes from the ROM or give them a sensor")
-    T = energy_transform(rom)
-    Ti = np.diag(1.0 / np.diag(T))
-    Ae, Ce = T @ A @ Ti, C @ Ti
+    Ae, _, Ce, Ti = energy_coordinates(rom)
     try:
         Le = control.place(Ae.T, Ce.T, p).T
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -195,10 +196,8 @@ def kalman_observer(rom: ModalROM, force_noise_n: float, sensor_noise_m: float) 
         raise InputError("control.disturbance_force_n", "must be > 0 N for the Kalman filter")
     if not sensor_noise_m > 0:
         raise InputError("control.sensor_noise_m", "must be > 0 m for the Kalman filter")
-    A, B, C, _ = plant_matrices(rom)
-    T = energy_transform(rom)
-    Ti = np.diag(1.0 / np.diag(T))
-    Ae, Be, Ce = T @ A @ Ti, T @ B, C @ Ti
+    A, _, C, _ = plant_matrices(rom)
+    Ae, Be, Ce, Ti = energy_coordinates(rom)
     try:
         Le, _, _ = control.lqe(Ae, Be, Ce, np.array([[force_noise_n**2]]),
                                np.array([[sensor_noise_m**2]]))

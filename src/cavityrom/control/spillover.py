@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError, SolverError
 from ..rom.model import ModalROM
 from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop, open_loop
 from .compensator import Compensator, observer_based_controller, with_rolloff
@@ -115,7 +116,7 @@ class SpilloverResult:
 
 def _scaled_observer_controller(design: ControllerDesign, s: float) -> Compensator:
     poles = design.observer.requested_poles * s
-    obs = place_observer(design.rom, poles)
+    obs = place_observer(design.rom, poles, design.controllability)
     return observer_based_controller(design.rom, design.gamma, obs)
 
 
@@ -131,7 +132,7 @@ def spillover_check(design: ControllerDesign, full: ModalROM) -> SpilloverResult
     for s in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.25, 0.2):
         try:
             k = _scaled_observer_controller(design, s)
-        except Exception:  # placement can fail for extreme scalings; try the next
+        except (InputError, SolverError):  # placement can fail for extreme scalings; try the next
             continue
         lp = close_loop(full, k)
         if lp.is_stable:

@@ -31,6 +31,7 @@ __all__ = [
     "plant_matrices",
     "mass_normalised_b_c",
     "energy_transform",
+    "energy_coordinates",
     "frequency_response",
     "check_rom_for_control",
 ]
@@ -65,6 +66,17 @@ def energy_transform(rom: ModalROM) -> np.ndarray:
     """
     s = np.sqrt(rom.modal_mass_kg)
     return np.diag(np.concatenate([rom.omega * s, s]))
+
+
+def energy_coordinates(rom: ModalROM) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(A_e, B_e, C_e, T⁻¹)``: the plant in energy coordinates x_e = T Δ (:func:`energy_transform`).
+
+    A_e = T A T⁻¹, B_e = T B, C_e = C T⁻¹; a gain L_e computed there maps back as L = T⁻¹ L_e.
+    """
+    A, B, C, _ = plant_matrices(rom)
+    t = np.diag(energy_transform(rom))
+    Ti = np.diag(1.0 / t)
+    return t[:, None] * A @ Ti, t[:, None] * B, C @ Ti, Ti
 
 
 def frequency_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,

@@ -28,7 +28,7 @@ from .._progress import step
 from ..config import ControlConfig
 from ..errors import SolverError
 from ..rom.model import ModalROM
-from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop
+from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop, open_loop
 from .compensator import observer_based_controller
 from .design import ControllerDesign, design_controller, kept_modes
 from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
@@ -313,19 +313,20 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
             spill = spillover_check(design, full_rom)
             full_cl = design.closed_loop(full_rom)
             if full_cl.is_stable:
-                from .closed_loop import open_loop as _ol
-                dist["full_open"] = simulate(_ol(full_rom), t, d)
-                dist["full_closed"] = simulate(full_cl, t, d)
-                demand["full model"] = actuator_demand(dist["full_closed"])
+                simulated, label = full_cl, "full model"
             else:
                 notes.append("full-model closed loop is unstable: no full-model time simulation")
+                simulated = label = None
                 if spill.collocated.stable:
-                    from .closed_loop import open_loop as _ol
-                    dist["full_open"] = simulate(_ol(full_rom), t, d)
-                    dist["full_closed"] = simulate(full_state_loop(full_rom, design.gamma), t, d)
-                    demand["full model, collocated velocity remedy"] = actuator_demand(dist["full_closed"])
+                    simulated = full_state_loop(full_rom, design.gamma)
+                    label = "full model, collocated velocity remedy"
                     notes.append("full-model columns of response.csv: collocated velocity remedy")
-    weak = [m for m in range(rom.n_modes) if m not in kept_modes(design.controllability)]
+            if simulated is not None:
+                dist["full_open"] = simulate(open_loop(full_rom), t, d)
+                dist["full_closed"] = simulate(simulated, t, d)
+                demand[label] = actuator_demand(dist["full_closed"])
+    kept = kept_modes(design.controllability)
+    weak = [m for m in range(rom.n_modes) if m not in kept]
     if weak:
         notes.append("modes left out of the automatic gain target (weakly controllable/observable): "
                      + ", ".join(str(i + 1) for i in weak))

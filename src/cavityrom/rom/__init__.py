@@ -23,12 +23,13 @@ from .boundary import (actuator_load_vector, face_load_vector, harmonic_response
                        static_response)
 from .build import KEEP_CHOICES, build_rom
 from .check import ResponseCheck, check_response, effective_mass_check, rod_table
-from .model import ROM_BCS, ROM_SCHEMA, ModalROM
+from .model import ROM_BCS, ROM_SCHEMA, ModalROM, check_rom_bc
 
 __all__ = [
     "ModalROM",
     "ROM_SCHEMA",
     "ROM_BCS",
+    "check_rom_bc",
     "build_rom",
     "KEEP_CHOICES",
     "actuator_load_vector",

@@ -56,9 +56,9 @@ from typing import Any
 
 import numpy as np
 
-from ..config import ACTUATED_SUPPORTS, SUPPORTS
+from ..config import SUPPORTS
 from ..errors import InputError
-from .model import ModalROM
+from .model import ModalROM, check_rom_bc
 
 __all__ = [
     "UniformRod",
@@ -69,9 +69,9 @@ __all__ = [
 ]
 
 
-def _check_bc(bc: str, allowed=SUPPORTS) -> None:
-    if bc not in allowed:
-        raise InputError("bc", f"must be one of {', '.join(allowed)}, got {bc!r}")
+def _check_bc(bc: str) -> None:
+    if bc not in SUPPORTS:
+        raise InputError("bc", f"must be one of {', '.join(SUPPORTS)}, got {bc!r}")
 
 
 def rod_wavenumber_factor(bc: str, n: np.ndarray | int) -> np.ndarray:
@@ -146,7 +146,7 @@ class UniformRod:
         free-free: +1 N at z = 0, -1 N at z = L: b_n = 1 - (-1)^n; fixed-free: +1 N at z = 0:
         b_n = 1; mid-fixed: squeeze, b_n = 2 (the driven member).
         """
-        _check_bc(bc, ACTUATED_SUPPORTS)
+        check_rom_bc(bc, "bc")
         n = np.arange(1, n_modes + 1)
         left = np.array([self.mode_shape(bc, k, 0.0) for k in n])
         if bc == "fixed-free":
@@ -163,7 +163,7 @@ class UniformRod:
 
         fixed-free: L / EA; free-free and mid-fixed (squeeze, each half compressed): L / (2 EA).
         """
-        _check_bc(bc, ACTUATED_SUPPORTS)
+        check_rom_bc(bc, "bc")
         factor = 1.0 if bc == "fixed-free" else 0.5
         return factor * self.length_m / self.axial_stiffness_n
 
@@ -173,7 +173,7 @@ class UniformRod:
         fixed-free: tan(kL) / (EA k); free-free and mid-fixed squeeze: tan(kL/2) / (EA k), k = omega / c
         (the squeeze makes z = L/2 a node, so each half is a clamped-free rod of length L/2).
         """
-        _check_bc(bc, ACTUATED_SUPPORTS)
+        check_rom_bc(bc, "bc")
         k = 2 * np.pi * np.asarray(frequencies_hz, dtype=float) / self.wave_speed_m_s
         span = self.length_m if bc == "fixed-free" else self.length_m / 2
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -267,7 +267,7 @@ def rod_rom(
     >>> rom.frequencies_hz.round(1), rom.b
     (array([ 500., 1500.]), array([2., 2.]))
     """
-    _check_bc(bc, ACTUATED_SUPPORTS)
+    check_rom_bc(bc, "bc")
     if n_modes <= 0:
         raise InputError("n_modes", f"must be > 0, got {n_modes}")
     if normalisation not in ("mass", "sensor"):
@@ -286,8 +286,7 @@ def rod_rom(
     feedthrough = 0.0
     if static_correction:
         feedthrough = rod.static_compliance_m_per_n(bc) - float(np.sum(c * b / k))
-    info = [{"rod_mode": int(i + 1), "shape": "cos" if bc != "fixed-fixed" else "sin"}
-            for i in range(n_modes)]
+    info = [{"rod_mode": int(i + 1), "shape": "cos"} for i in range(n_modes)]
     src = {"kind": "analytic-rod", "length_m": rod.length_m, "mass_kg": rod.mass_kg,
            "wave_speed_m_s": rod.wave_speed_m_s, "equations": "Table 1, eqs. 12-34"}
     src.update(source or {})

@@ -29,7 +29,7 @@ from scipy.sparse.linalg import splu
 from skfem import FacetBasis, LinearForm, asm
 
 from ..errors import InputError, SolverError
-from .model import ROM_BCS
+from .model import check_rom_bc
 
 __all__ = [
     "face_area_m2",
@@ -89,11 +89,7 @@ def actuator_load_vector(system, bc: str) -> np.ndarray:
     InputError
         For ``fixed-fixed`` (a clamped end cannot be actuated) or an unknown support.
     """
-    if bc == "fixed-fixed":
-        raise InputError("bc", "fixed-fixed has no ROM: a clamped end cannot be actuated "
-                               f"(allowed: {', '.join(ROM_BCS)})")
-    if bc not in ROM_BCS:
-        raise InputError("bc", f"must be one of {', '.join(ROM_BCS)}, got {bc!r}")
+    check_rom_bc(bc, "bc")
     if system.harmonic != 0:
         raise InputError("system.harmonic", "the axial tuner force drives harmonic n = 0 only, "
                                             f"got n = {system.harmonic}")

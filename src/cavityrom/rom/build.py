@@ -18,29 +18,28 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
 
 from .. import __version__
 from .._progress import progress, step
-from ..errors import InputError
+from ..config import ROM_KEEP_CHOICES
+from ..errors import InputError, SolverError
 from .boundary import (actuator_load_vector, face_load_vector, mid_plane_z, sensor_row,
                        static_response)
-from .model import ROM_BCS, ModalROM
+from .model import ModalROM, check_rom_bc
 from .selection import classify_n0, find_pairs, half_of, rotate_degenerate
 
-__all__ = ["build_rom", "KEEP_CHOICES", "COUPLING_RTOL", "n0_modes"]
+__all__ = ["build_rom", "KEEP_CHOICES", "COUPLING_RTOL", "n0_modes", "elastic_modes_below"]
 
 #: which longitudinal modes a ROM keeps: all, or only those the tuner drives and/or the sensor sees
-KEEP_CHOICES = ("all", "driven", "observed", "driven-observed")
+KEEP_CHOICES = ROM_KEEP_CHOICES
 #: |b_i| (|c_i|) below this fraction of the largest counts as not driven (not observed)
 COUPLING_RTOL = 1e-6
 
 
 def _check_args(system, bc, modes, fmax_hz, damping_ratio, normalisation, keep):
-    if bc == "fixed-fixed":
-        raise InputError("rom.bc", "fixed-fixed has no ROM: a clamped end cannot be actuated "
-                                   f"(allowed: {', '.join(ROM_BCS)})")
-    if bc not in ROM_BCS:
-        raise InputError("rom.bc", f"must be one of {', '.join(ROM_BCS)}, got {bc!r}")
+    check_rom_bc(bc, "rom.bc")
     if getattr(system, "harmonic", None) != 0:
         raise InputError("system", "the ROM needs the harmonic n = 0 system (axial tuner force)")
     if (modes is None) == (fmax_hz is None):
@@ -73,16 +72,57 @@ def _from_result(result, bc: str):
     return freqs, np.asarray(shapes), rigid
 
 
+def elastic_modes_below(system, bc: str, frequency_hz: float) -> int:
+    """Number of elastic modes of ``bc`` below ``frequency_hz``, from one factorisation (no eigensolve).
+
+    Sylvester's law of inertia: with M positive definite, K − σM has as many negative eigenvalues
+    as K φ = λ M φ has eigenvalues λ < σ = (2π f)². SuperLU in symmetric mode with diagonal
+    pivoting (the factorisation :func:`cavityrom.fem.solve_modes` uses) gives U = D Lᵀ, so the
+    count is that of the negative entries of diag(U); the rigid modes (λ = 0) are subtracted.
+    An off-diagonal pivot would spoil the count, which is why :func:`n0_modes` still checks the
+    solve it sizes with it.
+
+    Examples
+    --------
+    >>> from cavityrom.config import default_config
+    >>> from cavityrom.fem import assemble, solve_modes, tube_mesh
+    >>> mesh, facets = tube_mesh(0.039, 0.0028, 1.0, n_radial=1, n_axial=60)
+    >>> system = assemble(mesh, facets, default_config().material, harmonic=0)
+    >>> f = solve_modes(system, "fixed-free", 4).frequencies_hz
+    >>> elastic_modes_below(system, "fixed-free", 0.5 * (f[2] + f[3]))
+    3
+    """
+    from ..fem import rigid_mode_count
+
+    free = system.free_dofs(bc)
+    K, M = system.K[free][:, free], system.M[free][:, free]
+    for shift in (1.0, 1 + 1e-6):  # exactly on an eigenvalue K − σM is singular: count just above
+        sigma = (2 * np.pi * float(frequency_hz) * shift) ** 2
+        try:
+            lu = splu(sp.csc_matrix(K - sigma * M), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True})
+            break
+        except RuntimeError as exc:
+            error = exc
+    else:
+        raise SolverError(f"n = 0, {bc}: K - sigma M cannot be factorised at {frequency_hz:g} Hz "
+                          f"({error})")
+    n_below = int(np.count_nonzero(lu.U.diagonal() < 0))
+    return max(n_below - rigid_mode_count(bc, 0), 0)
+
+
 def n0_modes(system, bc: str, result=None, need_modes: int | None = None,
              need_fmax_hz: float | None = None, count: int = 12):
     """n = 0 modes of ``bc`` covering ``need_modes`` longitudinal modes or all up to ``need_fmax_hz``.
 
-    Uses ``result`` if it is enough; otherwise solves with :func:`cavityrom.fem.solve_modes`,
-    raising the count from what the last solve reached.
+    Uses ``result`` if it is enough; otherwise solves with :func:`cavityrom.fem.solve_modes`:
+    for ``need_fmax_hz`` with the exact count from :func:`elastic_modes_below` (one solve), for
+    ``need_modes`` starting from ``count`` and raising it from what the last solve reached.
     """
     from ..fem import solve_modes
 
     got = _from_result(result, bc)
+    counted = False
     while True:
         if got is not None:
             freqs, shapes, rigid = got
@@ -98,7 +138,10 @@ def n0_modes(system, bc: str, result=None, need_modes: int | None = None,
                 est = n_el * need_fmax_hz / max(freqs.max(), 1e-300)
             else:
                 est = n_el * need_modes / max(n_long, 1)
-            count = max(2 * count if got is None else count, int(1.3 * est) + 4, n_el + 8)
+            count = max(int(1.3 * est) + 4, n_el + 8)
+        if need_fmax_hz is not None and not counted:
+            # a few modes beyond the bound, so that the solve reaches past it
+            count, counted = elastic_modes_below(system, bc, need_fmax_hz) + 4, True
         with step(f"n = 0 modes, {bc}: solving {count}"):
             sol = solve_modes(system, bc, count)
         got = sol.frequencies_hz, sol.shapes, sol.rigid
@@ -269,13 +312,18 @@ def build_rom(
                              f"(|c| = {abs(c[bad[0]]) / cmax:.1e} of the largest); use "
                              "normalisation = 'mass' or keep = 'observed' / 'driven-observed'")
         mass, b, c = 1 / c**2, b / c, np.ones(chosen.size)
+    zeta = np.atleast_1d(np.asarray(damping_ratio, dtype=float))
+    if zeta.size not in (1, chosen.size):
+        raise InputError("rom.damping_ratio", f"must be one value or {chosen.size} (one per kept mode), "
+                                              f"got {zeta.size}")
+    zeta = np.broadcast_to(zeta, chosen.shape)
     k_modal = omega**2 * mass
     x_static = static_response(system, bc, f_load)
     full_static = float(s_row @ x_static)
     kept_static = float(np.sum(c * b / k_modal))
     feedthrough = full_static - kept_static if static_correction else 0.0
-    zeta = np.broadcast_to(np.atleast_1d(np.asarray(damping_ratio, dtype=float)), chosen.shape)
-    mass_total = float(system.axial_unit_displacement() @ system.M @ system.axial_unit_displacement())
+    e_z = system.axial_unit_displacement()
+    mass_total = float(e_z @ system.M @ e_z)
     z = system.basis.mesh.p[1]
     src = {
         "kind": "fem", "harmonic": 0, "bc": bc, "code_version": __version__,

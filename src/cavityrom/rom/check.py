@@ -167,9 +167,16 @@ def effective_mass_check(system, bc: str = "fixed-free", count: int = 60, result
     For a clamped body under base excitation along the axis, sum Gamma_i^2 over all modes equals
     the mass of the free part of the body (modal completeness, Gamma = phi^T M e_z). Returns the
     cumulative sums, the number of modes (and of longitudinal modes) reaching 90 % and the
-    fraction reached with ``count`` elastic modes.
+    fraction reached with ``count`` elastic modes (the lowest ``count`` of ``result`` when given,
+    else solved here).
     """
-    fr, shapes, rigid = _solve(system, bc, count) if result is None else _from_result(result, bc)
+    if result is None:
+        from ..fem import solve_modes
+
+        result = solve_modes(system, bc, count)
+    fr, shapes, rigid = _from_result(result, bc)
+    k = count + int(rigid.sum())
+    fr, shapes, rigid = fr[:k], shapes[:, :k], rigid[:k]
     info = classify_n0(system, shapes, rigid)
     e = system.axial_unit_displacement()
     mass = float(e @ system.M @ e)
@@ -186,13 +193,6 @@ def effective_mass_check(system, bc: str = "fixed-free", count: int = 60, result
             "fraction_reached": float(cum[-1]), "modes_to_90_percent": n90,
             "longitudinal_modes_to_90_percent": n90_long,
             "longitudinal_fraction": float(g2[long_idx].sum() / mass)}
-
-
-def _solve(system, bc, count):
-    from ..fem import solve_modes
-
-    sol = solve_modes(system, bc, count)
-    return sol.frequencies_hz, sol.shapes, sol.rigid
 
 
 def rod_table(fe_frequencies_hz: dict[str, np.ndarray], length_m: float, mass_kg: float) -> list[dict]:

@@ -22,11 +22,12 @@ import numpy as np
 
 from .._io import write_json, write_text
 from .._progress import progress, step
-from ..config import ACTUATED_SUPPORTS, SUPPORTS, Config
+from ..config import ACTUATED_SUPPORTS, Config
 from ..errors import InputError
 from .build import KEEP_CHOICES
+from .model import ModalROM, check_rom_bc
 
-__all__ = ["add_arguments", "run", "rom_options", "build_and_write"]
+__all__ = ["add_arguments", "run", "rom_options", "build_and_write", "spillover_rom"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,13 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _options(args: argparse.Namespace, config: Config):
     rc = config.rom
-    bc = args.bc if args.bc is not None else rc.bc
-    if bc == "fixed-fixed":
-        raise InputError("--bc", "fixed-fixed has no ROM: a clamped end cannot be actuated "
-                                 f"(allowed: {', '.join(ACTUATED_SUPPORTS)})")
-    if bc not in ACTUATED_SUPPORTS:
-        raise InputError("--bc", f"must be one of {', '.join(ACTUATED_SUPPORTS)} "
-                                 f"(known supports: {', '.join(SUPPORTS)}), got {bc!r}")
+    bc = check_rom_bc(args.bc if args.bc is not None else rc.bc, "--bc")
     if args.modes is not None and args.modes <= 0:
         raise InputError("--modes", f"must be an integer > 0, got {args.modes}")
     if args.fmax is not None and not (np.isfinite(args.fmax) and args.fmax > 0):
@@ -69,7 +64,7 @@ def _options(args: argparse.Namespace, config: Config):
         raise InputError("--check-frequencies", f"must be >= 0, got {args.check_frequencies}")
     return dict(bc=bc, modes=modes, fmax_hz=fmax, damping_ratio=rc.damping_ratio,
                 normalisation=args.normalisation or rc.normalisation,
-                keep=args.keep or getattr(rc, "keep", "driven-observed"),
+                keep=args.keep or rc.keep,
                 static_correction=rc.static_correction and not args.no_static_correction)
 
 
@@ -78,6 +73,19 @@ def rom_options(config: Config, bc: str, check_frequencies: int = 0) -> dict:
     return _options(argparse.Namespace(bc=bc, modes=None, fmax=None, normalisation=None, keep=None,
                                        no_static_correction=False,
                                        check_frequencies=check_frequencies), config)
+
+
+def spillover_rom(system, config: Config, bc: str) -> ModalROM:
+    """The full ROM of ``bc`` for the spillover check: every longitudinal mode up to
+    ``control.spillover_fmax_hz``, no static correction, the other options of :func:`rom_options`.
+    """
+    from .build import build_rom
+
+    opts = rom_options(config, bc)
+    return build_rom(system, None, bc, fmax_hz=config.control.spillover_fmax_hz,
+                     damping_ratio=opts["damping_ratio"], normalisation=opts["normalisation"],
+                     static_correction=False, keep=opts["keep"],
+                     source={"role": "spillover model", "config_digest": config.digest()})
 
 
 def _csv(header: list[str], rows) -> str:
@@ -120,8 +128,10 @@ def build_and_write(out: Path, config: Config, system, opts: dict, check_frequen
 
     bc = opts["bc"]
     count = max(config.modes.count, 40)
-    with step(f"n = 0 modes, {bc} ({count})"):
-        sol = solve_modes(system, bc, count)
+    # fixed-free also needs mass_check_modes modes for the effective-mass check: one solve for both
+    n_solve = max(count, mass_check_modes) if bc == "fixed-free" else count
+    with step(f"n = 0 modes, {bc} ({n_solve})"):
+        sol = solve_modes(system, bc, n_solve)
     source = {"config": config.to_dict(), "config_digest": config.digest(),
               "mesh": {"size_mm": config.mesh.size_mm, "ndof": int(system.ndof)}}
     with step("build ROM"):
@@ -134,7 +144,7 @@ def build_and_write(out: Path, config: Config, system, opts: dict, check_frequen
     # the paper's uniform rod, c_eff from the first FE longitudinal mode of this support
     length = rom.source["length_m"]
     mass = rom.source["cavity_mass_kg"]
-    f_long_all = _longitudinal_list(system, sol, bc)
+    f_long_all = _longitudinal_list(system, sol, bc, count)
     rod = UniformRod.fitted(bc, float(f_long_all[0]), length, mass)
     rod_model = rod_rom(rod, bc, rom.n_modes, damping_ratio=config.rom.damping_ratio,
                         normalisation=rom.normalisation, static_correction=opts["static_correction"],
@@ -163,7 +173,7 @@ def build_and_write(out: Path, config: Config, system, opts: dict, check_frequen
     mass_check = None
     if bc == "fixed-free":
         with step(f"effective axial masses ({mass_check_modes} n = 0 modes)"):
-            mass_check = effective_mass_check(system, bc, count=mass_check_modes)
+            mass_check = effective_mass_check(system, bc, count=mass_check_modes, result=sol)
         write_text(out / "effective_mass.csv", _csv(
             ["mode", "frequency_hz", "family", "effective_axial_mass_kg", "cumulative_fraction"],
             [[i + 1, float(f), fam, float(g), float(c)] for i, (f, fam, g, c) in enumerate(zip(
@@ -174,11 +184,15 @@ def build_and_write(out: Path, config: Config, system, opts: dict, check_frequen
     return rom
 
 
-def _longitudinal_list(system, sol, bc: str) -> np.ndarray:
-    """FE longitudinal frequencies for the rod table (mid-fixed: the left-half member of each pair)."""
+def _longitudinal_list(system, sol, bc: str, count: int) -> np.ndarray:
+    """FE longitudinal frequencies among the lowest ``count`` elastic modes of ``sol``, for the rod
+    table (mid-fixed: the left-half member of each pair)."""
     from .boundary import mid_plane_z
     from .selection import classify_n0, half_of
 
+    k = count + int(sol.rigid.sum())
+    sol = sol._replace(frequencies_hz=sol.frequencies_hz[:k], shapes=sol.shapes[:, :k],
+                       rigid=sol.rigid[:k])
     info = classify_n0(system, sol.shapes, sol.rigid)
     idx = [i for i, m in enumerate(info) if m["family"] == "longitudinal"]
     f = sol.frequencies_hz[idx]

@@ -19,13 +19,34 @@ from typing import Any
 import numpy as np
 
 from .._io import read_json, write_json
+from ..config import ACTUATED_SUPPORTS
 from ..errors import InputError
 
-__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS"]
+__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc"]
 
 ROM_SCHEMA = "cavityrom.rom/1"
 #: Supports a ROM can belong to (a clamped end cannot carry the tuner: no fixed-fixed ROM).
-ROM_BCS = ("free-free", "fixed-free", "mid-fixed")
+ROM_BCS = ACTUATED_SUPPORTS
+
+
+def check_rom_bc(bc: Any, parameter: str = "rom.bc") -> str:
+    """Return ``bc`` if a ROM can belong to it; else :class:`InputError` naming ``parameter``.
+
+    ``fixed-fixed`` is refused with the reason (a clamped end cannot carry the tuner), any other
+    name with the list of allowed supports (:data:`ROM_BCS`).
+    """
+    if bc == "fixed-fixed":
+        raise InputError(parameter, "fixed-fixed has no ROM: a clamped end cannot be actuated "
+                                    f"(allowed: {', '.join(ROM_BCS)})")
+    if bc not in ROM_BCS:
+        raise InputError(parameter, f"must be one of {', '.join(ROM_BCS)}, got {bc!r}")
+    return bc
+
+
+def _is_number_list(value: Any) -> bool:
+    """A JSON list of numbers (``bool`` is not a number here)."""
+    return isinstance(value, list) and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
 
 
 @dataclass
@@ -96,9 +117,7 @@ class ModalROM:
             raise InputError("rom.feedthrough_m_per_n", "must be a finite number")
         if self.normalisation not in ("mass", "sensor"):
             raise InputError("rom.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}")
-        if self.bc not in ROM_BCS:
-            raise InputError("rom.bc", f"must be one of {', '.join(ROM_BCS)} (a clamped end cannot be "
-                                       f"actuated, so fixed-fixed has no ROM), got {self.bc!r}")
+        check_rom_bc(self.bc, "rom.bc")
         if not isinstance(self.source, dict):
             raise InputError("rom.source", "must be a JSON object")
         if not isinstance(self.mode_info, list) or not all(isinstance(m, dict) for m in self.mode_info):
@@ -208,16 +227,13 @@ class ModalROM:
             if not isinstance(kwargs[key], str):
                 raise InputError(f"{where}.{key}", f"must be a string, got {kwargs[key]!r}")
         for key in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
-            value = kwargs[key]
-            if not isinstance(value, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-            ):
+            if not _is_number_list(kwargs[key]):
                 raise InputError(f"{where}.{key}", "must be a list of numbers (one per mode)")
         fd = data.get("feedthrough_m_per_n", 0.0)
         if isinstance(fd, bool) or not isinstance(fd, (int, float)):
             raise InputError(f"{where}.feedthrough_m_per_n", f"must be a number (m/N), got {fd!r}")
         try:
-            rom = cls(**kwargs, feedthrough_m_per_n=data.get("feedthrough_m_per_n", 0.0),
+            rom = cls(**kwargs, feedthrough_m_per_n=fd,
                       source=data.get("source", {}), mode_info=data.get("mode_info", []))
         except InputError as exc:
             raise InputError(f"{where}: {exc.parameter}", exc.message) from None
@@ -225,9 +241,7 @@ class ModalROM:
             raise InputError(where, f"bad field values: {exc}") from None
         if "modal_stiffness_n_per_m" in data:
             k_list = data["modal_stiffness_n_per_m"]
-            if not isinstance(k_list, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in k_list
-            ):
+            if not _is_number_list(k_list):
                 raise InputError(f"{where}.modal_stiffness_n_per_m", "must be a list of numbers (one per mode)")
             k_file = np.asarray(k_list, dtype=float)
             if np.any(~np.isfinite(k_file)) or np.any(k_file <= 0):

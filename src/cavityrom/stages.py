@@ -123,10 +123,11 @@ def _rom_compute(folder: Path, config: Config, upstream: dict) -> RomArtifacts:
     design, full = {}, {}
     for bc in ACTUATED_SUPPORTS:
         opts = rom_options(config, bc)
-        # the full FE response check (200 direct solves) for the controlled support; a coarser
-        # check for the others keeps `cavityrom run` within its time budget
+        # the full FE response check (200 direct solves, 0.1 s each) for the controlled
+        # support; a 30-point check for the others keeps `cavityrom run` within its time
+        # budget (`cavityrom rom --bc NAME` checks any support at 200 frequencies)
         design[bc] = build_and_write(folder / bc, config, system, opts,
-                                     check_frequencies=200 if bc == config.rom.bc else 60,
+                                     check_frequencies=200 if bc == config.rom.bc else 30,
                                      mass_check_modes=60)
     bc = config.rom.bc
     with step(f"full ROM of {bc} up to {config.control.spillover_fmax_hz:g} Hz (spillover model)"):

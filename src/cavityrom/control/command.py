@@ -67,6 +67,9 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     from .study import run_control_study
 
     gamma = None if args.gamma is None else check_gamma(args.gamma, "--gamma")
+    for option, value in (("--rom", args.rom), ("--full-rom", args.full_rom)):
+        if value is not None and not Path(value).is_file():
+            raise InputError(option, f"no such file: {value}")
     if args.rom is not None:
         rom = ModalROM.load(args.rom)
         full = ModalROM.load(args.full_rom) if args.full_rom else None

@@ -12,7 +12,7 @@ FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
 def _modules_with_examples() -> list[str]:
-    names = sorted(m.name for m in pkgutil.walk_packages(cavityrom.__path__, "cavityrom."))
+    names = ["cavityrom"] + sorted(m.name for m in pkgutil.walk_packages(cavityrom.__path__, "cavityrom."))
     finder = doctest.DocTestFinder()
     return [n for n in names if any(t.examples for t in finder.find(importlib.import_module(n)))]
 

@@ -2,13 +2,61 @@
 
 Stages (one subpackage each, one artifact each, data flows one way):
 ``geometry`` -> ``fem`` -> ``rom`` -> ``control``, with ``compare`` beside ``fem``.
+The stage subpackages and their main entry points are imported on first use, so that
+``import cavityrom`` (and ``cavityrom --help``) stays fast.
+
+Examples
+--------
+>>> import cavityrom
+>>> cfg = cavityrom.load_config(overrides=["geometry.cells=0"])
+>>> geom = cavityrom.build_geometry(cfg.geometry)
+>>> round(geom.total_length_mm, 1)
+240.0
 """
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
 
-from .config import Config, default_config, load_config
-from .errors import InputError, SolverError
+from .config import Config, default_config, load_config  # noqa: E402
+from .errors import InputError, SolverError  # noqa: E402
 
-__all__ = ["__version__", "Config", "default_config", "load_config", "InputError", "SolverError"]
+#: public name -> (module, attribute or None for the module itself), imported on first use
+_LAZY = {
+    "geometry": ("cavityrom.geometry", None),
+    "fem": ("cavityrom.fem", None),
+    "compare": ("cavityrom.compare", None),
+    "rom": ("cavityrom.rom", None),
+    "control": ("cavityrom.control", None),
+    "build_geometry": ("cavityrom.geometry", "build_geometry"),
+    "mesh_geometry": ("cavityrom.geometry", "mesh_geometry"),
+    "assemble": ("cavityrom.fem", "assemble"),
+    "compute_modes": ("cavityrom.fem", "compute_modes"),
+    "ModalResult": ("cavityrom.fem", "ModalResult"),
+    "make_table2": ("cavityrom.compare", "make_table2"),
+    "ModalROM": ("cavityrom.rom", "ModalROM"),
+    "build_rom": ("cavityrom.rom", "build_rom"),
+    "design_controller": ("cavityrom.control", "design_controller"),
+    "run_control_study": ("cavityrom.control", "run_control_study"),
+    "run_pipeline": ("cavityrom.pipeline", "run_pipeline"),
+}
+
+__all__ = ["__version__", "Config", "default_config", "load_config", "InputError", "SolverError",
+           *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _LAZY:
+        raise AttributeError(f"module 'cavityrom' has no attribute {name!r}")
+    module_name, attribute = _LAZY[name]
+    module = importlib.import_module(module_name)
+    value = module if attribute is None else getattr(module, attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

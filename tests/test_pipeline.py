@@ -108,6 +108,18 @@ def test_force_and_changed_sections_recompute_just_what_they_must(fake_stages, t
     assert fake_stages == list(STAGES)
 
 
+def test_recomputed_stage_drops_files_of_the_earlier_config(fake_stages, tmp_path):
+    """Oracle: a stage folder holds only what the run that marked it wrote (no stale figures)."""
+    out = tmp_path / "out"
+    run_pipeline(load_config(), out)
+    stale = out / "control" / "old_figure.png"
+    stale.write_bytes(b"from another config")
+    run_pipeline(load_config(overrides=["control.gamma=5.0"]), out)
+    assert not stale.exists()
+    marker = json.loads((out / "control" / "stage.json").read_text())
+    assert marker["files"] == ["control.txt"]
+
+
 def test_stage_hash_follows_the_data_flow():
     """Oracle: DESIGN.md's data flow -- a stage depends on its own and all upstream sections."""
     base = load_config()

@@ -98,8 +98,14 @@ def _run_stage(name: str, config: Config, out: Path, force: bool, upstream: dict
     if marker.exists():
         marker.unlink()  # the old results must not be trusted while they are rewritten
     folder.mkdir(parents=True, exist_ok=True)
+    before = {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
     artifact = compute(folder, config, upstream)
     elapsed = time.perf_counter() - t0
+    # files of an earlier run that this one did not rewrite belong to another config: remove
+    # them, so that neither the marker nor the report (which shows every PNG) lists them
+    for path, mtime in before.items():
+        if path.is_file() and path.stat().st_mtime_ns == mtime:
+            path.unlink()
     files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
                    if p.is_file() and p.name != "stage.json" and not p.name.startswith("."))
     write_json(marker, {"stage": name, "digest": digest, "version": __version__,

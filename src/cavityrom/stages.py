@@ -79,9 +79,8 @@ def _modes_load(folder: Path, config: Config, upstream: dict):
 
 # ---------------------------------------------------------------------------- table2
 def _table2_compute(folder: Path, config: Config, upstream: dict):
-    from .compare import make_table2
-
     from ._progress import progress
+    from .compare import make_table2
     from .errors import InputError
 
     geo = upstream["geometry"]

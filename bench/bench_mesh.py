@@ -12,14 +12,12 @@ from __future__ import annotations
 import sys
 import time
 
-from cavityrom._progress import set_quiet
 from cavityrom.config import default_config
 from cavityrom.geometry import build_geometry, mesh_geometry
 from cavityrom.geometry.mesh import outer_offset_error
 
 
 def main(sizes: list[float]) -> None:
-    set_quiet(True)
     cfg = default_config()
     t0 = time.perf_counter()
     geom = build_geometry(cfg.geometry)

@@ -21,7 +21,6 @@ import time
 
 import numpy as np
 
-from cavityrom._progress import set_quiet
 from cavityrom.config import SUPPORTS, default_config
 from cavityrom.fem import assemble, compute_modes, solve_modes
 from cavityrom.geometry import build_geometry, mesh_geometry
@@ -117,7 +116,6 @@ def main() -> None:
     parser.add_argument("--ccx-all", action="store_true",
                         help="CalculiX for fixed-free, mid-fixed and fixed-fixed (default: fixed-free)")
     args = parser.parse_args()
-    set_quiet(True)
     cfg = default_config()
     size = args.size_mm or cfg.mesh.size_mm
     timing(cfg, size, args.count)

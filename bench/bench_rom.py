@@ -16,7 +16,6 @@ import time
 
 import numpy as np
 
-from cavityrom._progress import set_quiet
 from cavityrom.config import default_config
 from cavityrom.fem import assemble, solve_modes
 from cavityrom.geometry import build_geometry, mesh_geometry
@@ -25,7 +24,6 @@ from cavityrom.rom.build import elastic_modes_below
 
 
 def main(size_mm: float) -> None:
-    set_quiet(True)
     cfg = default_config()
     t = time.perf_counter()
     mesh, facets = mesh_geometry(build_geometry(cfg.geometry), size_mm).to_skfem()

@@ -12,7 +12,6 @@ import tempfile
 import time
 
 from cavityrom import load_config
-from cavityrom._progress import set_quiet
 from cavityrom.pipeline import run_pipeline
 
 
@@ -21,7 +20,6 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args()
     config = load_config(overrides=args.set)
-    set_quiet(True)
     print(f"cores: {os.cpu_count()}, config hash {config.digest()}")
     with tempfile.TemporaryDirectory() as tmp:
         for label in ("cold", "warm"):

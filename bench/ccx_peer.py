@@ -158,11 +158,9 @@ def compare(cmesh, material, count: int = 12, supports: tuple[str, ...] = CCX_SU
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from cavityrom._progress import set_quiet
     from cavityrom.config import default_config
     from cavityrom.geometry import build_geometry, mesh_geometry
 
-    set_quiet(True)
     cfg = default_config()
     size = float(sys.argv[1]) if len(sys.argv) > 1 else cfg.mesh.size_mm
     cmesh = mesh_geometry(build_geometry(cfg.geometry), size)

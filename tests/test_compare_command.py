@@ -7,11 +7,9 @@ import math
 
 import pytest
 
-from cavityrom._progress import set_quiet
 from cavityrom.cli import main
 from cavityrom.compare import PAPER_TABLE2_HZ, Table2Comparison
 
-set_quiet(True)
 
 COARSE = "mesh.size_mm=3.0"
 

@@ -10,12 +10,10 @@ import math
 
 import pytest
 
-from cavityrom._progress import set_quiet
 from cavityrom.compare import perturbed_config, sensitivity_table
 from cavityrom.config import load_config
 from cavityrom.errors import InputError
 
-set_quiet(True)
 
 
 @pytest.fixture(scope="module")

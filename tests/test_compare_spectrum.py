@@ -5,13 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cavityrom._progress import set_quiet
 from cavityrom.compare import listing_3d
 from cavityrom.compare.spectrum import covers, table2_modes
 from cavityrom.config import default_config
 from cavityrom.fem import compute_modes, tube_mesh
 
-set_quiet(True)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cavityrom._progress import set_quiet
 from cavityrom.config import default_config, load_config
 from cavityrom.geometry import BOUNDARY_NAMES, CavityMesh, build_geometry, mesh_geometry
 from cavityrom.geometry.mesh import outer_offset_error
@@ -15,14 +14,12 @@ RHO = 8570.0
 
 @pytest.fixture(scope="module")
 def tesla():
-    set_quiet(True)
     geom = build_geometry(default_config().geometry)
     return geom, mesh_geometry(geom, default_config().mesh.size_mm)
 
 
 @pytest.fixture(scope="module")
 def tube():
-    set_quiet(True)
     geom = build_geometry(dataclasses.replace(default_config().geometry, cells=0))
     return geom, mesh_geometry(geom, 1.4)
 

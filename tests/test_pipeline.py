@@ -1,7 +1,8 @@
-"""``cavityrom run``: the whole job, its report, stage reuse, interruption and bad input.
+"""``cavityrom run``: the stage protocol, reuse, checksums, locking, interruption, bad input.
 
 The pipeline runs once (module fixture) on a small one-cell cavity at a coarse mesh; the default
-nine-cell run is what the README's first command does (timed in ``bench/bench_run.py``).
+nine-cell run is what the README's first command does (timed in ``bench/bench_run.py``, compared
+with the stored pre-redesign numbers in ``test_baseline.py``).
 """
 
 from __future__ import annotations
@@ -18,12 +19,21 @@ from pathlib import Path
 
 import pytest
 
-from cavityrom import load_config, pipeline, stages
+from cavityrom import load_config, pipeline
 from cavityrom.cli import main
-from cavityrom.pipeline import STAGES, run_pipeline, stage_digest
-from cavityrom.report import Report
+from cavityrom.pipeline import MARKER, digests, run_pipeline
+from cavityrom.registry import STAGES
+from cavityrom.report import Section
+from cavityrom.stage import Stage
 
 SMALL = ["geometry.cells=1", "mesh.size_mm=2.8"]
+
+
+def _cli(out: Path, *sets: str) -> list[str]:
+    cmd = [sys.executable, "-m", "cavityrom.cli", "run", "--out", str(out)]
+    for item in (*SMALL, *sets):
+        cmd += ["--set", item]
+    return cmd
 
 
 @pytest.fixture(scope="module")
@@ -53,11 +63,13 @@ def test_every_report_figure_exists_and_is_a_png(small_run):
     for title in ("Geometry and mesh", "Mode spectra", "Table 2", "Reduced-order model, mid-fixed",
                   "Controller, closed loop and spillover", "Model assumptions"):
         assert title in html
-    assert [r.name for r in result.records] == list(STAGES)
+    assert [r.name for r in result.records] == [st.name for st in STAGES]
 
 
-def test_rerun_reuses_every_stage(small_run, tmp_path):
-    """Oracle: stage markers -- a rerun with the same config recomputes nothing, rewrites nothing."""
+def test_rerun_reuses_every_stage_and_gives_the_same_report(small_run, tmp_path):
+    """Oracle: stage markers -- a rerun with the same config recomputes nothing, rewrites nothing,
+    and the report built from the loaded artifacts equals the one built from the computed ones
+    (up to the timing table)."""
     cfg, out, _ = small_run
     copy = tmp_path / "out"
     shutil.copytree(out, copy)
@@ -66,112 +78,164 @@ def test_rerun_reuses_every_stage(small_run, tmp_path):
     again = run_pipeline(cfg, copy)
     assert all(r.reused for r in again.records)
     assert {p: p.stat().st_mtime_ns for p in stage_files} == stamp
-    assert again.artifacts["rom"].design["mid-fixed"].n_modes == \
-        small_run[2].artifacts["rom"].design["mid-fixed"].n_modes  # loaded from the files
+    assert again.artifacts["rom"].design.n_modes == small_run[2].artifacts["rom"].design.n_modes
+
+    def body(path: Path) -> str:
+        text = path.read_text()
+        return text[:text.index("## Stages and timings")].replace(str(copy), str(out))
+
+    def drop_timings(text: str) -> str:  # the stage timing lines of the modes and table2 summaries
+        return re.sub(r"\| [a-z ,]+ \| \d+\.\d\d \|\n|- [a-z ]+: \d+\.\d s\n", "", text)
+
+    assert drop_timings(body(copy / "report.md")) == drop_timings(body(out / "report.md"))
 
 
-@pytest.fixture
-def fake_stages(monkeypatch):
-    """Instant stand-in stages that count their calls (the marker protocol, without the physics)."""
-    calls = []
+def test_every_stage_folder_holds_its_marker_with_checksums(small_run):
+    """Oracle: SHA-256 of each file equals the marker's record; the marker names every file."""
+    import hashlib
 
-    def make(name):
-        def compute(folder, config, upstream):
-            calls.append(name)
-            (folder / f"{name}.txt").write_text(f"{name} of {config.digest()}")
-            return name
-
-        def load(folder, config, upstream):
-            return (folder / f"{name}.txt").read_text()
-
-        return compute, load
-
-    for name in STAGES:
-        monkeypatch.setitem(stages.STAGE_FUNCTIONS, name, make(name))
-    monkeypatch.setattr(stages, "build_report", lambda *a: Report("t", []))
-    return calls
+    _, out, result = small_run
+    for rec in result.records:
+        marker = json.loads((out / rec.name / MARKER).read_text())
+        assert marker["digest"] == rec.digest
+        files = {p.relative_to(out / rec.name).as_posix() for p in (out / rec.name).rglob("*")
+                 if p.is_file() and p.name != MARKER}
+        assert set(marker["files"]) == files
+        for name, checksum in marker["files"].items():
+            assert hashlib.sha256((out / rec.name / name).read_bytes()).hexdigest() == checksum
 
 
-def test_force_and_changed_sections_recompute_just_what_they_must(fake_stages, tmp_path):
-    """Oracle: DESIGN.md's data flow -- a change recomputes its stage and the stages after it."""
-    out = tmp_path / "out"
-    base = load_config()
-    run_pipeline(base, out)
-    assert fake_stages == list(STAGES)
-    fake_stages.clear()
-    run_pipeline(base, out)
-    assert fake_stages == []
-    run_pipeline(load_config(overrides=["rom.damping_ratio=0.02"]), out)
-    assert fake_stages == ["rom", "control"]
-    fake_stages.clear()
-    run_pipeline(load_config(overrides=["rom.damping_ratio=0.02"]), out, force=True)
-    assert fake_stages == list(STAGES)
+def _fake_stages(calls: list[str], fail: set[str] | None = None) -> tuple[Stage, ...]:
+    """Instant stand-ins for the registered stages (same names, reads and upstream)."""
+    def make(real: Stage) -> Stage:
+        def compute(inputs, part):
+            calls.append(real.name)
+            if fail and real.name in fail:
+                raise KeyboardInterrupt  # as if killed half-way through
+            return {"of": part.to_dict(), "inputs": sorted(inputs)}
+
+        def save(artifact, folder):
+            (folder / f"{real.name}.json").write_text(json.dumps(artifact))
+
+        def load(folder, inputs):
+            return json.loads((folder / f"{real.name}.json").read_text())
+
+        return Stage(real.name, real.title, real.reads, real.upstream, compute, save, load,
+                     lambda artifact, folder: [Section(real.title, json.dumps(artifact))])
+
+    return tuple(make(st) for st in STAGES)
 
 
-def test_recomputed_stage_drops_files_of_the_earlier_config(fake_stages, tmp_path):
-    """Oracle: a stage folder holds only what the run that marked it wrote (no stale figures)."""
-    out = tmp_path / "out"
-    run_pipeline(load_config(), out)
-    stale = out / "control" / "old_figure.png"
-    stale.write_bytes(b"from another config")
-    run_pipeline(load_config(overrides=["control.gamma=5.0"]), out)
-    assert not stale.exists()
-    marker = json.loads((out / "control" / "stage.json").read_text())
-    assert marker["files"] == ["control.txt"]
+def test_a_change_recomputes_the_stages_that_read_it_and_their_downstream(tmp_path):
+    """Oracle: the declared reads and upstream of the registry (DESIGN.md's data flow)."""
+    out, calls = tmp_path / "out", []
+    fake = _fake_stages(calls)
+    run_pipeline(load_config(), out, stages=fake)
+    assert calls == [st.name for st in STAGES]
+    calls.clear()
+    run_pipeline(load_config(), out, stages=fake)
+    assert calls == []
+    run_pipeline(load_config(overrides=["rom.damping_ratio=0.02"]), out, stages=fake)
+    assert calls == ["rom", "control"]
+    calls.clear()
+    run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake)
+    assert calls == ["geometry", "modes", "table2", "rom", "control"]  # the mass is geometry's
+    calls.clear()
+    run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake, force=True)
+    assert calls == [st.name for st in STAGES]
 
 
-def test_stage_hash_follows_the_data_flow():
-    """Oracle: DESIGN.md's data flow -- a stage depends on its own and all upstream sections."""
-    base = load_config()
-    thick = load_config(overrides=["geometry.wall_thickness_mm=3.0"])
-    gain = load_config(overrides=["control.gamma=100.0"])
-    zeta = load_config(overrides=["rom.damping_ratio=0.02"])
-    for stage in STAGES:
-        assert stage_digest(base, stage) != stage_digest(thick, stage)  # geometry feeds all
-    assert [stage_digest(base, s) == stage_digest(gain, s) for s in STAGES] == [True] * 4 + [False]
-    assert [stage_digest(base, s) == stage_digest(zeta, s) for s in STAGES] == [True] * 3 + [False] * 2
+def test_stage_receives_only_what_it_declared(tmp_path):
+    """Oracle: each stand-in records the config part and the inputs it was handed."""
+    out, calls = tmp_path / "out", []
+    run_pipeline(load_config(), out, stages=_fake_stages(calls))
+    for st in STAGES:
+        got = json.loads((out / st.name / f"{st.name}.json").read_text())
+        assert got["inputs"] == sorted(st.upstream)
+        assert {f"{s}.{k}" if len(st.reads) and f"{s}" not in st.reads else s
+                for s, keys in got["of"].items() for k in keys} <= set(st.reads) | set(got["of"])
 
 
-def test_failed_stage_leaves_nothing_a_rerun_would_trust(fake_stages, tmp_path, monkeypatch):
-    """Oracle: marker protocol -- a stage that dies mid-way has no marker and is recomputed."""
-    out = tmp_path / "out"
-    cfg = load_config()
-    run_pipeline(cfg, out)
-    compute, load = stages.STAGE_FUNCTIONS["rom"]
-
-    def dying(folder, config, upstream):
-        (folder / "rom.txt").write_text("half")
-        raise KeyboardInterrupt  # as if killed half-way through
-
-    monkeypatch.setitem(stages.STAGE_FUNCTIONS, "rom", (dying, load))
+def test_failed_recompute_keeps_the_old_files(tmp_path):
+    """Oracle: temp-folder swap -- a stage that dies mid-way leaves the previous folder, with its
+    marker and files, exactly as it was; the rerun of the old config reuses it."""
+    out, calls = tmp_path / "out", []
+    run_pipeline(load_config(), out, stages=_fake_stages(calls))
+    before = {p: p.read_bytes() for p in (out / "rom").iterdir()}
     with pytest.raises(KeyboardInterrupt):
-        run_pipeline(load_config(overrides=["rom.modes=2"]), out)
-    assert not (out / "rom" / "stage.json").exists()
-    monkeypatch.setitem(stages.STAGE_FUNCTIONS, "rom", (compute, load))
-    fake_stages.clear()
-    run_pipeline(cfg, out)  # even the old config: the rom marker is gone, rom is recomputed
-    assert fake_stages == ["rom"]  # control's marker (same config, deterministic rom) still holds
+        run_pipeline(load_config(overrides=["rom.modes=2"]), out,
+                     stages=_fake_stages(calls, fail={"rom"}))
+    assert {p: p.read_bytes() for p in (out / "rom").iterdir()} == before
+    calls.clear()
+    run_pipeline(load_config(), out, stages=_fake_stages(calls))
+    assert calls == []
+    assert not list(out.glob(".rom.*"))  # the killed run's temporary folder was removed
+
+
+def test_recomputed_stage_drops_files_of_the_earlier_config(tmp_path):
+    """Oracle: a stage folder holds only what the run that marked it wrote (no stale figures)."""
+    out, calls = tmp_path / "out", []
+    run_pipeline(load_config(), out, stages=_fake_stages(calls))
+    (out / "control" / "old_figure.png").write_bytes(b"from another config")
+    run_pipeline(load_config(overrides=["control.gamma=5.0"]), out, stages=_fake_stages(calls))
+    assert not (out / "control" / "old_figure.png").exists()
+    assert set(json.loads((out / "control" / MARKER).read_text())["files"]) == {"control.json"}
+
+
+def test_truncated_file_is_detected_and_its_stage_recomputed(small_run, tmp_path):
+    """Oracle: the marker's checksums; a real `cavityrom run` process after truncating a file of
+    the finished rom stage recomputes rom (saying why), reuses the rest, and gives the same ROM."""
+    _, out, _ = small_run
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    target = copy / "rom" / "mid-fixed" / "rom.json"
+    good = target.read_text()
+    target.write_text(good[: len(good) // 2])
+    proc = subprocess.run(_cli(copy), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "stage rom: computing (file mid-fixed/rom.json is damaged" in proc.stderr
+    for name in ("geometry", "modes", "table2", "control"):
+        assert f"stage {name}: unchanged" in proc.stderr
+    assert json.loads(target.read_text())["frequencies_hz"] == json.loads(good)["frequencies_hz"]
+
+
+def test_two_runs_on_one_folder_never_mix(tmp_path):
+    """Oracle: the folder lock -- two real processes started together on one --out with different
+    configs: one finishes, the other refuses at once (exit 2, one line) and writes nothing; every
+    section of the report is the finisher's."""
+    out = tmp_path / "out"
+    procs = {t: subprocess.Popen(_cli(out, f"geometry.wall_thickness_mm={t}", "modes.count=4"),
+                                 stderr=subprocess.PIPE, text=True) for t in ("2.8", "3.0")}
+    results = {t: (p.wait(timeout=300), p.stderr.read()) for t, p in procs.items()}
+    codes = sorted(code for code, _ in results.values())
+    assert codes == [0, 2], results
+    winner = next(t for t, (code, _) in results.items() if code == 0)
+    loser_err = next(err for code, err in results.values() if code == 2)
+    assert loser_err.strip().count("\n") == 0 and "is in use by another cavityrom run" in loser_err
+    report = (out / "report.md").read_text()
+    assert f"wall thickness {float(winner):g} mm" in report
+    for rec in ("geometry", "modes", "rom"):
+        assert json.loads((out / rec / MARKER).read_text())["digest"] == \
+            digests(load_config(overrides=[*SMALL, f"geometry.wall_thickness_mm={winner}",
+                                           "modes.count=4"]), STAGES)[rec]
 
 
 def test_killed_run_leaves_only_trusted_stages(tmp_path):
     """Oracle: a real SIGKILL during the modes stage; finished stages keep valid markers, the
     interrupted one has none, and no temporary file stands under a final name."""
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "cavityrom.cli", "run", "--out", str(out), "--quiet"]
-    for item in SMALL:
-        cmd += ["--set", item]
-    proc = subprocess.Popen(cmd)
+    proc = subprocess.Popen(_cli(out) + ["--quiet"])
     deadline = time.time() + 120
-    while not (out / "geometry" / "stage.json").exists() and time.time() < deadline:
+    while not (out / "geometry" / MARKER).exists() and time.time() < deadline:
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    cfg = load_config(overrides=SMALL)
-    assert pipeline._marker_ok(out / "geometry", stage_digest(cfg, "geometry"))
-    assert not pipeline._marker_ok(out / "modes", stage_digest(cfg, "modes"))
+    want = digests(load_config(overrides=SMALL), STAGES)
+    assert pipeline._marker_problem(out / "geometry", want["geometry"]) is None
+    assert pipeline._marker_problem(out / "modes", want["modes"]) is not None
     json.loads((out / "geometry" / "geometry.json").read_text())  # complete, parseable
-    assert {p.name for p in (out / "geometry").iterdir() if not p.name.startswith(".")} >= \
-        {"geometry.json", "mesh.msh", "profile.png", "stage.json"}
+    assert {p.name for p in (out / "geometry").iterdir()} >= \
+        {"geometry.json", "mesh.msh", "profile.png", MARKER}
 
 
 def test_bad_config_stops_before_any_work(tmp_path, capsys):
@@ -183,7 +247,3 @@ def test_bad_config_stops_before_any_work(tmp_path, capsys):
     assert err[0].startswith("cavityrom run: error: geometry.cels:")
     assert err[-1].startswith("cavityrom run: error: geometry.mid_cell.a:")
     assert not out.exists()
-
-
-def test_pipeline_module_documents_every_stage():
-    assert set(stages.STAGE_FUNCTIONS) == set(STAGES) == set(pipeline.STAGES)

@@ -21,8 +21,13 @@ from typing import Any
 
 __version__ = "0.1.0"
 
+import logging as _logging  # noqa: E402
+
 from .config import Config, default_config, load_config  # noqa: E402
 from .errors import InputError, SolverError  # noqa: E402
+
+# the library is silent unless the application configures logging (the CLI does)
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())
 
 #: public name -> (module, attribute or None for the module itself), imported on first use
 _LAZY = {
@@ -36,12 +41,13 @@ _LAZY = {
     "assemble": ("cavityrom.fem", "assemble"),
     "compute_modes": ("cavityrom.fem", "compute_modes"),
     "ModalResult": ("cavityrom.fem", "ModalResult"),
-    "make_table2": ("cavityrom.compare", "make_table2"),
+    "table2": ("cavityrom.compare", "table2"),
     "ModalROM": ("cavityrom.rom", "ModalROM"),
     "build_rom": ("cavityrom.rom", "build_rom"),
     "design_controller": ("cavityrom.control", "design_controller"),
     "run_control_study": ("cavityrom.control", "run_control_study"),
     "run_pipeline": ("cavityrom.pipeline", "run_pipeline"),
+    "STAGES": ("cavityrom.registry", "STAGES"),
 }
 
 __all__ = ["__version__", "Config", "default_config", "load_config", "InputError", "SolverError",

@@ -1,41 +1,59 @@
-"""Progress messages on stderr for long work (meshing, eigen solves, sweeps)."""
+"""Progress through :mod:`logging`: the library logs, the command line shows.
+
+Every module logs to ``logging.getLogger(__name__)``; :func:`timed` logs the start and the
+duration of a step. ``import cavityrom`` installs only a :class:`logging.NullHandler`, so a
+script is silent unless it configures logging; :func:`install_cli_handler` is what the
+``cavityrom`` command uses (one line per message on stderr, with the elapsed time).
+
+Examples
+--------
+>>> import logging
+>>> log = logging.getLogger("cavityrom.example")
+>>> with timed(log, "meshing"):
+...     pass
+"""
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
-from contextlib import contextmanager
 from collections.abc import Iterator
+from contextlib import contextmanager
 
-__all__ = ["progress", "step", "set_quiet"]
+__all__ = ["timed", "install_cli_handler", "progress", "step"]
 
-_QUIET = False
-_T0 = time.perf_counter()
-
-
-def set_quiet(quiet: bool) -> None:
-    """Silence (or re-enable) progress messages."""
-    global _QUIET
-    _QUIET = quiet
-
-
-def progress(message: str) -> None:
-    """Print one progress line with the elapsed time, to stderr."""
-    if not _QUIET:
-        print(f"[{time.perf_counter() - _T0:7.1f} s] {message}", file=sys.stderr, flush=True)
+_PACKAGE_LOGGER = logging.getLogger("cavityrom")
 
 
 @contextmanager
-def step(message: str) -> Iterator[None]:
-    """Report the start and the duration of a step.
-
-    Examples
-    --------
-    >>> set_quiet(True)
-    >>> with step("meshing"):
-    ...     pass
-    """
+def timed(logger: logging.Logger, message: str) -> Iterator[None]:
+    """Log ``message ...`` at the start and ``message: done in T s`` at the end (INFO)."""
     t = time.perf_counter()
-    progress(f"{message} ...")
+    logger.info("%s ...", message)
     yield
-    progress(f"{message}: done in {time.perf_counter() - t:.2f} s")
+    logger.info("%s: done in %.2f s", message, time.perf_counter() - t)
+
+
+def progress(message: str) -> None:
+    """Log one progress line to the package logger (prefer a module's own logger)."""
+    _PACKAGE_LOGGER.info(message)
+
+
+def step(message: str) -> Iterator[None]:
+    """:func:`timed` on the package logger (prefer a module's own logger)."""
+    return timed(_PACKAGE_LOGGER, message)
+
+
+class _ElapsedFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"[{record.relativeCreated / 1000:7.1f} s] {record.getMessage()}"
+
+
+def install_cli_handler(quiet: bool = False) -> logging.Handler:
+    """Show the package's progress on stderr (INFO; WARNING and up with ``quiet``)."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_ElapsedFormatter())
+    _PACKAGE_LOGGER.addHandler(handler)
+    _PACKAGE_LOGGER.setLevel(logging.WARNING if quiet else logging.INFO)
+    return handler

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from pathlib import Path
 
@@ -23,7 +24,7 @@ COMMANDS = {
     "table2": ("cavityrom.compare.command", "compare the modes with the paper's Table 2 and the measured lines"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
-    "run": ("cavityrom.pipeline", "the whole job: geometry -> modes -> table2 -> rom -> control -> report"),
+    "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rom -> control -> report"),
 }
 
 
@@ -54,14 +55,14 @@ def _parser(command: str | None) -> tuple[argparse.ArgumentParser, object]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cavityrom`` console script; returns the exit code."""
-    from ._progress import set_quiet
+    from ._progress import install_cli_handler
     from .config import load_config
 
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith("-")), None)
     parser, module = _parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)
-    set_quiet(args.quiet)
+    handler = install_cli_handler(args.quiet)
     try:
         config = load_config(args.config, args.set)
         module.run(args, config, Path(args.out))
@@ -74,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # e.g. --out on a read-only disk: one line, no traceback
         print(f"cavityrom {args.command}: cannot write or read a file: {exc}", file=sys.stderr)
         return 1
+    finally:
+        logging.getLogger("cavityrom").removeHandler(handler)
     return 0
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .supports import ACTUATED_SUPPORTS, SUPPORTS
 
 __all__ = [
     "HalfCellConfig",
@@ -46,10 +47,6 @@ __all__ = [
     "config_from_dict",
 ]
 
-#: The four supports of DESIGN.md, by name.
-SUPPORTS = ("free-free", "fixed-free", "mid-fixed", "fixed-fixed")
-#: Supports whose ends can carry the tuner (a clamped end cannot be actuated).
-ACTUATED_SUPPORTS = ("free-free", "fixed-free", "mid-fixed")
 #: Which longitudinal modes a ROM keeps (``rom.keep``).
 ROM_KEEP_CHOICES = ("all", "driven", "observed", "driven-observed")
 

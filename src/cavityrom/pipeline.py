@@ -1,54 +1,39 @@
-"""``cavityrom run``: the whole job, geometry -> modes -> table2 -> rom -> control -> report.
+"""``cavityrom run``: every registered stage in turn, reusing unchanged ones, then the report.
 
-Each stage writes into its own folder ``OUT/<stage>/`` and, last of all, a marker
-``OUT/<stage>/stage.json`` holding a content hash of the config sections the stage depends on
-(and those of every stage before it) and of the code version. A rerun with the same config and
-``--out`` reuses every stage whose marker matches and whose files are all there, loading its
-artifacts from the files; ``--force`` recomputes. All files are written atomically and the marker
-is removed before a stage is recomputed, so a run that is killed mid-way leaves nothing that a
-rerun would trust.
+Each stage writes into ``OUT/<stage>/`` and, last, a marker ``stage.json`` holding the stage's
+digest (:func:`cavityrom.stage.stage_digest`: its declared config part, its upstream digests and
+the package source) and a SHA-256 checksum of every file it wrote. A rerun reuses a stage whose
+marker matches and whose files all match their checksums, loading its artifact from the files; a
+damaged file makes the stage recompute, with a line saying so. A recomputed stage is built in a
+temporary folder and swapped in at the end, so a killed run leaves the old files intact. A lock
+on ``OUT`` keeps a second run from writing into the same folder at the same time.
 """
 
 from __future__ import annotations
 
-import argparse
 import hashlib
-import json
+import logging
+import os
+import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import __version__
 from ._io import read_json, write_json
-from ._progress import progress
 from .config import Config
 from .errors import InputError
+from .outdir import check_out_dir, output_lock
+from .report import Report, Section
+from .stage import Stage, source_digest, stage_digest
 
-__all__ = ["STAGES", "StageRecord", "PipelineResult", "stage_digest", "run_pipeline",
-           "add_arguments", "run"]
+__all__ = ["StageRecord", "PipelineResult", "run_pipeline", "digests", "build_report", "MARKER"]
 
-#: stage -> config sections it reads (a stage also depends on every stage before it)
-STAGES: dict[str, tuple[str, ...]] = {
-    "geometry": ("geometry", "mesh"),
-    "modes": ("material", "modes"),
-    "table2": (),
-    "rom": ("rom",),
-    "control": ("control",),
-}
+logger = logging.getLogger(__name__)
 
-
-def stage_digest(config: Config, stage: str) -> str:
-    """Hash of the code version and of the config sections ``stage`` and its upstream read."""
-    names = list(STAGES)
-    sections: dict[str, Any] = {}
-    data = config.to_dict()
-    for name in names[: names.index(stage) + 1]:
-        for sec in STAGES[name]:
-            sections[sec] = data[sec]
-    text = json.dumps({"version": __version__, "stage": stage, "config": sections}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+#: the marker file of a finished stage
+MARKER = "stage.json"
 
 
 @dataclass
@@ -72,50 +57,80 @@ class PipelineResult:
     report_html: Path | None = None
 
 
-def _marker_ok(folder: Path, digest: str) -> bool:
-    marker = folder / "stage.json"
+def digests(config: Config, stages: Sequence[Stage]) -> dict[str, str]:
+    """Stage name -> digest for ``config`` (upstream digests feed downstream ones)."""
+    out: dict[str, str] = {}
+    for st in stages:
+        out[st.name] = stage_digest(st, config, out)
+    return out
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _marker_problem(folder: Path, digest: str) -> str | None:
+    """None if ``folder`` holds a finished stage of ``digest`` with intact files, else why not."""
+    marker = folder / MARKER
     if not marker.is_file():
-        return False
+        return "not computed yet"
     try:
         data = read_json(marker)
-    except InputError:
-        return False
-    return (data.get("digest") == digest
-            and all((folder / f).is_file() for f in data.get("files", [])))
+        files = data["files"]
+        if data.get("digest") != digest:
+            return "its inputs or the code changed"
+        for name, checksum in files.items():
+            path = folder / name
+            if not path.is_file():
+                return f"file {name} is missing"
+            if _sha256(path) != checksum:
+                return f"file {name} is damaged or was changed (checksum mismatch)"
+    except (InputError, KeyError, TypeError, AttributeError):
+        return "its marker is damaged"
+    return None
 
 
-def _run_stage(name: str, config: Config, out: Path, force: bool, upstream: dict[str, Any],
-               compute: Callable[..., Any], load: Callable[..., Any]) -> tuple[Any, StageRecord]:
-    folder = out / name
-    digest = stage_digest(config, name)
+def _cleanup(out: Path, name: str) -> None:
+    """Remove the temporary folders of a killed run; bring back an interrupted swap's old folder."""
+    for tmp in out.glob(f".{name}.new-*"):
+        shutil.rmtree(tmp, ignore_errors=True)
+    for old in sorted(out.glob(f".{name}.old-*")):
+        if not (out / name).exists():
+            os.replace(old, out / name)
+        else:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def _compute_stage(st: Stage, config: Config, inputs: dict[str, Any], out: Path,
+                   digest: str) -> Any:
+    folder = out / st.name
+    tmp = out / f".{st.name}.new-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
     t0 = time.perf_counter()
-    if not force and _marker_ok(folder, digest):
-        progress(f"stage {name}: unchanged (hash {digest}), reusing {folder}")
-        artifact = load(folder, config, upstream)
-        return artifact, StageRecord(name, digest, True, time.perf_counter() - t0, folder)
-    progress(f"stage {name}: computing into {folder}")
-    marker = folder / "stage.json"
-    if marker.exists():
-        marker.unlink()  # the old results must not be trusted while they are rewritten
-    folder.mkdir(parents=True, exist_ok=True)
-    before = {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
-    artifact = compute(folder, config, upstream)
-    elapsed = time.perf_counter() - t0
-    # files of an earlier run that this one did not rewrite belong to another config: remove
-    # them, so that neither the marker nor the report (which shows every PNG) lists them
-    for path, mtime in before.items():
-        if path.is_file() and path.stat().st_mtime_ns == mtime:
-            path.unlink()
-    files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
-                   if p.is_file() and p.name != "stage.json" and not p.name.startswith("."))
-    write_json(marker, {"stage": name, "digest": digest, "version": __version__,
-                        "elapsed_s": elapsed, "files": files,
-                        "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
-    progress(f"stage {name}: done in {elapsed:.1f} s")
-    return artifact, StageRecord(name, digest, False, elapsed, folder)
+    part = st.part(config)
+    artifact = st.compute({u: inputs[u] for u in st.upstream}, part)
+    st.save(artifact, tmp)
+    files = {p.relative_to(tmp).as_posix(): _sha256(p) for p in sorted(tmp.rglob("*"))
+             if p.is_file() and not p.name.startswith(".")}
+    write_json(tmp / MARKER, {"stage": st.name, "digest": digest, "code": source_digest(),
+                              "config": part.to_dict(), "upstream": list(st.upstream),
+                              "elapsed_s": time.perf_counter() - t0, "files": files,
+                              "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    old = out / f".{st.name}.old-{os.getpid()}"
+    if folder.exists():
+        os.replace(folder, old)
+    os.replace(tmp, folder)
+    shutil.rmtree(old, ignore_errors=True)
+    return artifact
 
 
-def run_pipeline(config: Config, out: str | Path, force: bool = False) -> PipelineResult:
+def run_pipeline(config: Config, out: str | Path, force: bool = False,
+                 stages: Sequence[Stage] | None = None) -> PipelineResult:
     """Run every stage on ``config`` into ``out``, reusing unchanged stages; write the report.
 
     Parameters
@@ -126,34 +141,98 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False) -> Pipeli
         Output folder; stage folders and ``report.md`` / ``report.html`` go there.
     force : bool
         Recompute every stage even when its marker matches.
-    """
-    from . import stages
+    stages : sequence of Stage, optional
+        The stages, upstream first (default: :data:`cavityrom.registry.STAGES`).
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} exists and is not a folder")
-    stages.check_inputs(config)  # every check that can fail runs before any work or file
+    Returns
+    -------
+    PipelineResult
+
+    Raises
+    ------
+    InputError
+        Bad input (before any work or file), or ``out`` in use by another run.
+    """
+    if stages is None:
+        from .registry import STAGES as stages
+    out = check_out_dir(out)
+    seen: set[str] = set()
+    for st in stages:  # every check that can fail runs before any work or file
+        if not set(st.upstream) <= seen:
+            raise ValueError(f"stage {st.name!r} comes before its upstream {st.upstream}")
+        seen.add(st.name)
+        if st.check is not None:
+            st.check(st.part(config))
+    wanted = digests(config, stages)
     result = PipelineResult()
     t_total = time.perf_counter()
-    for name in STAGES:
-        compute, load = stages.STAGE_FUNCTIONS[name]
-        artifact, record = _run_stage(name, config, out, force, result.artifacts, compute, load)
-        result.artifacts[name] = artifact
-        result.records.append(record)
-    t0 = time.perf_counter()
-    report = stages.build_report(config, out, result.artifacts, result.records)
-    result.report_md, result.report_html = report.write(out)
-    progress(f"report: {result.report_html} ({time.perf_counter() - t0:.1f} s)")
+    with output_lock(out):
+        for st in stages:
+            folder, digest = out / st.name, wanted[st.name]
+            _cleanup(out, st.name)
+            t0 = time.perf_counter()
+            problem = "--force" if force else _marker_problem(folder, digest)
+            inputs = {u: result.artifacts[u] for u in st.upstream}
+            if problem is None:
+                logger.info("stage %s: unchanged (hash %s), reusing %s", st.name, digest, folder)
+                artifact = st.load(folder, inputs)
+            else:
+                logger.info("stage %s: computing (%s) into %s", st.name, problem, folder)
+                artifact = _compute_stage(st, config, inputs, out, digest)
+            elapsed = time.perf_counter() - t0
+            if problem is not None:
+                logger.info("stage %s: done in %.1f s", st.name, elapsed)
+            result.artifacts[st.name] = artifact
+            result.records.append(StageRecord(st.name, digest, problem is None, elapsed, folder))
+        t0 = time.perf_counter()
+        report = build_report(config, out, stages, result)
+        result.report_md, result.report_html = report.write(out)
+    logger.info("report: %s (%.1f s)", result.report_html, time.perf_counter() - t0)
     lines = [f"  {r.name:<9} {'reused' if r.reused else 'computed':<9} {r.elapsed_s:7.1f} s"
              for r in result.records]
-    progress("timings:\n" + "\n".join(lines)
-             + f"\n  {'total':<19} {time.perf_counter() - t_total:7.1f} s")
+    logger.info("timings:\n%s\n  %-19s %7.1f s", "\n".join(lines), "total",
+                time.perf_counter() - t_total)
     return result
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--force", action="store_true", help="recompute every stage")
+ASSUMPTIONS = """\
+- **Bare cavity**: the niobium shell alone, no helium vessel, no tuner, no end groups or flanges,
+  no stiffening rings unless `geometry.stiffening_rings.enabled`; beam pipes are plain tubes of
+  length `geometry.beam_pipe_length_mm` (the real end-group lengths are not public).
+- **Material**: linear isotropic, E = {E:g} GPa, nu = {nu:g}, rho = {rho:g} kg/m^3 (the paper does
+  not say which niobium constants its ANSYS model used).
+- **Supports**: ideal clamps of the whole end face or of the mid-plane wall section; the real
+  cavity hangs in a helium vessel whose stiffness lies somewhere between these idealisations.
+- **Axisymmetric body**: the modes of every Fourier harmonic are exact 3-D modes of the
+  axisymmetric body; anything non-axisymmetric (ports, couplers) is absent.
+- **ROM**: longitudinal n = 0 modes only, modal damping zeta = {zeta:g} (mechanical Q = {q});
+  actuator = tuner force on the end faces, sensor = mean axial displacement of the left end face.
+- **Control**: velocity feedback u = -gamma b^T d(delta)/dt through an observer of the end
+  displacement (the correct form of the paper's eqs. 46/52, which print delta).
+"""
 
 
-def run(args: argparse.Namespace, config: Config, out: Path) -> None:
-    run_pipeline(config, out, force=args.force)
+def build_report(config: Config, out: Path, stages: Sequence[Stage],
+                 result: PipelineResult) -> Report:
+    """The run report: each stage's sections (from its artifact), assumptions, timings."""
+    from . import __version__
+
+    sections: list[Section] = []
+    for st in stages:
+        sections += st.report(result.artifacts[st.name], out / st.name)
+    z = config.rom.damping_ratio
+    sections.append(Section("Model assumptions", ASSUMPTIONS.format(
+        E=config.material.youngs_modulus_gpa, nu=config.material.poisson_ratio,
+        rho=config.material.density_kg_m3, zeta=z, q=f"{1 / (2 * z):g}" if z > 0 else "infinite")))
+    timing = "\n".join(
+        ["| stage | status | time (s) | hash | folder |", "|---|---|---|---|---|"]
+        + [f"| {r.name} | {'reused' if r.reused else 'computed'} | {r.elapsed_s:.1f} | `{r.digest}` | "
+           f"`{r.folder.relative_to(out).as_posix()}/` |" for r in result.records])
+    sections.append(Section("Stages and timings", timing))
+    preamble = (f"cavityrom {__version__} (source `{source_digest()}`): {config.geometry.cells}-cell "
+                f"cavity, wall {config.geometry.wall_thickness_mm:g} mm, mesh "
+                f"{config.mesh.size_mm:g} mm, config hash `{config.digest()}`. Every number below was "
+                "computed by this run or, for stages marked reused under *Stages and timings*, by an "
+                "earlier run whose stage hash (its config part, upstream stages and code) is the "
+                "same; the stage folders hold the machine-readable files (JSON, CSV) behind it.")
+    return Report("cavityrom report", sections, preamble)

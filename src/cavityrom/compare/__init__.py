@@ -13,13 +13,12 @@ Examples
 [0, 1]
 """
 
-from .command import make_table2
 from .comparison import COMPARISON_SCHEMA, Table2Comparison, compare_table2, default_fmax_hz
 from .figures import plot_lines, plot_table2
 from .lines import LineMatch, LinesVerdict, SupportLineScore, line_score, lines_verdict, nearest_modes
 from .listing import ListedMode, copies_3d, listing_3d
 from .matching import UNMATCHED, Table2Row, assign_one_to_one, assignment_cost, match_table2
-from .reference import (
+from ..paper import (
     MEASURED_LINES_HZ,
     PAPER_CITATION,
     PAPER_COLUMN,
@@ -39,6 +38,8 @@ from .sensitivity import (
     solve_config_modes,
 )
 
+from .stage import save_outputs, table2
+
 __all__ = [
     "PAPER_CITATION", "PAPER_TABLE2_HZ", "PAPER_COLUMN", "MEASURED_LINES_HZ", "PaperEntry",
     "paper_entries", "table2_max_hz",
@@ -50,5 +51,5 @@ __all__ = [
     "Table2Comparison", "compare_table2", "default_fmax_hz", "COMPARISON_SCHEMA",
     "model_assumptions", "table2_markdown", "summary_markdown",
     "plot_table2", "plot_lines",
-    "Table2Spectrum", "table2_modes", "make_table2",
+    "Table2Spectrum", "table2_modes", "table2", "save_outputs",
 ]

@@ -27,7 +27,7 @@ from ..errors import InputError
 from .lines import LineMatch, LinesVerdict, SupportLineScore, lines_verdict
 from .listing import ListedMode, listing_3d
 from .matching import Table2Row, match_table2
-from .reference import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_TABLE2_HZ, check_supports, table2_max_hz
+from ..paper import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_TABLE2_HZ, check_supports, table2_max_hz
 from .sensitivity import SensitivityRow
 
 __all__ = ["Table2Comparison", "compare_table2", "default_fmax_hz", "COMPARISON_SCHEMA"]
@@ -59,6 +59,8 @@ class Table2Comparison:
         Optional d(ln f)/d(ln p) table (empty if not computed).
     assumptions : dict
         What the model is (geometry, material, mesh, supports); shown next to the numbers.
+    timings : dict
+        Step -> seconds of the computation (information).
     """
 
     rows: list[Table2Row]
@@ -67,6 +69,7 @@ class Table2Comparison:
     fmax_hz: float
     sensitivity: list[SensitivityRow] = field(default_factory=list)
     assumptions: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
 
     @property
     def supports(self) -> list[str]:
@@ -142,6 +145,7 @@ class Table2Comparison:
                 "scores": [asdict(s) for s in self.verdict.scores],
             },
             "sensitivity": [asdict(r) for r in self.sensitivity],
+            "timings_s": self.timings,
         }
 
     def save(self, out: str | Path) -> list[Path]:
@@ -184,6 +188,7 @@ class Table2Comparison:
                 fmax_hz=float(data["fmax_hz"]),
                 sensitivity=[SensitivityRow(**r) for r in data["sensitivity"]],
                 assumptions=data.get("assumptions", {}),
+                timings=dict(data.get("timings_s", {})),
             )
         except (KeyError, TypeError) as exc:
             raise InputError(str(path), f"is missing or has a malformed field: {exc}") from None

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from .._io import save_figure  # noqa: E402
 from .comparison import Table2Comparison  # noqa: E402
 from .listing import distinct_elastic  # noqa: E402
-from .reference import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
+from ..paper import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
 
 __all__ = ["FAMILY_STYLE", "plot_table2", "plot_lines"]
 

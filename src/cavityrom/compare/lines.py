@@ -46,7 +46,7 @@ import numpy as np
 
 from ..errors import InputError
 from .listing import distinct_elastic, listing_3d
-from .reference import MEASURED_LINES_HZ
+from ..paper import MEASURED_LINES_HZ
 
 __all__ = [
     "LineMatch",

@@ -28,7 +28,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError
 from .listing import ListedMode, listing_3d
-from .reference import PAPER_TABLE2_HZ, check_supports
+from ..paper import PAPER_TABLE2_HZ, check_supports
 
 __all__ = ["UNMATCHED", "NEAR_TIE", "assign_one_to_one", "assignment_cost", "Table2Row", "match_table2"]
 

@@ -14,7 +14,7 @@ from typing import Any
 from ..config import Config
 from .comparison import Table2Comparison
 from .listing import distinct_elastic
-from .reference import PAPER_CITATION, PAPER_COLUMN
+from ..paper import PAPER_CITATION, PAPER_COLUMN
 
 __all__ = ["model_assumptions", "assumptions_markdown", "table2_markdown", "summary_markdown"]
 
@@ -273,9 +273,9 @@ def sensitivity_markdown(cmp: Table2Comparison) -> str:
 
 
 def summary_markdown(cmp: Table2Comparison, timings: dict[str, float] | None = None,
-                     files: list[str] | None = None) -> str:
-    """``summary.md``: the headline numbers of the comparison."""
-    out = ["# cavityrom table2 — summary", ""]
+                     files: list[str] | None = None, heading: bool = True) -> str:
+    """``summary.md``: the headline numbers of the comparison (``heading=False``: no title)."""
+    out = ["# cavityrom table2 — summary", ""] if heading else []
     for bc in cmp.supports:
         el = [r for r in cmp.rows_of(bc) if r.paper_hz > 0 and not math.isnan(r.computed_hz)]
         if el:
@@ -284,10 +284,11 @@ def summary_markdown(cmp: Table2Comparison, timings: dict[str, float] | None = N
             out.append(f"- **{bc}**: mean |Δ| {100 * mean:.1f} % over {len(el)} non-zero entries, "
                        f"{within} within 5 %; families "
                        + ", ".join(f"{k} × {v}" for k, v in Counter(r.family for r in el).most_common()))
-    out += ["", f"**Measured lines.** {cmp.verdict.text}", "", "## Model assumptions", "",
+    sub = "##" if heading else "###"
+    out += ["", f"**Measured lines.** {cmp.verdict.text}", "", f"{sub} Model assumptions", "",
             assumptions_markdown(cmp.assumptions)]
     if timings:
-        out += ["## Timings", ""] + [f"- {k}: {v:.1f} s" for k, v in timings.items()] + [""]
+        out += [f"{sub} Timings", ""] + [f"- {k}: {v:.1f} s" for k, v in timings.items()] + [""]
     if files:
-        out += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
+        out += [f"{sub} Files", ""] + [f"- `{f}`" for f in files] + [""]
     return "\n".join(out)

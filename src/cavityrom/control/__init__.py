@@ -34,7 +34,13 @@ from .simulation import ActuatorDemand, Response, actuator_demand, simulate, sim
 from .spillover import SpilloverResult, spillover_check
 from .study import ControlStudy, root_locus, run_control_study
 
+from .result import ControlResult
+# last: the name `design` is the scripting API function (cr.control.design), not the module
+# control/design.py, whose contents are imported above
+from .stage import design  # noqa: E402
+
 __all__ = [
+    "design", "ControlResult",
     "ClosedLoop", "attenuation_db", "close_loop", "damping_ratios", "full_state_loop", "open_loop",
     "Compensator", "ObserverBasedController", "observer_based_controller", "with_rolloff",
     "ControllabilityReport", "ModeVerdict", "assess", "gramian_closed_form", "gramians",

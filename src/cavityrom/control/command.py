@@ -17,8 +17,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..config import ACTUATED_SUPPORTS, Config
+from ..config import Config
 from ..errors import InputError
+from ..outdir import check_out_dir, output_lock
+from ..supports import ACTUATED_SUPPORTS
 from ..rom.model import ModalROM
 
 __all__ = ["add_arguments", "run", "roms_from_config"]
@@ -37,35 +39,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def roms_from_config(config: Config, bc: str, full: bool = True) -> tuple[ModalROM, ModalROM | None]:
-    """Design ROM and full ROM of ``bc`` through geometry -> mesh -> n = 0 FE system -> build_rom.
+    """Design ROM and full (spillover) ROM of ``bc`` through geometry -> fem operators -> rom."""
+    from ..fem import operators
+    from ..geometry import build
+    from ..rom import reduce, spillover_model
 
-    The options are those of ``cavityrom rom`` (:func:`cavityrom.rom.command.rom_options`) and of
-    the pipeline's spillover model (:func:`cavityrom.rom.command.spillover_rom`).
-    """
-    from .._progress import step
-    from ..fem import assemble
-    from ..geometry import build_geometry, mesh_geometry
-    from ..rom.build import build_rom
-    from ..rom.command import rom_options, spillover_rom
-
-    with step("geometry and mesh"):
-        geom = build_geometry(config.geometry)
-        mesh, facets = mesh_geometry(geom, config.mesh.size_mm).to_skfem()
-    with step("n = 0 FE system"):
-        system = assemble(mesh, facets, config.material, 0)
-    with step(f"design ROM ({bc})"):
-        design = build_rom(system, None, **rom_options(config, bc))
-    full_rom = None
-    if full:
-        with step(f"full ROM up to {config.control.spillover_fmax_hz:g} Hz"):
-            full_rom = spillover_rom(system, config, bc)
-    return design, full_rom
+    modes = operators(build(config), config)
+    design_rom = reduce(modes, config, bc=bc)
+    return design_rom, spillover_model(modes, config, bc) if full else None
 
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     from .lyapunov import check_gamma
-    from .study import run_control_study
+    from .stage import design
 
+    out = check_out_dir(out)
     gamma = None if args.gamma is None else check_gamma(args.gamma, "--gamma")
     for option, value in (("--rom", args.rom), ("--full-rom", args.full_rom)):
         if value is not None and not Path(value).is_file():
@@ -84,5 +72,6 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
             rom, full = roms_from_config(config, bc, full=not args.no_spillover)
     if full is not None and full.bc != rom.bc:
         raise InputError("--full-rom", f"support {full.bc!r} differs from the design ROM's {rom.bc!r}")
-    study = run_control_study(rom, config.control, full, gamma=gamma)   # validates before writing
-    study.write(out)
+    study = design(rom, config, full, gamma=gamma)   # validates before writing
+    with output_lock(out):
+        study.save(out)

@@ -2,7 +2,7 @@
 
 Frequencies from the paper, Section 5 and Figure 4 ("Modelling and Control of Longitudinal
 Vibrations in a Radio Frequency Cavity": 20.332, 40.698, 46.077, 60.012, 124.664, 137.843 and
-300.088 Hz), as transcribed in :data:`cavityrom.compare.reference.MEASURED_LINES_HZ`. The paper
+300.088 Hz), as transcribed in :data:`cavityrom.paper.MEASURED_LINES_HZ`. The paper
 gives no amplitudes; each line gets the same force amplitude (``control.disturbance_force_n``).
 
 The disturbance acts through the end flanges (beam-pipe supports, helium-vessel bellows) as axial
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compare.reference import MEASURED_LINES_HZ as _LINES
+from ..paper import MEASURED_LINES_HZ as _LINES
 
 __all__ = ["MEASURED_LINES_HZ", "LINE_PHASES_RAD", "microphonic_force", "sine_force"]
 

@@ -27,10 +27,12 @@ from .._io import write_text
 from .._progress import step
 from ..config import ControlConfig
 from ..errors import SolverError
+from ..stage import section_dict
 from ..rom.model import ModalROM
 from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop, open_loop
 from .compensator import observer_based_controller
 from .design import ControllerDesign, design_controller, kept_modes
+from .result import FIGURES, ControlResult, summary_markdown
 from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
 from .simulation import (ActuatorDemand, Response, actuator_demand, auto_duration, simulate,
                          simulated_attenuation_db, time_grid)
@@ -108,6 +110,7 @@ class ControlStudy:
                            "initial_end_displacement_per_mode_m": INITIAL_END_DISPLACEMENT_M},
             "spillover": None if self.spillover is None else self.spillover.to_dict(),
             "notes": self.notes,
+            "config": {"control": section_dict(self.config)},
         }
         if self.full_closed_loop is not None and self.spillover is not None:
             out["closed_loop_poles_full"] = out["spillover"]["closed_loop_poles_full"]
@@ -137,110 +140,32 @@ class ControlStudy:
                    header=",".join(cols), comments="", fmt="%.9e")
         return buf.getvalue()
 
-    def summary_md(self) -> str:
-        d = self.design
-        rom = self.rom
-        lines = ["# Control stage: observer-based Lyapunov controller", ""]
-        lines.append(f"Design ROM: `{rom.bc}`, {rom.n_modes} modes at "
-                     + ", ".join(f"{f:.2f}" for f in rom.frequencies_hz) + " Hz, damping "
-                     + ", ".join(f"{z:g}" for z in rom.damping_ratio) + ".")
-        lines.append("")
-        lines.append("Control law: u = -gamma b^T d(delta)/dt with the velocity estimated by the "
-                     "observer (the paper's eqs. 46/52 print delta; displacement feedback adds no "
-                     "damping). V = 1/2 d'^T M d' + 1/2 d^T K d, dV/dt = -d'^T D d' - gamma (b^T d')^2 <= 0.")
-        lines.append("")
-        worst = float(np.min(self.attenuation_modes_db))
-        verdict = (f"**Verdict**: worst attenuation at a kept mode {worst:.1f} dB "
-                   f"(simulation {float(np.min(self.attenuation_modes_simulated_db)):.1f} dB); ")
-        if self.spillover is None:
-            verdict += "spillover not checked."
-        else:
-            verdict += ("stable on the full model" if self.spillover.stable else
-                        "**UNSTABLE on the full model** (see Spillover for remedies)") + \
-                f" ({self.spillover.full_modes} modes, margin {-self.spillover.design.spectral_abscissa_per_s:.4g} 1/s)."
-        lines += [verdict, ""]
-        lines.append(f"- gamma = {d.gamma:.6g} N s/m ({d.gamma_source})")
-        lines.append(f"- observer: {d.observer.kind}, poles (Hz, damping): "
-                     + ", ".join(f"{abs(p) / 2 / np.pi:.1f}/{-p.real / abs(p):.2f}"
-                                 for p in d.observer.poles if p.imag >= 0))
-        lines.append(f"- closed loop on the design ROM: {'stable' if self.closed_loop.is_stable else 'UNSTABLE'}, "
-                     f"slowest decay {-self.closed_loop.spectral_abscissa:.4g} 1/s")
-        lines += ["", "## Controllability and observability (modal + PBH tests)", "",
-                  "| mode | f (Hz) | b rel. | c rel. | PBH ctrb | PBH obsv | verdict |",
-                  "|---|---|---|---|---|---|---|"]
-        for m in d.controllability.modes:
-            lines.append(f"| {m.index} | {m.frequency_hz:.3f} | {m.b_relative:.3g} | {m.c_relative:.3g} | "
-                         f"{m.pbh_controllability:.2e} | {m.pbh_observability:.2e} | "
-                         f"{m.controllable}, {m.observable} |")
-        rep = d.controllability
-        lines += ["", f"Kalman rank (not used for the verdict): controllability {rep.kalman_ctrb_rank} "
-                  f"(condition {rep.kalman_ctrb_condition:.1e}), observability {rep.kalman_obsv_rank} "
-                  f"(condition {rep.kalman_obsv_condition:.1e}) of {2 * rom.n_modes}."]
-        lines += ["", "## Attenuation of the end displacement", "",
-                  "| mode | f (Hz) | observer-based (freq. resp.) | (simulation) | full-state |",
-                  "|---|---|---|---|---|"]
-        for i, f in enumerate(rom.frequencies_hz):
-            lines.append(f"| {i + 1} | {f:.3f} | {self.attenuation_modes_db[i]:.1f} dB | "
-                         f"{self.attenuation_modes_simulated_db[i]:.1f} dB | "
-                         f"{self.attenuation_modes_full_state_db[i]:.1f} dB |")
-        lines += ["", "| measured line (Hz) | attenuation, design ROM |" +
-                  (" full model |" if self.spillover and self.spillover.design.attenuation_lines_db else ""),
-                  "|---|---|" + ("---|" if self.spillover and self.spillover.design.attenuation_lines_db else "")]
-        for j, f in enumerate(MEASURED_LINES_HZ):
-            row = f"| {f:.3f} | {self.attenuation_lines_db[j]:.1f} dB |"
-            if self.spillover and self.spillover.design.attenuation_lines_db:
-                row += f" {self.spillover.design.attenuation_lines_db[j]:.1f} dB |"
-            lines.append(row)
-        lines += ["", "## Actuator demand (measured lines, "
-                  f"{self.config.disturbance_force_n:g} N each)", ""]
-        for k, v in self.demand.items():
-            lines.append(f"- {k}: peak force {v.force_peak_n:.3g} N (rms {v.force_rms_n:.3g} N), "
-                         f"peak stroke {v.stroke_peak_m * 1e6:.3g} um, peak stroke rate "
-                         f"{v.stroke_rate_peak_m_per_s * 1e3:.3g} mm/s, peak power {v.power_peak_w:.3g} W")
-        lines += ["", "## Spillover (design closed around the full model)", ""]
-        if self.spillover is None:
-            lines.append("Not checked: no full model given (`--full-rom FILE`, or `--bc NAME`).")
-        else:
-            s = self.spillover
-            lines.append(f"Full model: {s.full_modes} modes up to {s.full_fmax_hz:.1f} Hz.")
-            if s.lower_observer_bandwidth is None:
-                lines.append("- lower observer bandwidth: no stable scaling of the observer poles found (x 0.9 ... 0.2)")
-            if s.rolloff is None:
-                lines.append("- roll-off: no second-order low-pass with cut-off 1.5 ... 8 x the highest kept "
-                             "mode keeps this loop stable (its phase lag destabilises it)")
-            for fig in (s.design, s.lower_observer_bandwidth, s.rolloff, s.collocated):
-                if fig is None:
-                    continue
-                txt = (f"- **{fig.name}** ({fig.setting}): "
-                       f"{'stable' if fig.stable else 'UNSTABLE'}, spectral abscissa "
-                       f"{fig.spectral_abscissa_per_s:.4g} 1/s")
-                if fig.unstable_poles_hz:
-                    txt += ", unstable poles at " + ", ".join(f"{f:.1f}" for f in fig.unstable_poles_hz) + " Hz"
-                if fig.stable:
-                    txt += ", attenuation at the kept modes " + ", ".join(
-                        f"{a:.1f}" for a in fig.attenuation_modes_db) + " dB"
-                lines.append(txt)
-            if not s.stable:
-                lines.append("")
-                lines.append("The default design is **unstable on the full model** (spillover). "
-                             "Use one of the stable remedies above.")
-        if d.warnings or self.notes:
-            lines += ["", "## Warnings and notes", ""] + [f"- {w}" for w in d.warnings + self.notes]
-        lines += ["", "Figures: " + ", ".join(f"`{n}`" for n in FIGURE_NAMES), ""]
-        return "\n".join(lines)
+    @property
+    def analysis(self) -> dict[str, Any]:
+        """:meth:`analysis_dict` as written to ``design.json`` (non-finite numbers as None)."""
+        return _finite(self.analysis_dict())
 
-    def write(self, out: str | Path) -> list[Path]:
+    def summary_md(self) -> str:
+        return summary_markdown(self)
+
+    def result(self) -> ControlResult:
+        """The design and its analysis (what :meth:`save` writes to ``design.json``)."""
+        return ControlResult(self.design, self.analysis)
+
+    def save(self, out: str | Path) -> list[Path]:
         """Write design.json, response.csv, summary.md and the figures into ``out``."""
         from .figures import write_figures
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [self.design.save(out / "design.json", extra=_finite(self.analysis_dict())),
+        paths = [self.design.save(out / "design.json", extra=self.analysis),
                  write_text(out / "response.csv", self.response_csv())]
         with step("control figures"):
             paths += write_figures(self, out)
-        paths.append(write_text(out / "summary.md", self.summary_md()))
+        paths.append(write_text(out / "summary.md", summary_markdown(self)))
         return paths
+
+    write = save
 
 
 def _finite(obj: Any) -> Any:
@@ -256,9 +181,7 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
-FIGURE_NAMES = ("fig09_end_displacement_open.png", "fig10_end_displacement_closed.png",
-                "fig11_control_force.png", "fig12_mode1.png", "fig13_modes.png", "bode.png",
-                "controller.png", "root_locus.png", "spillover.png")
+FIGURE_NAMES = tuple(name for _, name in FIGURES)
 
 
 def _initial_state(rom: ModalROM) -> np.ndarray:

@@ -23,7 +23,10 @@ from .supports import CLAMPED_BOUNDARIES, SUPPORTS, rigid_body_fields, rigid_mod
 from .system import COMPONENTS, HarmonicSystem, assemble, harmonic_basis
 from .tube import tube_mesh
 
+from .stage import load_modes, operators, save_outputs, solve
+
 __all__ = [
+    "solve", "operators", "load_modes", "save_outputs",
     "assemble",
     "HarmonicSystem",
     "solve_modes",

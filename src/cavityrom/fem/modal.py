@@ -90,9 +90,11 @@ def compute_modes(
     modes: list[Mode] = []
     shapes: dict[tuple[str, int], np.ndarray] = {}
     by_support: dict[str, list[Mode]] = {bc: [] for bc in supports}
+    systems: dict[int, HarmonicSystem] = {}
     for n in dict.fromkeys(harmonics):
         with step(f"assembling harmonic n = {n}"):
             system = assemble(mesh, facets, material, n)
+        systems[n] = system
         ndof = system.ndof
         progress(f"harmonic n = {n}: {ndof} unknowns")
         for bc in supports:
@@ -104,4 +106,4 @@ def compute_modes(
         modes.extend(by_support[bc])
     info = dict(config or {})
     info["fe_mesh"] = {"triangles": int(mesh.t.shape[1]), "unknowns_per_harmonic": ndof}
-    return ModalResult(modes=modes, config=info, shapes=shapes)
+    return ModalResult(modes=modes, config=info, shapes=shapes, systems=systems)

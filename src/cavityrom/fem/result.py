@@ -65,9 +65,17 @@ class ModalResult:
     modes : list of Mode
         Ordered by support, harmonic, index.
     config : dict
-        The configuration (and mesh facts) the modes were computed from.
+        Provenance: the config sections the geometry and fem stages read (``geometry``, ``mesh``,
+        ``material``, ``modes``), as plain dicts, and the FE mesh facts (``fe_mesh``).
     shapes : dict
         (bc, harmonic) -> (ndof, k) mass-normalised shapes, in the order of that pair's modes.
+    timings : dict
+        Step -> seconds of the computation (information).
+    cavity : Cavity, optional
+        The geometry stage's artifact the shapes live on (not saved; attached on load).
+    systems : dict
+        Harmonic -> assembled :class:`~cavityrom.fem.HarmonicSystem` (not saved; see
+        :meth:`system`).
 
     Examples
     --------
@@ -80,6 +88,44 @@ class ModalResult:
     modes: list[Mode]
     config: dict[str, Any] = field(default_factory=dict)
     shapes: dict[tuple[str, int], np.ndarray] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+    cavity: Any = field(default=None, repr=False, compare=False)
+    systems: dict[int, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    # ------------------------------------------------------------------ operators
+    @property
+    def material(self):
+        """The :class:`~cavityrom.config.MaterialConfig` the modes were computed with."""
+        from ..config import MaterialConfig
+
+        if "material" not in self.config:
+            raise InputError("modes", "the modal result does not record its material")
+        return MaterialConfig(**self.config["material"])
+
+    def system(self, harmonic: int):
+        """The assembled :class:`~cavityrom.fem.HarmonicSystem` of ``harmonic`` (cached).
+
+        A result loaded from files reassembles it from :attr:`cavity` (the mesh the shapes live
+        on) and :attr:`material`, so later stages solve further modes without re-meshing.
+        """
+        if harmonic not in self.systems:
+            from .system import assemble
+
+            if self.cavity is None:
+                raise InputError("modes", "no mesh attached to the modal result (attach the "
+                                          "geometry stage's Cavity as `cavity`)")
+            mesh, facets = self.cavity.to_skfem()
+            self.systems[harmonic] = assemble(mesh, facets, self.material, harmonic)
+        return self.systems[harmonic]
+
+    def solve(self, bc: str, harmonic: int, count: int):
+        """``count`` elastic modes of (``bc``, ``harmonic``) on the same operators.
+
+        Returns the :class:`~cavityrom.fem.EigenSolution` (rigid modes first).
+        """
+        from .eigen import solve_modes
+
+        return solve_modes(self.system(harmonic), bc, count)
 
     def select(self, bc: str | None = None, harmonic: int | None = None,
                family: str | None = None) -> list[Mode]:
@@ -103,7 +149,7 @@ class ModalResult:
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:
         return {"schema": MODES_SCHEMA, "config": self.config,
-                "modes": [asdict(m) for m in self.modes]}
+                "modes": [asdict(m) for m in self.modes], "timings_s": self.timings}
 
     def csv_text(self) -> str:
         buf = io.StringIO()
@@ -152,4 +198,5 @@ class ModalResult:
                 for key in z.files:
                     bc, n = key.rsplit("|", 1)
                     shapes[(bc, int(n))] = z[key]
-        return cls(modes=modes, config=data.get("config", {}), shapes=shapes)
+        return cls(modes=modes, config=data.get("config", {}), shapes=shapes,
+                   timings=dict(data.get("timings_s", {})))

@@ -14,19 +14,11 @@ import numbers
 
 import numpy as np
 
-from ..config import SUPPORTS
 from ..errors import InputError
+from ..supports import CLAMPED_BOUNDARIES, SUPPORTS
 
 __all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "check_count",
            "rigid_mode_count", "rigid_body_fields"]
-
-#: support name -> names of the boundaries it clamps
-CLAMPED_BOUNDARIES: dict[str, tuple[str, ...]] = {
-    "free-free": (),
-    "fixed-free": ("end_right",),
-    "mid-fixed": ("mid",),
-    "fixed-fixed": ("end_left", "end_right"),
-}
 
 
 def check_support(bc: str, parameter: str = "bc") -> str:

@@ -23,7 +23,10 @@ from .halfcell import HalfCell, solve_half_cell
 from .mesh import BOUNDARY_NAMES, CavityMesh, mesh_geometry, outer_offset_error
 from .plot import plot_profile
 
+from .artifact import Cavity, build
+
 __all__ = [
+    "build", "Cavity",
     "build_geometry",
     "mesh_geometry",
     "CavityGeometry",

@@ -14,8 +14,6 @@ meshio reader drops the physical curve groups of second-order meshes (scikit-fem
 Examples
 --------
 >>> from cavityrom.config import default_config
->>> from cavityrom._progress import set_quiet
->>> set_quiet(True)
 >>> cfg = default_config().geometry
 >>> import dataclasses
 >>> from cavityrom.geometry import build_geometry

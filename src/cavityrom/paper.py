@@ -1,4 +1,4 @@
-"""Reference data: the paper's Table 2 (ANSYS) and the measured microphonic lines.
+"""The paper's data (a leaf module, shared by every stage): the paper's Table 2 (ANSYS) and the measured microphonic lines.
 
 Both are transcribed from the paper in the project's ``seed`` folder,
 
@@ -29,7 +29,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from ..errors import InputError
+from .errors import InputError
 
 __all__ = [
     "PAPER_CITATION",

@@ -1,0 +1,162 @@
+"""The compare stage: :func:`table2` of a modal result, its files and report section.
+
+:func:`table2` takes the fem stage's :class:`~cavityrom.fem.ModalResult` alone: the model it
+describes (geometry, mesh, material, modes) comes from the result's provenance and its mesh from
+the attached cavity, so the comparison cannot mix two configurations.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from .._io import write_text
+from .._progress import timed
+from ..config import config_from_dict
+from ..errors import InputError
+from ..paper import PAPER_TABLE2_HZ, table2_max_hz
+from ..report import Figure, Section
+from ..stage import ConfigPart, Stage
+from .comparison import Table2Comparison, compare_table2, default_fmax_hz
+from .figures import plot_lines, plot_table2
+from .report import model_assumptions, summary_markdown, table2_markdown
+from .sensitivity import check_step, sensitivity_table
+from .spectrum import covers, probe_harmonic_modes, table2_modes
+
+__all__ = ["table2", "save_outputs", "validate_options", "model_part", "STAGE"]
+
+logger = logging.getLogger(__name__)
+
+#: the config sections behind a modal result (its provenance), all that the comparison reads
+MODEL_SECTIONS = ("geometry", "mesh", "material", "modes")
+
+
+def model_part(modes) -> ConfigPart:
+    """The model behind ``modes`` (its recorded geometry, mesh, material, modes sections)."""
+    missing = [s for s in MODEL_SECTIONS if s not in modes.config]
+    if missing:
+        raise InputError("modes", f"the modal result does not record its {', '.join(missing)} "
+                                  "section(s); recompute it with this version")
+    return ConfigPart(config_from_dict({s: modes.config[s] for s in MODEL_SECTIONS}),
+                      MODEL_SECTIONS)
+
+
+def validate_options(supports, fmax_hz: float | None, sensitivity_step: float,
+                     sensitivity_size_mm: float | None) -> tuple[float, list[str]]:
+    """Check the options of ``table2``; return the upper end of the listing and the supports."""
+    fmax = default_fmax_hz() if fmax_hz is None else float(fmax_hz)
+    if not math.isfinite(fmax) or fmax <= table2_max_hz():
+        raise InputError("--fmax-hz", f"must exceed the table's largest entry {table2_max_hz()} Hz, got {fmax}")
+    check_step(sensitivity_step, "--sensitivity-step")
+    if sensitivity_size_mm is not None and not (math.isfinite(sensitivity_size_mm)
+                                                and sensitivity_size_mm > 0):
+        raise InputError("--sensitivity-size-mm", f"must be > 0 mm, got {sensitivity_size_mm}")
+    supports = [bc for bc in supports if bc in PAPER_TABLE2_HZ]
+    if not supports:
+        raise InputError("modes.supports", f"must include at least one of {', '.join(PAPER_TABLE2_HZ)}")
+    return fmax, supports
+
+
+def _covers_all(modes, supports, fmax: float) -> bool:
+    return all(covers(modes.modes, bc, n, fmax)
+               for bc in supports for n in sorted({0, 1} | set(modes.harmonics)))
+
+
+def table2(modes, fmax_hz: float | None = None, sensitivity: bool = True,
+           sensitivity_step: float = 0.05,
+           sensitivity_size_mm: float | None = None) -> Table2Comparison:
+    """The computed modes against the paper's Table 2 and the measured lines.
+
+    Parameters
+    ----------
+    modes : ModalResult
+        From :func:`cavityrom.fem.solve` (or loaded, with its cavity attached). Where it stops
+        below ``fmax_hz`` for a support or harmonic, the listing is solved anew on its mesh; n = 2
+        is probed if absent and added if it reaches into the range.
+    fmax_hz : float, optional
+        Upper end of the listing (default 1.1 × 342.29 Hz, the table's largest entry).
+    sensitivity : bool
+        Tabulate d ln f / d ln p of the first modes (8 FE re-solves).
+    sensitivity_step, sensitivity_size_mm : float
+        Step h in ln p; mesh size of the re-solves (default 3 × the modes' mesh size).
+
+    Returns
+    -------
+    Table2Comparison
+    """
+    config = model_part(modes)
+    fmax, supports = validate_options(config.modes.supports, fmax_hz, sensitivity_step,
+                                      sensitivity_size_mm)
+    cavity = modes.cavity
+    if cavity is None:
+        raise InputError("modes", "no cavity attached to the modal result")
+    mesh, facets = cavity.to_skfem()
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    extra: dict[str, Any] = {"total_length_mm": round(float(cavity.geometry.total_length_mm), 3),
+                             "mass_kg": round(float(cavity.mesh.mass_kg(config.material.density_kg_m3)), 3)}
+    if _covers_all(modes, supports, fmax):
+        logger.info("reusing the computed modes")
+        listed, base, harmonics = list(modes.modes), modes, sorted(modes.harmonics)
+        low2 = None
+        if 2 not in harmonics:  # the listing is complete only if n = 2 lies above fmax
+            with timed(logger, "probing n = 2 (shell modes)"):
+                sub, low2 = probe_harmonic_modes(mesh, facets, config.material, supports,
+                                                 config.modes.count, fmax)
+            if sub is not None:
+                listed, harmonics = listed + sub.modes, harmonics + [2]
+    else:
+        logger.info("the computed modes stop below %.1f Hz; solving the listing anew", fmax)
+        with timed(logger, f"modes of {len(supports)} supports up to {fmax:.1f} Hz"):
+            spec = table2_modes(mesh, facets, config.material, supports, config.modes.count, fmax)
+        listed, base, harmonics = spec.modes, spec, spec.harmonics
+        low2 = spec.lowest_hz.get(("free-free", 2))
+    if low2 is not None and 2 not in harmonics:
+        extra["shell_modes"] = (f"n = 2 probed: lowest free-free mode {low2:.1f} Hz > "
+                                f"{fmax:.1f} Hz (a lower bound for every support), not listed")
+    timings["modes"] = time.perf_counter() - t0
+    extra["harmonics"] = harmonics
+    cmp = compare_table2(listed, supports, fmax, assumptions=model_assumptions(config, extra))
+    if sensitivity:
+        t = time.perf_counter()
+        size = 3 * config.mesh.size_mm if sensitivity_size_mm is None else sensitivity_size_mm
+        with timed(logger, f"sensitivity table (central differences, 8 FE re-solves on a {size:g} mm mesh)"):
+            cmp.sensitivity = sensitivity_table(config, supports, step=sensitivity_step,
+                                                size_mm=size, base=base)
+        cmp.assumptions["sensitivity_mesh_size_mm"] = round(size, 6)
+        timings["sensitivity"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+    cmp.timings = timings
+    logger.info(cmp.verdict.text)
+    return cmp
+
+
+FIGURES = (("Computed modes against Table 2", "table2.png"),
+           ("Measured microphonic lines and the nearest computed modes", "lines.png"))
+
+
+def save_outputs(cmp: Table2Comparison, folder: str | Path) -> list[Path]:
+    """``table2.csv/.md/.json``, ``listing.csv``, ``lines.csv``, ``sensitivity.csv``, figures, summary."""
+    folder = Path(folder)
+    with timed(logger, f"writing {folder}"):
+        paths = list(cmp.save(folder))
+        paths.append(write_text(folder / "table2.md", table2_markdown(cmp)))
+        paths.append(plot_table2(cmp, folder / "table2.png"))
+        paths.append(plot_lines(cmp, folder / "lines.png"))
+        files = [p.name for p in paths] + ["summary.md"]
+        paths.append(write_text(folder / "summary.md", summary_markdown(cmp, cmp.timings, files)))
+    return paths
+
+
+def _report(cmp: Table2Comparison, folder: Path) -> list[Section]:
+    text = summary_markdown(cmp, cmp.timings, heading=False)
+    return [Section("Table 2 of the paper and the measured microphonic lines", text,
+                    [Figure(folder / name, caption) for caption, name in FIGURES])]
+
+
+STAGE = Stage(name="table2", title="Table 2", reads=(), upstream=("modes",),
+              compute=lambda inputs, part: table2(inputs["modes"]), save=save_outputs,
+              load=lambda folder, inputs: Table2Comparison.load(folder), report=_report)

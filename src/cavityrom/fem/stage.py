@@ -1,0 +1,185 @@
+"""The fem (``modes``) stage: :func:`solve` a cavity's modes, their files and report section.
+
+Examples
+--------
+>>> from cavityrom.config import load_config
+>>> from cavityrom.geometry import build
+>>> cfg = load_config(overrides=["geometry.cells=0", "mesh.size_mm=2.8", "modes.harmonics=[0]",
+...                              "modes.count=2", 'modes.supports=["fixed-free"]'])
+>>> modes = solve(build(cfg), cfg)
+>>> [m.family for m in modes.modes]
+['torsional', 'longitudinal']
+>>> modes.system(0).harmonic, sorted(modes.config)
+(0, ['fe_mesh', 'geometry', 'material', 'mesh', 'modes'])
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+from .._io import write_text
+from .._progress import timed
+from ..errors import InputError
+from ..report import Figure, Section
+from ..stage import Stage, section_dict
+from .classify import FAMILIES
+from .modal import compute_modes
+from .result import ModalResult
+
+__all__ = ["solve", "operators", "provenance", "load_modes", "save_outputs", "summary_markdown",
+           "figure_captions", "STAGE"]
+
+logger = logging.getLogger(__name__)
+
+
+def provenance(cavity: Any, config: Any) -> dict[str, Any]:
+    """The config sections behind a modal result of ``cavity``: geometry, mesh, material, modes."""
+    return {"geometry": section_dict(cavity.geometry.config),
+            "mesh": {"size_mm": cavity.mesh.size_mm},
+            "material": section_dict(config.material), "modes": section_dict(config.modes)}
+
+
+def operators(cavity: Any, config: Any) -> ModalResult:
+    """A modal result with no modes yet: the operators of ``cavity`` (assembled on first use by
+    :meth:`ModalResult.system`), to solve modes on demand (:meth:`ModalResult.solve`)."""
+    return ModalResult(modes=[], config=provenance(cavity, config), cavity=cavity)
+
+
+def load_modes(folder: str | Path) -> ModalResult:
+    """A modal result saved by :func:`save_outputs`, with its cavity (``mesh.msh`` and the recorded
+    geometry) attached, so that later stages can solve further modes on it."""
+    from ..config import GeometryConfig, _build
+    from ..geometry import Cavity, CavityMesh, build_geometry
+
+    folder = Path(folder)
+    result = ModalResult.load(folder)
+    if "geometry" not in result.config or "material" not in result.config:
+        raise InputError(str(folder / "modes.json"), "does not record its geometry and material; "
+                                                     "recompute it with this version")
+    geom = build_geometry(_build(GeometryConfig, result.config["geometry"], "geometry"))
+    mesh = CavityMesh.load(folder / "mesh.msh")
+    mesh.size_mm = float(result.config["mesh"]["size_mm"])
+    rho = result.material.density_kg_m3
+    result.cavity = Cavity(geometry=geom, mesh=mesh, density_kg_m3=rho, mass_kg=mesh.mass_kg(rho),
+                           contour_mass_kg=geom.contour_mass_kg(rho), outer_offset_error=None)
+    return result
+
+
+def solve(cavity: Any, config: Any) -> ModalResult:
+    """Modes of every support and harmonic of ``config.modes`` on the cavity's mesh.
+
+    Parameters
+    ----------
+    cavity : Cavity
+        From :func:`cavityrom.geometry.build`.
+    config : Config or ConfigPart
+        Reads ``material`` and ``modes`` (harmonics, count, supports).
+
+    Returns
+    -------
+    ModalResult
+        With the assembled systems kept (:meth:`ModalResult.system`) and provenance
+        ``config`` = the geometry, mesh, material and modes sections behind it.
+    """
+    m = config.modes
+    mesh, facets = cavity.to_skfem()
+    t0 = time.perf_counter()
+    result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
+                           config=provenance(cavity, config))
+    result.timings["assembly and eigen solves"] = time.perf_counter() - t0
+    result.cavity = cavity
+    return result
+
+
+def figure_captions(result: ModalResult) -> list[tuple[str, str]]:
+    """(caption, file name) of every figure :func:`save_outputs` writes for ``result``."""
+    out = [("Natural frequencies per support and family (marker: harmonic n)", "frequencies.png")]
+    out += [(f"First mode of each family, {bc}: deformed r-z section", f"shapes_{bc}.png")
+            for bc in result.supports]
+    if result.select(harmonic=1, family="bending"):
+        out.append(("First bending mode (n = 1) of each support, 3-D view", "bending_3d.png"))
+    return out
+
+
+def summary_markdown(result: ModalResult, heading: bool = True) -> str:
+    """Mesh, timings and the lowest modes per support and family, as Markdown."""
+    mesh_info = result.config.get("fe_mesh", {})
+    lines = (["# cavityrom modes", ""] if heading else []) + [
+        f"Mesh: {mesh_info.get('triangles')} P2 triangles, "
+        f"{mesh_info.get('unknowns_per_harmonic')} unknowns per harmonic; material "
+        + ", ".join(f"{k} = {v:g}" for k, v in result.config.get("material", {}).items()) + ".",
+        "", "| step | time (s) |", "|---|---|"]
+    lines += [f"| {k} | {v:.2f} |" for k, v in result.timings.items()]
+    lines += ["", "Lowest elastic modes (n >= 1 modes are pairs in 3-D; m_eff = effective axial "
+              "mass of n = 0 modes):", "",
+              "| support | family | n | f (Hz) | energy share r/z/θ | m_eff (kg) |",
+              "|---|---|---|---|---|---|"]
+    for bc in result.supports:
+        for fam in FAMILIES[1:]:  # the elastic families
+            for m in sorted(result.select(bc=bc, family=fam), key=lambda m: m.frequency_hz)[:3]:
+                s = m.energy_share
+                meff = "" if m.effective_axial_mass_kg is None else f"{m.effective_axial_mass_kg:.3f}"
+                lines.append(f"| {bc} | {fam} | {m.harmonic} | {m.frequency_hz:.3f} | "
+                             f"{s['r']:.2f}/{s['z']:.2f}/{s['theta']:.2f} | {meff} |")
+    lines += ["", "Files: modes.json, modes.csv, modes.npz, mesh.msh, modes.vtu, figures (PNG).", ""]
+    return "\n".join(lines)
+
+
+def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) -> list[Path]:
+    """Write every file of the modes stage: JSON/CSV/NPZ, the mesh, VTU, figures, summary.
+
+    ``result.cavity`` (the mesh the shapes live on) must be attached.
+    """
+    from . import figures as figs
+    from .export import write_vtu
+    from .system import harmonic_basis
+
+    folder = Path(folder)
+    t = time.perf_counter()
+    paths = list(result.save(folder))
+    paths.append(result.cavity.mesh.save(folder / "mesh.msh"))
+    mesh, facets = result.cavity.to_skfem()
+    basis = harmonic_basis(mesh)  # the same dof layout for every harmonic
+    paths.append(write_vtu(folder / "modes.vtu", result, basis))
+    captions = figure_captions(result) if figures else []
+    if figures:
+        with timed(logger, "figures"):
+            for _, name in captions:
+                if name == "frequencies.png":
+                    paths.append(figs.frequency_chart(result, folder / name))
+                elif name == "bending_3d.png":
+                    paths.append(figs.bending_3d(result, basis, facets, folder / name))
+                else:
+                    bc = name[len("shapes_"):-len(".png")]
+                    paths.append(figs.section_shapes(result, basis, bc, folder / name))
+    result.timings["files and figures"] = time.perf_counter() - t
+    text = summary_markdown(result)
+    text += "".join(f"\n{caption}\n\n![{caption}]({name})\n" for caption, name in captions)
+    paths.append(write_text(folder / "summary.md", text))
+    logger.info("modes written to %s", folder)
+    return paths
+
+
+# ---------------------------------------------------------------------------- the stage
+def _compute(inputs, part) -> ModalResult:
+    return solve(inputs["geometry"], part)
+
+
+def _load(folder: Path, inputs: dict[str, Any]) -> ModalResult:
+    result = ModalResult.load(folder)
+    result.cavity = inputs["geometry"]
+    return result
+
+
+def _report(result: ModalResult, folder: Path) -> list[Section]:
+    return [Section("Mode spectra (Fourier-harmonic axisymmetric FE)",
+                    summary_markdown(result, heading=False),
+                    [Figure(folder / name, caption) for caption, name in figure_captions(result)])]
+
+
+STAGE = Stage(name="modes", title="Mode spectra", reads=("material", "modes"),
+              upstream=("geometry",), compute=_compute, save=save_outputs, load=_load,
+              report=_report)

@@ -1,0 +1,35 @@
+"""The one registry of stages, in an order where every stage follows its upstream stages.
+
+A new stage plugs in here (and nowhere else): the pipeline, the hashes, the report and the
+key-coverage tests all walk this tuple.
+"""
+
+from __future__ import annotations
+
+from .compare.stage import STAGE as TABLE2
+from .control.stage import STAGE as CONTROL
+from .fem.stage import STAGE as MODES
+from .geometry.stage import STAGE as GEOMETRY
+from .rom.stage import STAGE as ROM
+from .stage import Stage
+
+__all__ = ["STAGES", "stage_named", "downstream_of"]
+
+STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, ROM, CONTROL)
+
+
+def stage_named(name: str, stages: tuple[Stage, ...] = STAGES) -> Stage:
+    """The stage called ``name``."""
+    for st in stages:
+        if st.name == name:
+            return st
+    raise KeyError(name)
+
+
+def downstream_of(names: set[str], stages: tuple[Stage, ...] = STAGES) -> set[str]:
+    """``names`` and every stage that depends on one of them, directly or not."""
+    out = set(names)
+    for st in stages:  # upstream stages come first, so one pass suffices
+        if out & set(st.upstream):
+            out.add(st.name)
+    return out

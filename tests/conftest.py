@@ -16,3 +16,21 @@ if os.environ.get("CAVITYROM_FULL") == "1":
     os.environ.pop("CAVITYROM_REDUCED", None)
 else:
     os.environ.setdefault("CAVITYROM_REDUCED", "1")
+
+
+import pytest  # noqa: E402
+
+#: the small cavity of the pipeline tests: one cell on a coarse mesh
+SMALL_RUN_OVERRIDES = ["geometry.cells=1", "mesh.size_mm=2.8"]
+
+
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory):
+    """One `cavityrom run` of the small cavity, shared by the pipeline, protocol and baseline tests
+    (each test that changes it works on a copy)."""
+    from cavityrom import load_config
+    from cavityrom.pipeline import run_pipeline
+
+    out = tmp_path_factory.mktemp("small_run") / "out"
+    cfg = load_config(overrides=SMALL_RUN_OVERRIDES)
+    return cfg, out, run_pipeline(cfg, out)

@@ -1,6 +1,6 @@
 """``cavityrom run``: the stage protocol, reuse, checksums, locking, interruption, bad input.
 
-The pipeline runs once (module fixture) on a small one-cell cavity at a coarse mesh; the default
+The pipeline runs once (session fixture ``small_run``) on a small one-cell cavity at a coarse mesh; the default
 nine-cell run is what the README's first command does (timed in ``bench/bench_run.py``, compared
 with the stored pre-redesign numbers in ``test_baseline.py``).
 """
@@ -26,7 +26,7 @@ from cavityrom.registry import STAGES
 from cavityrom.report import Section
 from cavityrom.stage import Stage
 
-SMALL = ["geometry.cells=1", "mesh.size_mm=2.8"]
+from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 
 def _cli(out: Path, *sets: str) -> list[str]:
@@ -34,14 +34,6 @@ def _cli(out: Path, *sets: str) -> list[str]:
     for item in (*SMALL, *sets):
         cmd += ["--set", item]
     return cmd
-
-
-@pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run") / "out"
-    cfg = load_config(overrides=SMALL)
-    result = run_pipeline(cfg, out)
-    return cfg, out, result
 
 
 def _png_ok(data: bytes) -> bool:

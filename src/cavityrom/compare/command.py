@@ -58,6 +58,11 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
         if not (Path(args.modes) / "modes.json").is_file():
             raise InputError("--modes", f"no modes.json in {args.modes}")
         modes = load_modes(args.modes)
+        want = config.to_dict()
+        for section in ("geometry", "mesh", "material"):
+            if modes.config.get(section) != want[section]:
+                raise InputError("--modes", f"the modes in {args.modes} were computed with a "
+                                            f"different [{section}] section than this config")
     else:
         modes = operators(build(config), config)
     cmp = table2(modes, fmax_hz=args.fmax_hz, sensitivity=not args.no_sensitivity,

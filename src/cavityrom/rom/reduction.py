@@ -61,32 +61,33 @@ def rom_options(rom_config: Any, bc: str | None = None, modes: int | None = None
                 else static_correction)
 
 
-def _source(modes, system, rom_config: Any) -> dict[str, Any]:
+def _source(modal, system, rom_config: Any) -> dict[str, Any]:
     """Provenance: the config sections the ROM rests on (no others)."""
-    config = {k: modes.config[k] for k in ("geometry", "mesh", "material") if k in modes.config}
+    config = {k: modal.config[k] for k in ("geometry", "mesh", "material") if k in modal.config}
     config["rom"] = section_dict(rom_config)
     return {"config": config,
-            "mesh": {"size_mm": modes.config.get("mesh", {}).get("size_mm"),
+            "mesh": {"size_mm": modal.config.get("mesh", {}).get("size_mm"),
                      "ndof": int(system.ndof)}}
 
 
-def _solved_count(modes) -> int:
-    return max(int(modes.config.get("modes", {}).get("count", 0)), MIN_SOLVED_MODES)
+def _solved_count(modal) -> int:
+    return max(int(modal.config.get("modes", {}).get("count", 0)), MIN_SOLVED_MODES)
 
 
-def reduce(modes, config: Any, bc: str | None = None, solution=None, **options: Any) -> ModalROM:
+def reduce(modal, config: Any, bc: str | None = None, solution=None, **options: Any) -> ModalROM:
     """The ROM of the longitudinal n = 0 modes of ``bc`` (paper eqs. 18-38, plus damping).
 
     Parameters
     ----------
-    modes : ModalResult
-        From :func:`cavityrom.fem.solve`; its n = 0 system is reused.
+    modal : ModalResult
+        From :func:`cavityrom.fem.solve` (or :func:`cavityrom.fem.operators`); its n = 0 system
+        is reused.
     config : Config or ConfigPart
         Reads ``rom`` (mode selection, damping, normalisation, static correction, keep).
     bc : str, optional
         Support (default ``rom.bc``); ``fixed-fixed`` cannot be actuated and is refused.
     solution : EigenSolution, optional
-        n = 0 modes of ``bc`` already solved on ``modes.system(0)``.
+        n = 0 modes of ``bc`` already solved on ``modal.system(0)``.
     **options
         Overrides of :func:`rom_options` (``modes``, ``fmax_hz``, ``normalisation``, ...).
 
@@ -97,20 +98,20 @@ def reduce(modes, config: Any, bc: str | None = None, solution=None, **options: 
     from .build import build_rom
 
     opts = rom_options(config.rom, bc, **options)
-    system = modes.system(0)
+    system = modal.system(0)
     with timed(logger, f"build ROM ({opts['bc']})"):
-        return build_rom(system, solution, source=_source(modes, system, config.rom), **opts)
+        return build_rom(system, solution, source=_source(modal, system, config.rom), **opts)
 
 
-def spillover_model(modes, config: Any, bc: str | None = None) -> ModalROM:
+def spillover_model(modal, config: Any, bc: str | None = None) -> ModalROM:
     """The full ROM of ``bc`` for the spillover check: every longitudinal mode up to
     ``control.spillover_fmax_hz``, no static correction, the other options of ``[rom]``."""
     from .build import build_rom
 
     opts = rom_options(config.rom, bc)
     opts.update(modes=None, fmax_hz=config.control.spillover_fmax_hz, static_correction=False)
-    system = modes.system(0)
-    source = {**_source(modes, system, config.rom), "role": "spillover model",
+    system = modal.system(0)
+    source = {**_source(modal, system, config.rom), "role": "spillover model",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
     with timed(logger, f"full ROM of {opts['bc']} up to {opts['fmax_hz']:g} Hz (spillover model)"):
         return build_rom(system, None, source=source, **opts)
@@ -202,14 +203,14 @@ class RomAnalysis:
         return [f for f in self.FIGURES if f[1] != "bode.png" or self.check_summary is not None]
 
 
-def analyse(modes, config: Any, bc: str | None = None, check_frequencies: int = 200,
+def analyse(modal, config: Any, bc: str | None = None, check_frequencies: int = 200,
             mass_check_modes: int = 150, **options: Any) -> RomAnalysis:
     """Build the ROM of ``bc`` and check it: full FE harmonic response, the paper's rod, and
     (fixed-free) the effective axial masses.
 
     Parameters
     ----------
-    modes : ModalResult
+    modal : ModalResult
     config : Config or ConfigPart
         Reads ``rom``.
     bc : str, optional
@@ -232,13 +233,13 @@ def analyse(modes, config: Any, bc: str | None = None, check_frequencies: int = 
     bc = opts["bc"]
     if check_frequencies < 0:
         raise InputError("--check-frequencies", f"must be >= 0, got {check_frequencies}")
-    system = modes.system(0)
-    count = _solved_count(modes)
+    system = modal.system(0)
+    count = _solved_count(modal)
     # fixed-free also needs mass_check_modes modes for the effective-mass check: one solve for both
     n_solve = max(count, mass_check_modes) if bc == "fixed-free" else count
     with timed(logger, f"n = 0 modes, {bc} ({n_solve})"):
-        sol = modes.solve(bc, 0, n_solve)
-    rom = reduce(modes, config, bc=bc, solution=sol, **options)
+        sol = modal.solve(bc, 0, n_solve)
+    rom = reduce(modal, config, bc=bc, solution=sol, **options)
     length, mass = rom.source["length_m"], rom.source["cavity_mass_kg"]
     f_long_all = _longitudinal_list(system, sol, bc, count)
     rod = rod_rom(UniformRod.fitted(bc, float(f_long_all[0]), length, mass), bc, rom.n_modes,

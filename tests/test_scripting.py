@@ -1,0 +1,53 @@
+"""The scripting API: the five calls from a config to a controller, silent, equal to `cavityrom run`.
+
+Oracle: the stored files of a default `cavityrom run` made before the stage redesign
+(``tests/data/baseline_default``): first mid-fixed ROM frequency, attenuation per mode and
+gamma must agree to 1e-9.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+import cavityrom as cr
+
+DATA = Path(__file__).parent / "data" / "baseline_default"
+NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "00_scripting.ipynb"
+
+
+def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
+    cfg = cr.load_config()
+    cavity = cr.geometry.build(cfg)
+    modes = cr.fem.solve(cavity, cfg)
+    rom = cr.rom.reduce(modes, cfg, bc="mid-fixed")
+    design = cr.control.design(rom, cfg)
+    table = cr.compare.table2(modes)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    run = json.loads((DATA / "design.json").read_text())
+    run_rom = json.loads((DATA / "rom_mid-fixed.json").read_text())
+    assert rom.frequencies_hz[0] == pytest.approx(run_rom["frequencies_hz"][0], rel=1e-9)
+    assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=1e-9)
+    assert list(design.attenuation_modes_db) == pytest.approx(
+        [m["frequency_response"] for m in run["attenuation_db"]["modes"]], rel=1e-9)
+    assert len(table.rows) == 24
+
+
+def test_scripting_notebook_runs_and_asserts_its_numbers(tmp_path, monkeypatch):
+    """The notebook's own asserts: ROM frequency = modal frequency (1e-9), attenuation >= target,
+    save/load round trips; here on a coarse one-cell cavity."""
+    monkeypatch.setenv("CAVITYROM_NOTEBOOK_OVERRIDES",
+                       json.dumps(["geometry.cells=1", "mesh.size_mm=2.8", "modes.count=6"]))
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(tmp_path)}}).execute()
+    last = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream")
+    result = json.loads(last.strip().splitlines()[-1])
+    assert result["rows"] == 24 and result["gamma"] > 0
+    assert min(result["attenuation_db"]) >= cr.load_config().control.target_attenuation_db - 1e-6

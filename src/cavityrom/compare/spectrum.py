@@ -9,15 +9,17 @@ is one free-free solve, since a support can only raise the frequencies (minimax 
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .._progress import progress
 from ..config import MaterialConfig
 from ..errors import SolverError
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["Table2Spectrum", "table2_modes", "probe_harmonic_modes", "covers", "MAX_COUNT"]
 
@@ -72,10 +74,10 @@ def probe_harmonic_modes(
     probe = compute_modes(mesh, facets, material, [harmonic], ["free-free"], 1).modes
     low = _lowest(probe, "free-free", harmonic)
     if low > fmax_hz:
-        progress(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz > {fmax_hz:.1f} Hz "
+        logger.info(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz > {fmax_hz:.1f} Hz "
                  "(a lower bound for every support), not listed")
         return None, low
-    progress(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz is inside the range, kept")
+    logger.info(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz is inside the range, kept")
     return table2_modes(mesh, facets, material, supports, count, fmax_hz, [harmonic], None), low
 
 
@@ -121,7 +123,7 @@ def table2_modes(
                         f"{bc}, n = {n}: {k} elastic modes stay below {fmax_hz:.1f} Hz "
                         f"(is the body tied down? limit {MAX_COUNT})")
                 k = min(2 * k, MAX_COUNT)
-                progress(f"{bc}, n = {n}: extending to {k} modes to reach {fmax_hz:.1f} Hz")
+                logger.info(f"{bc}, n = {n}: extending to {k} modes to reach {fmax_hz:.1f} Hz")
                 extra = compute_modes(mesh, facets, material, [n], [bc], k).modes
                 modes = [m for m in modes if not (m.bc == bc and m.harmonic == n)] + extra
             counts[bc, n] = k

@@ -17,6 +17,7 @@ True
 from __future__ import annotations
 
 import io
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,19 +25,34 @@ from typing import Any
 import numpy as np
 
 from .._io import write_text
-from .._progress import step
+from .._progress import timed
 from ..config import ControlConfig
 from ..errors import SolverError
-from ..stage import section_dict
 from ..rom.model import ModalROM
-from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop, open_loop
+from ..stage import section_dict
+from .closed_loop import (
+    ClosedLoop,
+    attenuation_db,
+    close_loop,
+    full_state_loop,
+    open_loop,
+)
 from .compensator import observer_based_controller
 from .design import ControllerDesign, design_controller, kept_modes
-from .result import FIGURES, ControlResult, summary_markdown
 from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
-from .simulation import (ActuatorDemand, Response, actuator_demand, auto_duration, simulate,
-                         simulated_attenuation_db, time_grid)
+from .result import FIGURES, ControlResult, summary_markdown
+from .simulation import (
+    ActuatorDemand,
+    Response,
+    actuator_demand,
+    auto_duration,
+    simulate,
+    simulated_attenuation_db,
+    time_grid,
+)
 from .spillover import SpilloverResult, spillover_check
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["ControlStudy", "run_control_study", "root_locus"]
 
@@ -160,7 +176,7 @@ class ControlStudy:
         out.mkdir(parents=True, exist_ok=True)
         paths = [self.design.save(out / "design.json", extra=self.analysis),
                  write_text(out / "response.csv", self.response_csv())]
-        with step("control figures"):
+        with timed(logger, "control figures"):
             paths += write_figures(self, out)
         paths.append(write_text(out / "summary.md", summary_markdown(self)))
         return paths
@@ -202,7 +218,7 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
     """
     cfg = ControlConfig() if cfg is None else cfg
     notes: list[str] = []
-    with step("control design"):
+    with timed(logger, "control design"):
         design = design_controller(rom, cfg, gamma)
     ol, cl, fs = design.open_loop(), design.closed_loop(), design.full_state_loop()
     if not cl.is_stable:
@@ -214,7 +230,7 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
     att = attenuation_db(ol, cl, fk)
     att_fs = attenuation_db(ol, fs, fk)
     att_lines = attenuation_db(ol, cl, MEASURED_LINES_HZ)
-    with step("steady-state simulations at the mode frequencies"):
+    with timed(logger, "steady-state simulations at the mode frequencies"):
         att_sim = np.array([simulated_attenuation_db(ol, cl, f) for f in fk])
 
     rates = rom.damping_ratio * rom.omega
@@ -224,7 +240,7 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
     t = time_grid(duration, float(max(fk.max(), MEASURED_LINES_HZ.max())))
     d = microphonic_force(t, cfg.disturbance_force_n)
     x0 = _initial_state(rom)
-    with step(f"closed-loop simulation ({t.size} samples, {duration:.3g} s)"):
+    with timed(logger, f"closed-loop simulation ({t.size} samples, {duration:.3g} s)"):
         dist = {"open": simulate(ol, t, d), "closed": simulate(cl, t, d)}
         init = {"open": simulate(ol, t, None, x0), "closed": simulate(cl, t, None, x0)}
     demand = {"design ROM": actuator_demand(dist["closed"])}
@@ -232,7 +248,7 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
     spill = None
     full_cl = None
     if full_rom is not None:
-        with step(f"spillover check on the full model ({full_rom.n_modes} modes)"):
+        with timed(logger, f"spillover check on the full model ({full_rom.n_modes} modes)"):
             spill = spillover_check(design, full_rom)
             full_cl = design.closed_loop(full_rom)
             if full_cl.is_stable:

@@ -37,6 +37,8 @@ __all__ = [
     "ModesConfig",
     "RomConfig",
     "ControlConfig",
+    "RFConfig",
+    "END_CLOSURES",
     "Config",
     "SUPPORTS",
     "ACTUATED_SUPPORTS",
@@ -52,6 +54,8 @@ SUPPORTS = ("free-free", "fixed-free", "mid-fixed", "fixed-fixed")
 ACTUATED_SUPPORTS = ("free-free", "fixed-free", "mid-fixed")
 #: Which longitudinal modes a ROM keeps (``rom.keep``).
 ROM_KEEP_CHOICES = ("all", "driven", "observed", "driven-observed")
+#: Boundary conditions of the RF stage at the cut beam-pipe ends (``rf.end_closure``).
+END_CLOSURES = ("electric", "magnetic")
 
 
 def _positive(name: str, value: float, unit: str = "") -> None:
@@ -292,6 +296,42 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class RFConfig:
+    """Accelerating-mode (TM0 monopole) RF solve of the inner contour (``cavityrom rf``).
+
+    ``mesh_size_mm`` is the element size in the vacuum, ``wall_mesh_size_mm`` the size on the
+    metal wall (surface fields). ``end_closure``: wall at the cut beam-pipe ends, ``electric``
+    (tangential E = 0, natural for H_phi) or ``magnetic`` (H_phi = 0). ``modes``: TM0 modes
+    computed from the lowest up, 0 = as many as cells (the TM010 passband); more shows the next
+    band. ``target_frequency_hz``: pi-mode frequency that ``--tune`` adjusts the equators to.
+    ``loaded_q``: the assumed loaded Q of the cavity with its input coupler (bandwidth
+    f / Q_L), used by the detuning stage to compare detuning with the half bandwidth.
+    """
+
+    mesh_size_mm: float = 4.0
+    wall_mesh_size_mm: float = 1.0
+    end_closure: str = "electric"
+    target_frequency_hz: float = 1.3e9
+    modes: int = 0
+    loaded_q: float = 1e6
+
+    def validate(self, prefix: str) -> None:
+        _positive(f"{prefix}.mesh_size_mm", self.mesh_size_mm, "mm")
+        _positive(f"{prefix}.wall_mesh_size_mm", self.wall_mesh_size_mm, "mm")
+        if self.wall_mesh_size_mm > self.mesh_size_mm:
+            raise InputError(f"{prefix}.wall_mesh_size_mm",
+                             f"must be <= {prefix}.mesh_size_mm = {self.mesh_size_mm:g} mm, "
+                             f"got {self.wall_mesh_size_mm:g}")
+        if self.end_closure not in END_CLOSURES:
+            raise InputError(f"{prefix}.end_closure",
+                             f"must be 'electric' or 'magnetic', got {self.end_closure!r}")
+        _positive(f"{prefix}.target_frequency_hz", self.target_frequency_hz, "Hz")
+        if self.modes < 0:
+            raise InputError(f"{prefix}.modes", f"must be an integer >= 0 (0 = one per cell), got {self.modes}")
+        _positive(f"{prefix}.loaded_q", self.loaded_q)
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole configuration, one dataclass per TOML section."""
 
@@ -301,6 +341,7 @@ class Config:
     modes: ModesConfig
     rom: RomConfig
     control: ControlConfig
+    rf: RFConfig = field(default_factory=RFConfig)
 
     def validate(self) -> None:
         for f in dataclasses.fields(self):

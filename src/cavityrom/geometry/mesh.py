@@ -50,7 +50,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import skfem
 
 __all__ = ["CavityMesh", "mesh_geometry", "outer_offset_error", "BOUNDARY_NAMES", "gmsh_session",
-           "triangle6_shape_functions"]
+           "triangle6_shape_functions", "add_contour_curve", "mesh_from_gmsh"]
 
 #: Named boundary lines of every cavity mesh (physical curve groups in the .msh file).
 BOUNDARY_NAMES = ("end_left", "end_right", "mid", "inner", "outer")
@@ -271,6 +271,26 @@ def _arc_points_per_offset(seg: EllipseArc, spacing_mm: float) -> int:
     return int(max(9, np.ceil(seg.length() / spacing_mm) + 1))
 
 
+def add_contour_curve(occ, seg: Line | EllipseArc, start: int, end: int) -> int:
+    """Exact OCC curve of one contour segment (mm, x = r, y = z) between two point tags.
+
+    Lines stay lines; arcs become OCC circle or ellipse arcs. ``addEllipseArc`` takes only the
+    direction of the major axis from its third point and rebuilds the radii from the end points
+    (it refuses arcs of pi or more), so every arc must be one quarter or less of its ellipse --
+    as the half-cell arcs are (iris bottom -> tangent point -> equator top).
+    """
+    if isinstance(seg, Line):
+        return occ.addLine(start, end)
+    c = occ.addPoint(seg.center[0], seg.center[1], 0.0)
+    if abs(seg.semi_r - seg.semi_z) <= 1e-12 * seg.semi_r:
+        return occ.addCircleArc(start, c, end)
+    if seg.semi_r > seg.semi_z:
+        major = occ.addPoint(seg.center[0] + seg.semi_r, seg.center[1], 0.0)
+    else:
+        major = occ.addPoint(seg.center[0], seg.center[1] + seg.semi_z, 0.0)
+    return occ.addEllipseArc(start, c, major, end)
+
+
 def _build_occ(gmsh, geom: CavityGeometry, size_mm: float) -> None:
     """OCC surfaces of the wall (mm, x = r, y = z), rings fused, mid line fragmented in."""
     occ = gmsh.model.occ
@@ -286,19 +306,10 @@ def _build_occ(gmsh, geom: CavityGeometry, size_mm: float) -> None:
     inner_curves, outer_curves = [], []
     spacing = min(0.5, size_mm / 2)
     for k, s in enumerate(segs):
+        inner_curves.append(add_contour_curve(occ, s, ip[k], ip[k + 1]))
         if isinstance(s, Line):
-            inner_curves.append(occ.addLine(ip[k], ip[k + 1]))
             outer_curves.append(occ.addLine(op[k], op[k + 1]))
             continue
-        c = occ.addPoint(s.center[0], s.center[1], 0.0)
-        if abs(s.semi_r - s.semi_z) <= 1e-12 * s.semi_r:
-            inner_curves.append(occ.addCircleArc(ip[k], c, ip[k + 1]))
-        else:
-            if s.semi_r > s.semi_z:
-                major = occ.addPoint(s.center[0] + s.semi_r, s.center[1], 0.0)
-            else:
-                major = occ.addPoint(s.center[0], s.center[1] + s.semi_z, 0.0)
-            inner_curves.append(occ.addEllipseArc(ip[k], c, major, ip[k + 1]))
         n = _arc_points_per_offset(s, spacing)
         u = np.linspace(0.0, 1.0, n)
         q = s.offset_point(u, t)
@@ -374,7 +385,9 @@ def _classify_curves(gmsh, geom: CavityGeometry) -> dict[str, list[int]]:
     return groups
 
 
-def _extract(gmsh, groups: dict[str, list[int]], size_mm: float) -> CavityMesh:
+def mesh_from_gmsh(gmsh, groups: dict[str, list[int]], size_mm: float) -> CavityMesh:
+    """The current gmsh second-order mesh as a :class:`CavityMesh`: ``groups`` maps each
+    boundary name to its curve tags; corners counter-clockwise, unused nodes dropped."""
     tags, coords, _ = gmsh.model.mesh.getNodes()
     coords = coords.reshape(-1, 3)[:, :2] * _MM
     index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
@@ -461,7 +474,7 @@ def mesh_geometry(geom: CavityGeometry, size_mm: float) -> CavityMesh:
             opt("Mesh.SecondOrderIncomplete", 0)
             with step(f"gmsh: meshing, size {size_mm:g} mm, second order"):
                 gmsh.model.mesh.generate(2)
-            mesh = _extract(gmsh, groups, size_mm)
+            mesh = mesh_from_gmsh(gmsh, groups, size_mm)
         except (InputError, SolverError):
             raise
         except Exception as exc:  # gmsh raises bare Exception with its last error message

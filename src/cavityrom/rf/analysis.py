@@ -29,6 +29,7 @@ True
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass
@@ -40,10 +41,11 @@ from ..errors import InputError
 from ..geometry.cavity import CavityGeometry
 from .fields import AxisField, ModeField, WallFields
 from .mesh import mesh_vacuum
+from .result import RFResult
 from .solve import C0, MU0, X01, solve_tm0, tm0_system
 
 __all__ = ["ModeFigures", "CouplingFit", "mode_figures", "fit_dispersion", "cell_peaks",
-           "iris_planes_m", "RFAnalysis", "analyse_rf", "pipe_cutoff_hz"]
+           "iris_planes_m", "analyse_rf", "pipe_cutoff_hz"]
 
 logger = logging.getLogger(__name__)
 
@@ -162,29 +164,6 @@ def pipe_cutoff_hz(radius_m: float) -> float:
     return X01 * C0 / (2 * np.pi * radius_m)
 
 
-@dataclass
-class RFAnalysis:
-    """Everything the rf stage computes (before presentation); see :class:`cavityrom.rf.RFResult`."""
-
-    cells: int
-    end_closure: str
-    frequencies_hz: np.ndarray
-    pi_mode_index: int
-    sign_changes: np.ndarray
-    coupling: CouplingFit | None
-    cell_peaks: np.ndarray
-    figures: ModeFigures
-    eacc_scale: float
-    pi_by_closure_hz: dict
-    cutoff_hz: float
-    irises_m: np.ndarray
-    field: ModeField
-    wall: WallFields
-    axis: AxisField
-    n_dofs: int
-    timings_s: dict
-
-
 def _check_inputs(geom: CavityGeometry, cfg: RFConfig) -> int:
     cfg.validate("rf")
     if geom.cells < 1:
@@ -197,7 +176,7 @@ def _check_inputs(geom: CavityGeometry, cfg: RFConfig) -> int:
     return count
 
 
-def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFAnalysis:
+def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFResult:
     """Mesh, solve and analyse the TM0 modes of the cavity's inner contour.
 
     Parameters
@@ -209,7 +188,7 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFAnalysis:
 
     Returns
     -------
-    RFAnalysis
+    RFResult
         Passband, π mode (scaled to Eacc = 1 MV/m), coupling fit, flatness, figures of merit,
         and the π frequency under both end closures.
 
@@ -274,12 +253,36 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFAnalysis:
     t["post"] = time.perf_counter() - t0
     logger.info("rf: pi mode %.6f MHz, R/Q %.1f Ohm, G %.1f Ohm, flatness %.3f",
                 fom.frequency_hz / 1e6, fom.r_over_q_ohm, fom.geometry_factor_ohm, cp.min() / cp.max())
-    return RFAnalysis(
-        cells=n, end_closure=cfg.end_closure, frequencies_hz=modes.frequencies_hz,
-        pi_mode_index=pi, sign_changes=changes, coupling=fit_dispersion(passband),
-        cell_peaks=peaks[pi] / peaks[pi][np.argmax(cp)], figures=fom, eacc_scale=scale,
+    coupling = fit_dispersion(passband)
+    n_lam = n * lam / 2
+    return RFResult(
+        pi_mode_frequency_hz=fom.frequency_hz,
+        passband_hz=passband,
+        cell_coupling=None if coupling is None else coupling.cell_coupling,
+        field_flatness=float(cp.min() / cp.max()),
+        r_over_q_ohm=fom.r_over_q_ohm,
+        geometry_factor_ohm=fom.geometry_factor_ohm,
+        epk_over_eacc=fom.epk_v_per_m / 1e6,
+        bpk_over_eacc_mt_per_mv_m=fom.bpk_t * 1e3,
+        active_length_m=float(n_lam),
+        end_closure=cfg.end_closure,
+        cells=n,
+        pi_mode_index=pi,
+        higher_modes_hz=modes.frequencies_hz[n:],
         pi_by_closure_hz={cfg.end_closure: fom.frequency_hz, other: f_alt},
-        cutoff_hz=cutoff, irises_m=irises, field=field, wall=wall, axis=axis,
-        n_dofs=int(modes.basis.N), timings_s=t,
+        coupling_fit=None if coupling is None else dataclasses.asdict(coupling),
+        cell_peaks=peaks[pi] / peaks[pi][np.argmax(cp)],
+        sign_changes=changes,
+        stored_energy_j_at_1mv_m=fom.stored_energy_j,
+        voltage_v_at_1mv_m=fom.voltage_v,
+        epk_z_m=fom.epk_z_m,
+        bpk_z_m=fom.bpk_z_m,
+        pipe_cutoff_hz=cutoff,
+        iris_planes_m=irises,
+        target_frequency_hz=cfg.target_frequency_hz,
+        loaded_q=cfg.loaded_q,
+        geometric_active_length_m=geom.active_length_mm * 1e-3,
+        mesh={"size_mm": cfg.mesh_size_mm, "wall_size_mm": cfg.wall_mesh_size_mm,
+              "nodes": mesh.n_nodes, "elements": mesh.n_elements, "dofs": int(modes.basis.N)},
+        field=field, axis=axis, wall=wall, timings_s=t,
     )
-

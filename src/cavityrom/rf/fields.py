@@ -38,7 +38,7 @@ from scipy.spatial import cKDTree
 from .._io import atomic_path
 from ..errors import InputError
 from ..geometry.contour import gauss_legendre
-from ..geometry.mesh import CavityMesh
+from ..geometry.mesh import CavityMesh, triangle6_shape_functions
 from .solve import EPS0, INTORDER, TM0Modes
 
 __all__ = ["ModeField", "WallFields", "AxisField", "FIELDS_SCHEMA"]
@@ -139,34 +139,78 @@ class ModeField:
         return 2 * np.pi * self.frequency_hz
 
     # ------------------------------------------------------------------ evaluation
-    def probes(self, points: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
-        """Matrices giving H, ∂H/∂r, ∂H/∂z at ``points`` (K, 2) [r, z] in m from a dof vector.
+    def locate(self, points: np.ndarray, candidates: int = 12) -> tuple[np.ndarray, np.ndarray]:
+        """Element holding each point and the point's reference coordinates in it.
 
-        Points must lie in the mesh (a point on a curved wall may fall just outside the
-        discrete boundary: move it inwards by a micrometre).
+        Newton's method on the isoparametric map x(ξ, η) = Σ N_k(ξ, η) x_k of the triangle6
+        elements nearest (by centroid) to each point; the first one whose (ξ, η) lies inside the
+        reference triangle (to 1e-9) is taken.
+
+        Raises
+        ------
+        ValueError
+            A point outside the mesh.
         """
-        basis = self.basis
-        x = np.asarray(points, dtype=float).T
-        cells = basis.mesh.element_finder(mapping=basis.mapping)(*x)
-        X = basis.mapping.invF(x[:, :, None], tind=cells)
-        rows = np.arange(x.shape[1])
-        out = []
-        for what in ("value", "dr", "dz"):
-            data, cols = [], []
-            for k in range(basis.Nbfun):
-                phi = basis.elem.gbasis(basis.mapping, X, k, tind=cells)[0]
-                v = phi.value if what == "value" else phi.grad[0 if what == "dr" else 1]
-                data.append(v[:, 0])
-                cols.append(basis.element_dofs[k, cells])
-            out.append(sp.csr_matrix((np.concatenate(data), (np.tile(rows, basis.Nbfun),
-                                                               np.concatenate(cols))),
-                                     shape=(x.shape[1], basis.N)))
-        return tuple(out)
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        tri, X = self.mesh.triangles, self.mesh.nodes
+        if "tree" not in self._cache:
+            self._cache["tree"] = cKDTree(X[tri].mean(axis=1))
+        k = min(candidates, tri.shape[0])
+        _, cand = self._cache["tree"].query(pts, k=k)
+        cand = cand.reshape(pts.shape[0], k)
+        P = X[tri[cand]]                      # (n, k, 6, 2)
+        xi = np.full(cand.shape, 1 / 3)
+        eta = np.full(cand.shape, 1 / 3)
+        for _ in range(30):
+            N, dNx, dNy = triangle6_shape_functions(xi, eta)   # (6, n, k)
+            F = np.einsum("jnk,nkjd->nkd", N, P) - pts[:, None, :]
+            a = np.einsum("jnk,nkj->nk", dNx, P[..., 0])
+            b = np.einsum("jnk,nkj->nk", dNy, P[..., 0])
+            c = np.einsum("jnk,nkj->nk", dNx, P[..., 1])
+            d = np.einsum("jnk,nkj->nk", dNy, P[..., 1])
+            det = a * d - b * c
+            dxi = (d * F[..., 0] - b * F[..., 1]) / det
+            deta = (-c * F[..., 0] + a * F[..., 1]) / det
+            xi, eta = np.clip(xi - dxi, -2, 3), np.clip(eta - deta, -2, 3)
+            if np.max(np.abs(dxi) + np.abs(deta)) < 1e-14:
+                break
+        tol = 1e-9
+        inside = (xi >= -tol) & (eta >= -tol) & (xi + eta <= 1 + tol)
+        if not inside.any(axis=1).all():
+            bad = pts[~inside.any(axis=1)][0]
+            raise ValueError(f"point (r, z) = ({bad[0]:.6g}, {bad[1]:.6g}) m lies outside the mesh")
+        j = np.argmax(inside, axis=1)
+        rows = np.arange(pts.shape[0])
+        return cand[rows, j], np.column_stack([xi[rows, j], eta[rows, j]])
+
+    def probes(self, points: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+        """Matrices giving H, ∂H/∂r, ∂H/∂z at ``points`` (K, 2) [r, z] in m from nodal values.
+
+        Exact evaluation of the P2 isoparametric field: shape functions and their gradients
+        through the inverse Jacobian of the element that holds the point. A point on a curved
+        wall may fall just outside the discrete boundary: move it inwards by a micrometre.
+        """
+        elem, ref = self.locate(points)
+        N, dNx, dNy = triangle6_shape_functions(ref[:, 0], ref[:, 1])   # (6, n)
+        P = self.mesh.nodes[self.mesh.triangles[elem]]                    # (n, 6, 2)
+        a = np.einsum("jn,nj->n", dNx, P[..., 0])
+        b = np.einsum("jn,nj->n", dNy, P[..., 0])
+        c = np.einsum("jn,nj->n", dNx, P[..., 1])
+        d = np.einsum("jn,nj->n", dNy, P[..., 1])
+        det = a * d - b * c
+        # grad = J^-T (dN/dxi, dN/deta) with J = [[a, b], [c, d]] = d(r, z)/d(xi, eta)
+        dr = (d * dNx - c * dNy) / det
+        dz = (-b * dNx + a * dNy) / det
+        n = ref.shape[0]
+        rows = np.repeat(np.arange(n), 6)
+        cols = self.mesh.triangles[elem].ravel()
+        shape = (n, self.mesh.n_nodes)
+        return tuple(sp.csr_matrix((v.T.ravel(), (rows, cols)), shape=shape) for v in (N, dr, dz))
 
     def evaluate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """H_phi (A/m), E_r and E_z (V/m, real amplitudes) at ``points`` (K, 2) [r, z] in m."""
         P, Dr, Dz = self.probes(points)
-        H, hr, hz = P @ self.dofs, Dr @ self.dofs, Dz @ self.dofs
+        H, hr, hz = P @ self.H_nodes, Dr @ self.H_nodes, Dz @ self.H_nodes
         r = np.asarray(points, dtype=float)[:, 0]
         with np.errstate(divide="ignore", invalid="ignore"):
             ez = np.where(r > 0, hr + H / r, 2 * hr)

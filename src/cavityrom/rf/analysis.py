@@ -45,7 +45,7 @@ from .result import RFResult
 from .solve import C0, MU0, X01, solve_tm0, tm0_system
 
 __all__ = ["ModeFigures", "CouplingFit", "mode_figures", "fit_dispersion", "cell_peaks",
-           "iris_planes_m", "analyse_rf", "pipe_cutoff_hz"]
+           "iris_planes_m", "passband_peaks", "analyse_rf", "pipe_cutoff_hz"]
 
 logger = logging.getLogger(__name__)
 
@@ -164,6 +164,25 @@ def pipe_cutoff_hz(radius_m: float) -> float:
     return X01 * C0 / (2 * np.pi * radius_m)
 
 
+def passband_peaks(modes, n: int, irises_m: np.ndarray) -> tuple[list, np.ndarray, int]:
+    """Cell peaks of E_z(0, z) of the n lowest modes, their sign changes, and the π mode.
+
+    The π mode is the highest passband mode whose cell peaks alternate in sign (n − 1 sign
+    changes); if none does, the highest mode (with a warning).
+    """
+    peaks, changes = [], []
+    for m in range(n):
+        p = cell_peaks(ModeField.from_modes(modes, m).axis_field(), irises_m)
+        peaks.append(p)
+        changes.append(int(np.count_nonzero(np.sign(p[1:]) != np.sign(p[:-1]))))
+    changes = np.array(changes)
+    alternating = np.flatnonzero(changes == n - 1)
+    if not alternating.size:
+        logger.warning("rf: no passband mode alternates in sign from cell to cell; taking the "
+                       "highest as the pi mode")
+    return peaks, changes, int(alternating[-1]) if alternating.size else n - 1
+
+
 def _check_inputs(geom: CavityGeometry, cfg: RFConfig) -> int:
     cfg.validate("rf")
     if geom.cells < 1:
@@ -226,18 +245,7 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFResult:
             f"its {n}-th TM0 mode is at {worst / 1e9:.4g} GHz, i.e. not trapped in the cells; "
             "make the cells larger than the pipe (Req) or the pipe narrower")
     irises = iris_planes_m(geom)
-    peaks, changes = [], []
-    for m in range(n):
-        ax = ModeField.from_modes(modes, m).axis_field()
-        p = cell_peaks(ax, irises)
-        peaks.append(p)
-        changes.append(int(np.count_nonzero(np.sign(p[1:]) != np.sign(p[:-1]))))
-    changes = np.array(changes)
-    alternating = np.flatnonzero(changes == n - 1)
-    pi = int(alternating[-1]) if alternating.size else n - 1
-    if not alternating.size:
-        logger.warning("rf: no passband mode alternates in sign from cell to cell; taking the "
-                       "highest as the pi mode")
+    peaks, changes, pi = passband_peaks(modes, n, irises)
     field = ModeField.from_modes(modes, pi)
     wall, axis = field.wall_fields(geom.segments_mm), field.axis_field()
     fom = mode_figures(field, wall, axis)
@@ -255,12 +263,17 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFResult:
                 fom.frequency_hz / 1e6, fom.r_over_q_ohm, fom.geometry_factor_ohm, cp.min() / cp.max())
     coupling = fit_dispersion(passband)
     n_lam = n * lam / 2
+    # the same voltage integrated from the first to the last iris plane only (no pipe fringes)
+    inside = (axis.z >= irises[0]) & (axis.z <= irises[-1])
+    v_active = abs(np.sum((axis.Ez * np.exp(1j * field.omega / C0 * axis.z) * axis.dz)[inside]))
+    rq_active = float(v_active**2 / (field.omega * fom.stored_energy_j))
     return RFResult(
         pi_mode_frequency_hz=fom.frequency_hz,
         passband_hz=passband,
         cell_coupling=None if coupling is None else coupling.cell_coupling,
         field_flatness=float(cp.min() / cp.max()),
         r_over_q_ohm=fom.r_over_q_ohm,
+        r_over_q_iris_to_iris_ohm=rq_active,
         geometry_factor_ohm=fom.geometry_factor_ohm,
         epk_over_eacc=fom.epk_v_per_m / 1e6,
         bpk_over_eacc_mt_per_mv_m=fom.bpk_t * 1e3,

@@ -44,7 +44,9 @@ class RFResult:
     field_flatness : float
         min/max of the cell peaks of |E_z(0, z)| of the π mode.
     r_over_q_ohm, geometry_factor_ohm : float
-        ``V²/(ωU)`` (linac convention) and ``ω μ0 ∫|H|²dV / ∫|H|²dS``.
+        ``V²/(ωU)`` (linac convention, V along the whole axis) and ``ω μ0 ∫|H|²dV / ∫|H|²dS``.
+    r_over_q_iris_to_iris_ohm : float
+        The same with V integrated from the first to the last iris plane only.
     epk_over_eacc : float
     bpk_over_eacc_mt_per_mv_m : float
     active_length_m : float
@@ -90,6 +92,7 @@ class RFResult:
     cell_coupling: float | None
     field_flatness: float
     r_over_q_ohm: float
+    r_over_q_iris_to_iris_ohm: float
     geometry_factor_ohm: float
     epk_over_eacc: float
     bpk_over_eacc_mt_per_mv_m: float
@@ -137,6 +140,7 @@ class RFResult:
             "cell_coupling": self.cell_coupling,
             "field_flatness": self.field_flatness,
             "r_over_q_ohm": self.r_over_q_ohm,
+            "r_over_q_iris_to_iris_ohm": self.r_over_q_iris_to_iris_ohm,
             "geometry_factor_ohm": self.geometry_factor_ohm,
             "epk_over_eacc": self.epk_over_eacc,
             "bpk_over_eacc_mt_per_mv_m": self.bpk_over_eacc_mt_per_mv_m,
@@ -187,7 +191,8 @@ class RFResult:
         return cls(
             pi_mode_frequency_hz=d["pi_mode_frequency_hz"], passband_hz=arr(d["passband_hz"]),
             cell_coupling=d["cell_coupling"], field_flatness=d["field_flatness"],
-            r_over_q_ohm=d["r_over_q_ohm"], geometry_factor_ohm=d["geometry_factor_ohm"],
+            r_over_q_ohm=d["r_over_q_ohm"], r_over_q_iris_to_iris_ohm=d["r_over_q_iris_to_iris_ohm"],
+            geometry_factor_ohm=d["geometry_factor_ohm"],
             epk_over_eacc=d["epk_over_eacc"], bpk_over_eacc_mt_per_mv_m=d["bpk_over_eacc_mt_per_mv_m"],
             active_length_m=d["active_length_m"], end_closure=d["end_closure"], cells=d["cells"],
             pi_mode_index=d["pi_mode_index"], higher_modes_hz=arr(d["higher_modes_hz"]),

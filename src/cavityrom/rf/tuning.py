@@ -1,0 +1,225 @@
+"""Tuning of the cells to a target π-mode frequency and a flat field (``cavityrom rf --tune``).
+
+Two nearly independent knobs, each driven by a secant iteration on the full RF solve:
+
+1. **field flatness** -- the end cells' frequencies. The geometry stage requires every
+   equator joint to share one radius (an end half-cell meets a mid half-cell at the end
+   cell's equator), so the end cells cannot have their own ``Req`` without a change of the
+   geometry model; their half-cell lengths ``geometry.end_cell_left.L`` and
+   ``geometry.end_cell_right.L`` (the standard end-cell tuning knob, as Superfish users do with
+   the end-cell length) move the ratio of each end cell's peak |E_z| to the mean of the inner
+   cells to 1. Done only when the flatness is below ``min_flatness``, and then up to half-way
+   between it and 1 (margin for the Req steps).
+2. **frequency** -- the equator radius ``Req`` of all cells (mid cells, and with them the end
+   half-cells, which must match) moves the π mode to ``rf.target_frequency_hz``; the first step
+   uses the pillbox scaling df/dReq = -f/Req.
+
+Examples
+--------
+>>> text = config_toml({"rf": {"end_closure": "electric", "modes": 0}, "a": {"b": {"c": [1.0, 2.0]}}})
+>>> print(text)
+[rf]
+end_closure = "electric"
+modes = 0
+<BLANKLINE>
+[a.b]
+c = [1.0, 2.0]
+<BLANKLINE>
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._io import write_text
+from ..config import Config, GeometryConfig, RFConfig
+from ..errors import InputError, SolverError
+from ..geometry import build_geometry
+from .analysis import _check_inputs, iris_planes_m, passband_peaks
+from .mesh import mesh_vacuum
+from .solve import solve_tm0
+
+__all__ = ["TuningResult", "tune_equator", "config_toml", "write_tuned_config"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """Tuned geometry and the π mode it gives.
+
+    ``history``: one dict per RF solve (``req_mm``, ``end_left_L_mm``, ``end_right_L_mm``,
+    ``frequency_hz``, ``flatness``).
+    """
+
+    geometry: GeometryConfig
+    req_mm: float
+    end_left_L_mm: float
+    end_right_L_mm: float
+    pi_mode_frequency_hz: float
+    field_flatness: float
+    converged: bool
+    history: list = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "req_mm": self.req_mm, "end_left_L_mm": self.end_left_L_mm,
+            "end_right_L_mm": self.end_right_L_mm,
+            "pi_mode_frequency_hz": self.pi_mode_frequency_hz,
+            "field_flatness": self.field_flatness, "converged": self.converged,
+            "solves": len(self.history), "history": self.history,
+        }
+
+
+def _with(g: GeometryConfig, req: float, l_left: float, l_right: float) -> GeometryConfig:
+    rep = dataclasses.replace
+    return rep(g, mid_cell=rep(g.mid_cell, Req=req),
+               end_cell_left=rep(g.end_cell_left, Req=req, L=l_left),
+               end_cell_right=rep(g.end_cell_right, Req=req, L=l_right))
+
+
+def _pi_mode(g: GeometryConfig, cfg: RFConfig) -> tuple[float, np.ndarray]:
+    """π frequency and |cell peaks| of one geometry (lowest ``cells`` modes only)."""
+    geom = build_geometry(g)
+    mesh = mesh_vacuum(geom.segments_mm, cfg.mesh_size_mm, cfg.wall_mesh_size_mm)
+    modes = solve_tm0(mesh, geom.cells, cfg.end_closure)
+    peaks, _, pi = passband_peaks(modes, geom.cells, iris_planes_m(geom))
+    return float(modes.frequencies_hz[pi]), np.abs(peaks[pi])
+
+
+def _end_ratios(p: np.ndarray) -> np.ndarray:
+    """Peak of each end cell over the mean of the inner cells (2 cells: left over right)."""
+    if p.size == 2:
+        return np.array([p[0] / p[1], 1.0])
+    inner = p[1:-1].mean()
+    return np.array([p[0] / inner, p[-1] / inner])
+
+
+def tune_equator(config: Config, min_flatness: float = 0.95, tol_hz: float | None = None,
+                 max_solves: int = 16) -> TuningResult:
+    """Tune ``Req`` to ``config.rf.target_frequency_hz`` and the end cells to a flat field.
+
+    Parameters
+    ----------
+    config : Config
+        Geometry and ``rf`` settings (mesh sizes, end closure, target frequency).
+    min_flatness : float
+        Field flatness (min/max of the cell peaks of |E_z|) to reach, in (0, 1].
+    tol_hz : float, optional
+        Accepted |f_π − target|; default 1e-6 of the target (above the discretisation error of
+        the default mesh, about 3e-7).
+    max_solves : int
+        Largest number of RF solves.
+
+    Returns
+    -------
+    TuningResult
+        ``converged`` is False when ``max_solves`` ran out first.
+    """
+    cfg = config.rf
+    g0 = config.geometry
+    _check_inputs(build_geometry(g0), cfg)
+    if not 0 < min_flatness <= 1:
+        raise InputError("--min-flatness", f"must lie in (0, 1], got {min_flatness}")
+    target = cfg.target_frequency_hz
+    tol = 1e-6 * target if tol_hz is None else float(tol_hz)
+    x = np.array([g0.mid_cell.Req, g0.end_cell_left.L, g0.end_cell_right.L], dtype=float)
+    history: list[dict] = []
+    # aim half-way between the minimum and a perfectly flat field, so that the Req steps
+    # (which change the flatness a little) do not push it back below the minimum
+    goal = 0.5 * (1.0 + min_flatness)
+
+    def evaluate(v: np.ndarray) -> tuple[float, np.ndarray, float]:
+        if len(history) >= max_solves:
+            raise StopIteration
+        f, p = _pi_mode(_with(g0, *v), cfg)
+        flat = float(p.min() / p.max())
+        history.append({"req_mm": float(v[0]), "end_left_L_mm": float(v[1]),
+                        "end_right_L_mm": float(v[2]), "frequency_hz": f, "flatness": flat})
+        logger.info("rf tune: Req %.4f mm, L_end %.4f/%.4f mm -> %.6f MHz, flatness %.4f",
+                    v[0], v[1], v[2], f / 1e6, flat)
+        return f, _end_ratios(p), flat
+
+    try:
+        f, rho, flat = evaluate(x)
+        slope_f = -f / x[0]                      # pillbox scaling f ∝ 1/Req (Hz/mm)
+        slope_rho = None
+        while True:
+            # 1. end cells: secant on each end ratio (the two ends barely interact)
+            while flat < goal:
+                if slope_rho is None:
+                    step = np.array([0.0, 0.2, 0.2])
+                else:
+                    step = np.zeros(3)
+                    step[1:] = np.clip(-(rho - 1.0) / slope_rho, -3.0, 3.0)
+                f_new, rho_new, flat = evaluate(x + step)
+                ds = np.where(np.abs(step[1:]) > 0, step[1:], np.nan)
+                new_slope = (rho_new - rho) / ds
+                slope_rho = np.where(np.isfinite(new_slope) & (new_slope != 0), new_slope,
+                                     1.0 if slope_rho is None else slope_rho)
+                x, f, rho = x + step, f_new, rho_new
+            # 2. frequency: secant on Req
+            if abs(f - target) <= tol:
+                break
+            dreq = float(np.clip(-(f - target) / slope_f, -2.0, 2.0))
+            x_new = x + np.array([dreq, 0.0, 0.0])
+            f_new, rho, flat = evaluate(x_new)
+            if f_new != f:
+                slope_f = (f_new - f) / dreq
+            x, f = x_new, f_new
+            if abs(f - target) <= tol and flat >= min_flatness:
+                break
+        converged = True
+    except StopIteration:
+        converged = False
+        best = min(history, key=lambda h: abs(h["frequency_hz"] - target) + (h["flatness"] < min_flatness) * 1e12)
+        x = np.array([best["req_mm"], best["end_left_L_mm"], best["end_right_L_mm"]])
+        f, flat = best["frequency_hz"], best["flatness"]
+    except InputError as exc:
+        raise SolverError(f"tuning left the feasible geometry ({exc}); tune by hand from "
+                          f"the last values: {history[-1] if history else x}") from None
+    return TuningResult(_with(g0, *x), float(x[0]), float(x[1]), float(x[2]), f, flat,
+                        converged, history)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def config_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """A nested dict of scalars and lists as TOML text (tables for nested dicts)."""
+    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    tables = {k: v for k, v in data.items() if isinstance(v, dict)}
+    out = []
+    if scalars:
+        if prefix:
+            out.append(f"[{prefix}]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in scalars.items()]
+        out.append("")
+    for k, v in tables.items():
+        out.append(config_toml(v, f"{prefix}.{k}" if prefix else k))
+    return "\n".join(out)
+
+
+def write_tuned_config(path: str | Path, config: Config, tuned: TuningResult) -> Path:
+    """Write the whole configuration with the tuned geometry as a TOML file ``path``."""
+    data = dataclasses.replace(config, geometry=tuned.geometry).to_dict()
+    header = (f"# cavityrom configuration tuned by `cavityrom rf --tune`: pi mode "
+              f"{tuned.pi_mode_frequency_hz / 1e6:.6f} MHz, field flatness "
+              f"{100 * tuned.field_flatness:.2f} %\n")
+    return write_text(path, header + config_toml(data))

@@ -242,7 +242,7 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFResult:
             "geometry.beam_pipe_radius_mm",
             f"the contour holds no TM010 passband below the TM01 cut-off of the beam pipe "
             f"(2.405 c / (2 pi R) = {cutoff / 1e9:.4g} GHz for R = {geom.config.beam_pipe_radius_mm:g} mm): "
-            f"its {n}-th TM0 mode is at {worst / 1e9:.4g} GHz, i.e. not trapped in the cells; "
+            f"TM0 mode {n} (the top of the passband) is at {worst / 1e9:.4g} GHz, not trapped in the cells; "
             "make the cells larger than the pipe (Req) or the pipe narrower")
     irises = iris_planes_m(geom)
     peaks, changes, pi = passband_peaks(modes, n, irises)

@@ -229,10 +229,12 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFResult:
     t0 = time.perf_counter()
     modes = solve_tm0(system, count, cfg.end_closure)
     passband = modes.frequencies_hz[:n]
+    t["solve"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     # the other closure: the mode nearest the π mode (a few ppm away when the pipes are long)
     other = next(c for c in END_CLOSURES if c != cfg.end_closure)
     alt = solve_tm0(system, 2, other, shift_hz=float(passband.max()))
-    t["solve"] = time.perf_counter() - t0
+    t["solve_other_closure"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cutoff = pipe_cutoff_hz(geom.config.beam_pipe_radius_mm * 1e-3)
     f_alt = float(alt.frequencies_hz[np.argmin(np.abs(alt.frequencies_hz - passband.max()))])

@@ -44,8 +44,8 @@ from .solve import EPS0, INTORDER, TM0Modes
 __all__ = ["ModeField", "WallFields", "AxisField", "FIELDS_SCHEMA"]
 
 FIELDS_SCHEMA = "cavityrom.rf.fields/1"
-#: quadrature order on boundary facets (wall and axis profiles, surface integrals)
-FACET_INTORDER = 8
+#: Gauss points per boundary facet (wall and axis profiles, surface integrals): exact to degree 9
+FACET_INTORDER = 5
 
 
 class WallFields(NamedTuple):

@@ -30,20 +30,15 @@ def _figure(*args, **kwargs):
     return plt.subplots(*args, **kwargs)
 
 
-def _linear_triangles(tri6: np.ndarray) -> np.ndarray:
-    """Each triangle6 as 4 straight triangles through its corner and mid-side nodes."""
-    a, b, c, ab, bc, ca = tri6.T
-    return np.concatenate([np.column_stack(t) for t in
-                           ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
-
-
 def plot_field_map(result: RFResult, path: str | Path) -> Path:
     """|E| (MV/m) and |H| (kA/m) of the π mode in the r-z half plane, at Eacc = 1 MV/m."""
     import matplotlib.tri as mtri
 
     E, H = result.field.node_fields()
     nodes = result.field.mesh.nodes * 1e3
-    tri = mtri.Triangulation(nodes[:, 1], nodes[:, 0], _linear_triangles(result.field.mesh.triangles))
+    # corner nodes only (gouraud shading between them): 4x fewer triangles to draw than the
+    # mid-side subdivision, the same picture at this resolution
+    tri = mtri.Triangulation(nodes[:, 1], nodes[:, 0], result.field.mesh.triangles[:, :3])
     fig, axes = _figure(2, 1, figsize=(11, 4.4), sharex=True)
     for ax, values, label, cmap in ((axes[0], E / 1e6, "|E| (MV/m)", "inferno"),
                                     (axes[1], H / 1e3, "|H| (kA/m)", "viridis")):

@@ -122,7 +122,7 @@ def mesh_vacuum(segments_mm: list[Segment], size_mm: float, wall_size_mm: float)
             field = gmsh.model.mesh.field
             dist = field.add("Distance")
             field.setNumbers(dist, "CurvesList", wall)
-            field.setNumber(dist, "Sampling", 400)
+            field.setNumber(dist, "Sampling", 100)
             thr = field.add("Threshold")
             field.setNumber(thr, "InField", dist)
             field.setNumber(thr, "SizeMin", wall_size_mm)

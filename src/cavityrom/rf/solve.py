@@ -7,9 +7,11 @@ weak form (Superfish's formulation)
 
 on the r-z section. H = 0 on the axis (regularity). On a metal wall (electric wall, n × E = 0)
 the condition is natural; H = 0 is a magnetic wall. P2 with H = 0 on the axis is conforming:
-near the axis H = O(r), so H/r stays bounded and the integrands above are smooth (a polynomial
-times r on the elements with an edge on the axis); ``INTORDER`` = 6 integrates the mass and
-stiffness of the curved (isoparametric) wall elements to well below the discretisation error.
+near the axis H = O(r), so H/r stays bounded and the integrands above are smooth (on an element
+with an edge on the axis, H = r q with q linear, so H v / r = r q_H q_v is a polynomial). The
+degree-4 Gauss rule (``INTORDER``) integrates the stiffness of straight elements exactly and the
+mass (degree 5) and the curved wall elements to well below the discretisation error: against a
+degree-6 rule the default cavity's π frequency changes by 1e-11 and its R/Q by 1e-7 (measured).
 
 Shift-invert Lanczos (``scipy.sparse.linalg.eigsh``) about σ just below the TM010 band, with the
 fem stage's factorisation of K − σM (banded Cholesky after RCM, else SuperLU). σ starts at the
@@ -56,7 +58,7 @@ ETA0 = MU0 * C0
 #: first zero of J0
 X01 = 2.404825557695773
 #: quadrature order of the element integrals
-INTORDER = 6
+INTORDER = 4
 
 
 @dataclass

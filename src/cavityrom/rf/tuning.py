@@ -2,7 +2,8 @@
 
 Two nearly independent knobs, each driven by a secant iteration on the full RF solve:
 
-1. **field flatness** -- the end cells' frequencies. The geometry stage requires every
+1. **field flatness** -- the end cells' frequencies (Broyden's method on the two end-cell
+   peak ratios, from a finite-difference Jacobian). The geometry stage requires every
    equator joint to share one radius (an end half-cell meets a mid half-cell at the end
    cell's equator), so the end cells cannot have their own ``Req`` without a change of the
    geometry model; their half-cell lengths ``geometry.end_cell_left.L`` and
@@ -150,21 +151,27 @@ def tune_equator(config: Config, min_flatness: float = 0.95, tol_hz: float | Non
     try:
         f, rho, flat = evaluate(x)
         slope_f = -f / x[0]                      # pillbox scaling f ∝ 1/Req (Hz/mm)
-        slope_rho = None
+        sides = [0] if g0.cells == 2 else [0, 1]  # two cells: one ratio (left over right)
+        J = None
         while True:
-            # 1. end cells: secant on each end ratio (the two ends barely interact)
+            # 1. end cells: Broyden's method on the end ratios as functions of the end lengths,
+            # started from a finite-difference Jacobian (one probe per end)
             while flat < goal:
-                if slope_rho is None:
-                    step = np.array([0.0, 0.2, 0.2])
-                else:
-                    step = np.zeros(3)
-                    step[1:] = np.clip(-(rho - 1.0) / slope_rho, -3.0, 3.0)
-                f_new, rho_new, flat = evaluate(x + step)
-                ds = np.where(np.abs(step[1:]) > 0, step[1:], np.nan)
-                new_slope = (rho_new - rho) / ds
-                slope_rho = np.where(np.isfinite(new_slope) & (new_slope != 0), new_slope,
-                                     1.0 if slope_rho is None else slope_rho)
-                x, f, rho = x + step, f_new, rho_new
+                if J is None:
+                    J = np.zeros((2, 2))
+                    for j in sides:
+                        probe = x.copy()
+                        probe[1 + j] += 0.3
+                        _, rho_p, _ = evaluate(probe)
+                        J[:, j] = (rho_p - rho) / 0.3
+                idx = np.array(sides)
+                step = np.zeros(3)
+                step[1 + idx] = np.clip(np.linalg.solve(J[np.ix_(idx, idx)], -(rho[idx] - 1.0)),
+                                        -1.5, 1.5)
+                f, rho_new, flat = evaluate(x + step)
+                s_ = step[1:]
+                J += np.outer(rho_new - rho - J @ s_, s_) / (s_ @ s_)
+                x, rho = x + step, rho_new
             # 2. frequency: secant on Req
             if abs(f - target) <= tol:
                 break

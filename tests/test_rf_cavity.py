@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from cavityrom.config import default_config
+from cavityrom.config import default_config, load_config
 from cavityrom.geometry import build_geometry
 from cavityrom.rf import C0, MU0, RFResult, analyse_rf, summary_markdown, write_figures
 from cavityrom.rf.command import write_outputs
@@ -127,3 +127,22 @@ def test_figures_written(tesla, tmp_path):
     assert [p.name for p in paths] == ["field_map.png", "axis_field.png", "surface_fields.png",
                                        "dispersion.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_single_cell_magnetic_closure_and_higher_modes(tmp_path):
+    """One cell: no passband to fit (cell_coupling null in rf.json), flatness 1; with
+    rf.modes = 3 the next TM0 modes are reported above the TM010 mode; a magnetic closure
+    gives the same mode as an electric one (fields decayed in the pipes)."""
+    cfg = load_config(overrides=["geometry.cells=1", "rf.modes=3", "rf.end_closure=magnetic"])
+    r = analyse_rf(build_geometry(cfg.geometry), cfg.rf)
+    assert r.cell_coupling is None and r.coupling_fit is None
+    assert r.field_flatness == 1.0
+    assert r.higher_modes_hz.size == 2 and r.higher_modes_hz[0] > r.pi_mode_frequency_hz
+    assert r.end_closure == "magnetic"
+    assert abs(r.closure_shift_hz) / r.pi_mode_frequency_hz < 1e-6
+    write_outputs(tmp_path, r, figures=False)
+    data = json.loads((tmp_path / "rf.json").read_text())
+    assert data["cell_coupling"] is None
+    back = RFResult.load(tmp_path)
+    # the P2 dof map rebuilt from fields.npz gives the same stored energy
+    assert math.isclose(back.field.volume_h2(), r.field.volume_h2(), rel_tol=1e-12)

@@ -298,7 +298,6 @@ class ModeField:
     def node_fields(self) -> tuple[np.ndarray, np.ndarray]:
         """|E| and |H| at the mesh nodes (|E| averaged over the elements sharing a node)."""
         from skfem import Basis, ElementTriP2
-        from skfem.quadrature import get_quadrature  # noqa: F401  (documented dependency)
 
         basis = self.basis
         ref = np.array([[0.0, 1.0, 0.0, 0.5, 0.5, 0.0], [0.0, 0.0, 1.0, 0.0, 0.5, 0.5]])

@@ -1,7 +1,8 @@
 """cavityrom: mechanical modes, reduced-order model and vibration control of SRF cavities.
 
 Stages (one subpackage each, one artifact each, data flows one way):
-``geometry`` -> ``fem`` -> ``rom`` -> ``control``, with ``compare`` beside ``fem``.
+``geometry`` -> ``fem`` -> ``rom`` -> ``control``, with ``compare`` beside ``fem`` and ``rf``
+(the accelerating mode of the same contour) beside ``geometry``.
 The stage subpackages and their main entry points are imported on first use, so that
 ``import cavityrom`` (and ``cavityrom --help``) stays fast.
 
@@ -36,6 +37,7 @@ _LAZY = {
     "compare": ("cavityrom.compare", None),
     "rom": ("cavityrom.rom", None),
     "control": ("cavityrom.control", None),
+    "rf": ("cavityrom.rf", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),
     "mesh_geometry": ("cavityrom.geometry", "mesh_geometry"),
     "assemble": ("cavityrom.fem", "assemble"),

@@ -22,9 +22,10 @@ COMMANDS = {
     "geometry": ("cavityrom.geometry.command", "build the cavity profile and its Gmsh mesh"),
     "modes": ("cavityrom.fem.command", "Fourier-harmonic axisymmetric modal analysis"),
     "table2": ("cavityrom.compare.command", "compare the modes with the paper's Table 2 and the measured lines"),
+    "rf": ("cavityrom.rf.command", "accelerating pi mode of the same contour and its RF figures of merit"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
-    "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rom -> control -> report"),
+    "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> rom -> control -> report"),
 }
 
 

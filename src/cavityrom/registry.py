@@ -10,12 +10,13 @@ from .compare.stage import STAGE as TABLE2
 from .control.stage import STAGE as CONTROL
 from .fem.stage import STAGE as MODES
 from .geometry.stage import STAGE as GEOMETRY
+from .rf.stage import STAGE as RF
 from .rom.stage import STAGE as ROM
 from .stage import Stage
 
 __all__ = ["STAGES", "stage_named", "downstream_of"]
 
-STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, ROM, CONTROL)
+STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, RF, ROM, CONTROL)
 
 
 def stage_named(name: str, stages: tuple[Stage, ...] = STAGES) -> Stage:

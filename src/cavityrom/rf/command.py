@@ -24,16 +24,15 @@ import dataclasses
 import logging
 from pathlib import Path
 
-from .._io import write_json, write_text
+from .._io import write_json
 from ..config import Config
-from ..errors import InputError
 from ..geometry import build_geometry
+from ..outdir import check_out_dir, output_lock
 from .analysis import analyse_rf
-from .figures import write_figures
 from .result import RFResult
-from .summary import summary_markdown
+from .stage import save_outputs
 
-__all__ = ["add_arguments", "run", "write_outputs"]
+__all__ = ["add_arguments", "run"]
 
 logger = logging.getLogger(__name__)
 
@@ -51,37 +50,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      "--set rf.end_closure=magnetic")
 
 
-def write_outputs(out: Path, result: RFResult, figures: bool = True) -> None:
-    """Write rf.json, fields.npz, fields.vtu, the figures and summary.md into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    result.save(out)
-    if figures:
-        write_figures(result, out)
-    write_text(out / "summary.md", summary_markdown(result))
-    logger.info("rf: pi mode %.6f MHz, R/Q %.1f Ohm -> %s", result.pi_mode_frequency_hz / 1e6,
-                result.r_over_q_ohm, out)
-
-
 def run(args: argparse.Namespace, config: Config, out: Path) -> RFResult:
     """Solve (optionally tune first) and write the rf stage's files into ``out``."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} exists and is not a folder")
+    out = check_out_dir(out)
     config.rf.validate("rf")
     geom = build_geometry(config.geometry)   # validation first: nothing is written on bad input
     tuned = None
     if getattr(args, "tune", False):
-        from .tuning import tune_equator, write_tuned_config
+        from .tuning import tune_equator
 
         tuned = tune_equator(config, min_flatness=getattr(args, "min_flatness", 0.95))
         config = dataclasses.replace(config, geometry=tuned.geometry)
         geom = build_geometry(config.geometry)
     result = analyse_rf(geom, config.rf)
-    write_outputs(out, result, figures=not getattr(args, "no_figures", False))
-    if tuned is not None:
-        write_json(out / "tuning.json", tuned.to_dict())
-        write_tuned_config(out / "tuned.toml", config, tuned)
-        extra = getattr(args, "tuned_config", None)
-        if extra:
-            write_tuned_config(extra, config, tuned)
+    with output_lock(out):
+        save_outputs(result, out, figures=not getattr(args, "no_figures", False))
+        if tuned is not None:
+            _write_tuning(out, config, tuned, getattr(args, "tuned_config", None))
     return result
+
+
+def _write_tuning(out: Path, config: Config, tuned, extra: str | None) -> None:
+    from .tuning import write_tuned_config
+
+    write_json(out / "tuning.json", tuned.to_dict())
+    write_tuned_config(out / "tuned.toml", config, tuned)
+    if extra:
+        write_tuned_config(extra, config, tuned)
+

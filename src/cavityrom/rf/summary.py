@@ -43,8 +43,16 @@ def _dev(value: float | None, ref: float) -> str:
     return "-" if value is None else f"{100 * (value / ref - 1):+.2f} %"
 
 
-def summary_markdown(result: RFResult) -> str:
-    """Markdown report of the rf stage (figures referenced by their file names)."""
+#: (caption, file name) of the rf stage's figures
+FIGURE_CAPTIONS = (("|E| and |H| of the pi mode in the r-z plane", "field_map.png"),
+                   ("On-axis E_z of the pi mode with the cell boundaries", "axis_field.png"),
+                   ("Surface fields |E| and |H| along the wall", "surface_fields.png"),
+                   ("TM010 passband and the coupled-cell dispersion fit", "dispersion.png"))
+
+
+def summary_markdown(result: RFResult, heading: bool = True) -> str:
+    """Markdown report of the rf stage; ``heading=False``: no title and no figure links (the run
+    report shows the figures itself)."""
     r = result
     f = r.pi_mode_frequency_hz
     shift = r.closure_shift_hz
@@ -88,7 +96,7 @@ def summary_markdown(result: RFResult) -> str:
            "closure; lengthen the beam pipes.**"),
         f"- assumed loaded Q {r.loaded_q:.3g} (rf.loaded_q): half bandwidth f/(2 Q_L) = {half_bw:.1f} Hz",
         "",
-        "## Against the published TESLA cavity and cavsim2d (built-in geometry only)",
+        f"{'##' if heading else '###'} Against the published TESLA cavity and cavsim2d (built-in geometry only)",
         "",
         "| quantity | cavityrom | published | deviation | cavsim2d (bare contour) | deviation |",
         "|---|---|---|---|---|---|",
@@ -115,13 +123,9 @@ def summary_markdown(result: RFResult) -> str:
         "the published value), which suggests the published figure counts the cells only; the "
         "original convention is not stated in the sources at hand.",
         "",
-        "![field map](field_map.png)",
-        "",
-        "![on-axis field](axis_field.png)",
-        "",
-        "![surface fields](surface_fields.png)",
-        "",
-        "![dispersion](dispersion.png)",
-        "",
     ]
+    if heading:
+        lines += [f"![{caption}]({name})\n" for caption, name in FIGURE_CAPTIONS]
+    else:
+        lines = lines[2:]
     return "\n".join(lines)

@@ -20,7 +20,8 @@ import numpy as np
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
-__all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable", "save_figure"]
+__all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable", "save_figure",
+           "MAX_JSON_BYTES"]
 
 
 @contextlib.contextmanager
@@ -79,17 +80,40 @@ def write_json(path: str | Path, data: Any) -> Path:
     return write_text(path, json.dumps(to_jsonable(data), indent=2) + "\n")
 
 
-def read_json(path: str | Path) -> Any:
-    """Read a JSON file; a missing or malformed file raises :class:`~cavityrom.errors.InputError`."""
+#: Largest JSON file read (bytes): a ROM of the largest allowed size is well below 10 MB.
+MAX_JSON_BYTES = 200_000_000
+
+
+def read_json(path: str | Path, max_bytes: int = MAX_JSON_BYTES) -> Any:
+    """Read a JSON file strictly: UTF-8, standard JSON, at most ``max_bytes``.
+
+    A missing, oversized, non-UTF-8, malformed or overflowing file (an integer of more than 4300
+    digits, nesting too deep) raises :class:`~cavityrom.errors.InputError` naming the file.
+    ``NaN``/``Infinity`` literals are read as floats; the readers of each schema refuse them.
+    """
     from .errors import InputError
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise InputError(str(path), "no such file")
+    if not path.is_file():
+        raise InputError(str(path), "is not a file")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise InputError(str(path), f"is {size / 1e6:.3g} MB, larger than any file of this kind "
+                                    f"(at most {max_bytes / 1e6:g} MB)")
+    data = path.read_bytes()
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(str(path), f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                                    f"{exc.start}): not a cavityrom JSON file") from None
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(str(path), f"is not valid JSON (truncated or corrupted?): {exc}") from None
+    except (ValueError, RecursionError) as exc:  # huge integers, absurd nesting
+        raise InputError(str(path), f"holds a value that cannot be read: {exc}") from None
 
 
 def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:

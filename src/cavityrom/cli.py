@@ -64,6 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     set_quiet(args.quiet)
     try:
         config = load_config(args.config, args.set)
+        # issue 11: every check that can fail (output folder, input files, resource budget,
+        # geometry) before the command's first progress line or file
+        from .preflight import preflight
+        preflight(args.command, config, vars(args))
         module.run(args, config, Path(args.out))
     except InputError as exc:
         print(f"cavityrom {args.command}: error: {exc}", file=sys.stderr)

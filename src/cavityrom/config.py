@@ -5,6 +5,17 @@ A user file only needs the keys it changes; every key it gives must exist in the
 is an error, never silently ignored) and have the right type. Any key can be overridden from the
 command line with ``--set section.key=value``.
 
+Every key declares, next to its documentation, its type, its unit and its allowed range
+(:func:`spec` -> :class:`Bound` in the field's metadata). One generic validator
+(:func:`check_fields`) checks every declared key: non-finite numbers are refused everywhere,
+integers must be integers, numbers must lie in their range, strings among their choices. Checks
+that involve two keys (``Req > Ri``, ...) live in each section's :meth:`~ConfigSection.cross_check`.
+The same declarations serve ``--set``, TOML files, sweep specs and calibration bounds:
+:func:`key_spec` returns a key's declaration and :func:`validate_value` checks one value.
+
+A new section (e.g. ``[rf]``) subclasses :class:`ConfigSection`, declares each field with
+:func:`spec` and adds itself to :class:`Config`; its keys are then checked like all others.
+
 Examples
 --------
 >>> cfg = load_config(overrides=["geometry.wall_thickness_mm=3.0"])
@@ -12,6 +23,10 @@ Examples
 3.0
 >>> cfg.geometry.mid_cell.Req
 103.353
+>>> key_spec("geometry.wall_thickness_mm").bound.allowed()
+'a number in (0, 100] mm'
+>>> validate_value("mesh.size_mm", 2)
+2.0
 """
 
 from __future__ import annotations
@@ -19,8 +34,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
+import numbers
 import tomllib
 import typing
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -29,6 +47,15 @@ from typing import Any
 from .errors import InputError
 
 __all__ = [
+    "Bound",
+    "KeySpec",
+    "spec",
+    "check_fields",
+    "key_spec",
+    "key_specs",
+    "validate_value",
+    "describe_keys",
+    "ConfigSection",
     "HalfCellConfig",
     "StiffeningRingsConfig",
     "GeometryConfig",
@@ -37,13 +64,16 @@ __all__ = [
     "ModesConfig",
     "RomConfig",
     "ControlConfig",
+    "LimitsConfig",
     "Config",
     "SUPPORTS",
     "ACTUATED_SUPPORTS",
     "ROM_KEEP_CHOICES",
+    "MAX_DESIGN_ROM_MODES",
     "load_config",
     "default_config",
     "config_from_dict",
+    "read_text_file",
 ]
 
 #: The four supports of DESIGN.md, by name.
@@ -52,38 +82,246 @@ SUPPORTS = ("free-free", "fixed-free", "mid-fixed", "fixed-fixed")
 ACTUATED_SUPPORTS = ("free-free", "fixed-free", "mid-fixed")
 #: Which longitudinal modes a ROM keeps (``rom.keep``).
 ROM_KEEP_CHOICES = ("all", "driven", "observed", "driven-observed")
+#: Largest design ROM the controller takes: pole placement of the 2k observer poles of a
+#: single-output model is ill-conditioned beyond this (measured: 40 modes, the SVD in
+#: python-control's place does not converge; 10-30 modes already give an unstable observer).
+MAX_DESIGN_ROM_MODES = 30
+#: Largest config file read (bytes): a config is a few kB; anything far larger is not one.
+MAX_CONFIG_BYTES = 1_000_000
 
 
-def _positive(name: str, value: float, unit: str = "") -> None:
-    if not value > 0:
-        raise InputError(name, f"must be > 0{(' ' + unit) if unit else ''}, got {value!r}")
+# ----------------------------------------------------------------------------------------
+# declarations: type, unit, range and documentation of every key
+
+
+def _fmt(value: Any) -> str:
+    """A value as the user wrote it: ``inf``, ``1e+300``, ``'pinned'``, ``[1.0, 2.0]``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    if isinstance(value, str):
+        return repr(value)
+    return repr(value)
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
 
 
 @dataclass(frozen=True)
-class HalfCellConfig:
+class Bound:
+    """What one config key allows; the value of ``metadata["bound"]`` of its dataclass field.
+
+    Parameters
+    ----------
+    doc : str
+        What the key means (one line, the user's terms).
+    unit : str
+        Unit of the number (``"mm"``, ``"Hz"``, ...), ``""`` for dimensionless.
+    lo, hi : float, optional
+        Range of the number (or of every number of a list); ``None`` = unbounded on that side.
+        Numbers are always required to be finite.
+    lo_open, hi_open : bool
+        Exclude the end point (``(0, 100]`` is ``lo=0, lo_open=True, hi=100``).
+    choices : tuple of str, optional
+        Allowed strings.
+    items : (int, int), optional
+        Allowed number of entries of a list key (min, max).
+    why : str
+        Reason appended to a refusal (e.g. why fixed-fixed has no ROM).
+    """
+
+    doc: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] | None = None
+    items: tuple[int, int] | None = None
+    why: str = ""
+
+    def range_text(self) -> str:
+        """``(0, 100] mm``, ``>= 0 Hz``, or ``""`` when unbounded."""
+        unit = f" {self.unit}" if self.unit else ""
+        if self.lo is not None and self.hi is not None:
+            return (f"{'(' if self.lo_open else '['}{_num(self.lo)}, {_num(self.hi)}"
+                    f"{')' if self.hi_open else ']'}{unit}")
+        if self.lo is not None:
+            return f"{'>' if self.lo_open else '>='} {_num(self.lo)}{unit}"
+        if self.hi is not None:
+            return f"{'<' if self.hi_open else '<='} {_num(self.hi)}{unit}"
+        return ""
+
+    def allowed(self, tp: Any = float) -> str:
+        """What is allowed, in words: ``'a number in (0, 100] mm'``."""
+        if self.choices is not None:
+            return "one of " + ", ".join(self.choices)
+        rng = self.range_text()
+        noun = {bool: "true or false", int: "an integer", str: "a string"}.get(tp, "a number")
+        if tp is bool or not rng:
+            return noun
+        return f"{noun} in {rng}" if rng[0] in "([" else f"{noun} {rng}"
+
+    def in_range(self, x: float) -> bool:
+        if self.lo is not None and not (x > self.lo if self.lo_open else x >= self.lo):
+            return False
+        return self.hi is None or (x < self.hi if self.hi_open else x <= self.hi)
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """The declaration of one leaf key: dotted name, annotation, :class:`Bound`, default."""
+
+    key: str
+    type: Any
+    bound: Bound
+    default: Any = dataclasses.MISSING
+
+
+def spec(doc: str, unit: str = "", *, lo: float | None = None, hi: float | None = None,
+         lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
+         items: tuple[int, int] | None = None, why: str = "", default: Any = dataclasses.MISSING,
+         default_factory: Any = dataclasses.MISSING) -> Any:
+    """A dataclass field carrying its :class:`Bound` (the one place a key is declared)."""
+    bound = Bound(doc, unit, lo, hi, lo_open, hi_open, choices, items, why)
+    return field(default=default, default_factory=default_factory, metadata={"bound": bound})
+
+
+_UNDECLARED = Bound("")  # a field without spec(): type and finiteness are still checked
+
+
+def _refuse(name: str, bound: Bound, text: str) -> None:
+    raise InputError(name, text + (f" ({bound.why})" if bound.why else ""))
+
+
+def _check_value(name: str, value: Any, tp: Any, bound: Bound, where: str = "") -> None:
+    """Check one value against its annotation and bound; ``where`` = ``"item 2 "`` in lists."""
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            _refuse(name, bound, f"must be a list, got {_fmt(value)}")
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            lo, hi = bound.items or (0, None)
+            if len(value) < lo or (hi is not None and len(value) > hi):
+                count = f"{lo} to {hi}" if hi is not None else f"at least {lo}"
+                _refuse(name, bound, f"must list {count} entries, got {len(value)}")
+            types = [args[0]] * len(value)
+        else:
+            if len(value) != len(args):
+                _refuse(name, bound, f"must be a list of {len(args)} values, got {_fmt(value)}")
+            types = list(args)
+        for i, (v, t) in enumerate(zip(value, types)):
+            _check_value(name, v, t, bound, f"{where}item {i} ")
+        return
+    got = f", got {_fmt(value)}"
+    must = f"{where}must be " if where else "must be "
+    if tp is bool:
+        if not isinstance(value, bool):
+            _refuse(name, bound, f"{must}true or false{got}")
+        return
+    if tp is str:
+        if not isinstance(value, str):
+            _refuse(name, bound, f"{must}a string{got}")
+        if bound.choices is not None and value not in bound.choices:
+            _refuse(name, bound, f"{must}{bound.allowed(str)}{got}")
+        return
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            _refuse(name, bound, f"{must}{bound.allowed(int)}{got}")
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            _refuse(name, bound, f"{must}{bound.allowed(float)}{got}")
+        if not math.isfinite(float(value)):
+            _refuse(name, bound, f"{must}a finite number{(' in ' + bound.range_text()) if bound.range_text() else ''}{got}")
+    else:  # pragma: no cover - programming error
+        raise TypeError(f"unsupported config type {tp!r} for {name}")
+    if not bound.in_range(value):
+        _refuse(name, bound, f"{must}{bound.allowed(tp)}{got}")
+
+
+def check_fields(obj: Any, prefix: str) -> None:
+    """Check every field of a config dataclass against its declaration (nested sections too).
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        A config section.
+    prefix : str
+        Its dotted name (``"geometry"``), used in the messages.
+
+    Raises
+    ------
+    InputError
+        Naming the first key whose value is of the wrong type, not finite or out of range.
+    """
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(hints[f.name]):
+            if isinstance(value, ConfigSection):
+                value.validate(name)
+            else:
+                check_fields(value, name)
+            continue
+        _check_value(name, value, hints[f.name], f.metadata.get("bound", _UNDECLARED))
+
+
+class ConfigSection:
+    """Base of every config section: :meth:`validate` = declared bounds, then cross-checks."""
+
+    def validate(self, prefix: str) -> None:
+        """Check every key against its :func:`spec`, then :meth:`cross_check`."""
+        check_fields(self, prefix)
+        self.cross_check(prefix)
+
+    def cross_check(self, prefix: str) -> None:
+        """Checks that involve more than one key (none by default)."""
+
+
+def _positive(name: str, value: float, unit: str = "") -> None:
+    if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
+        raise InputError(name, f"must be a finite number > 0{(' ' + unit) if unit else ''}, got {_fmt(value)}")
+
+
+def _mm(doc: str, hi: float = 2000.0, **kw: Any) -> Any:
+    return spec(doc, "mm", lo=0.0, lo_open=True, hi=hi, **kw)
+
+
+# ----------------------------------------------------------------------------------------
+# the sections
+
+
+@dataclass(frozen=True)
+class HalfCellConfig(ConfigSection):
     """Half-cell of an elliptical cavity, inner (RF) surface, all in mm.
 
     ``A``, ``B``: equator ellipse semi-axes along z and r; ``a``, ``b``: iris ellipse semi-axes
     along z and r; ``Ri``: iris radius; ``L``: half-cell length; ``Req``: equator radius.
     """
 
-    A: float
-    B: float
-    a: float
-    b: float
-    Ri: float
-    L: float
-    Req: float
+    A: float = _mm("equator ellipse semi-axis along the axis")
+    B: float = _mm("equator ellipse semi-axis along the radius")
+    a: float = _mm("iris ellipse semi-axis along the axis")
+    b: float = _mm("iris ellipse semi-axis along the radius")
+    Ri: float = _mm("iris radius")
+    L: float = _mm("half-cell length (iris plane to equator plane)")
+    Req: float = _mm("equator radius")
 
-    def validate(self, prefix: str) -> None:
-        for f in dataclasses.fields(self):
-            _positive(f"{prefix}.{f.name}", getattr(self, f.name), "mm")
+    def cross_check(self, prefix: str) -> None:
         if self.Req <= self.Ri:
-            raise InputError(f"{prefix}.Req", f"must exceed Ri = {self.Ri} mm, got {self.Req}")
+            raise InputError(f"{prefix}.Req", f"must exceed Ri = {self.Ri:g} mm, got {self.Req:g}")
 
 
 @dataclass(frozen=True)
-class StiffeningRingsConfig:
+class StiffeningRingsConfig(ConfigSection):
     """Optional annular plates joining neighbouring cells at the iris (off by default).
 
     One plate at every iris between two cells (``cells - 1`` plates): ``thickness_mm`` along z,
@@ -91,71 +329,46 @@ class StiffeningRingsConfig:
     fit the cells is checked by :func:`cavityrom.geometry.build_geometry`.
     """
 
-    enabled: bool = False
-    outer_radius_mm: float = 54.0
-    thickness_mm: float = 3.0
-
-    def validate(self, prefix: str) -> None:
-        _positive(f"{prefix}.outer_radius_mm", self.outer_radius_mm, "mm")
-        _positive(f"{prefix}.thickness_mm", self.thickness_mm, "mm")
+    enabled: bool = spec("add the plates", default=False)
+    outer_radius_mm: float = _mm("outer radius of each plate", default=54.0)
+    thickness_mm: float = _mm("plate thickness along the axis", hi=1000.0, default=3.0)
 
 
 @dataclass(frozen=True)
-class GeometryConfig:
+class GeometryConfig(ConfigSection):
     """Cavity shape: cell count, wall, beam pipes and the three half-cell shapes.
 
     Only range checks live here; the geometric feasibility (a tangent wall exists, the offset wall
     does not self-intersect, half-cells join) is checked by
     :func:`cavityrom.geometry.build_geometry`, which raises :class:`InputError` naming the key.
+    The size of the work (cells x mesh) is bounded by :mod:`cavityrom.budget`.
     """
 
-    cells: int
-    wall_thickness_mm: float
-    beam_pipe_radius_mm: float
-    beam_pipe_length_mm: tuple[float, float]
-    mid_cell: HalfCellConfig
-    end_cell_left: HalfCellConfig
-    end_cell_right: HalfCellConfig
-    stiffening_rings: StiffeningRingsConfig = field(default_factory=StiffeningRingsConfig)
+    cells: int = spec("number of cells; 0 = a plain tube of beam-pipe radius", lo=0, hi=1000)
+    wall_thickness_mm: float = _mm("wall thickness (normal offset of the RF surface)", hi=100.0)
+    beam_pipe_radius_mm: float = _mm("inner radius of the beam pipes")
+    beam_pipe_length_mm: tuple[float, float] = spec("beam-pipe lengths [left, right]", "mm",
+                                                    lo=0.0, hi=10000.0)
+    mid_cell: HalfCellConfig = spec("mid half-cell shape")
+    end_cell_left: HalfCellConfig = spec("left end half-cell shape")
+    end_cell_right: HalfCellConfig = spec("right end half-cell shape")
+    stiffening_rings: StiffeningRingsConfig = spec("stiffening rings",
+                                                   default_factory=StiffeningRingsConfig)
 
-    def validate(self, prefix: str) -> None:
-        if self.cells < 0:
-            raise InputError(f"{prefix}.cells", f"must be an integer >= 0, got {self.cells}")
-        _positive(f"{prefix}.wall_thickness_mm", self.wall_thickness_mm, "mm")
-        _positive(f"{prefix}.beam_pipe_radius_mm", self.beam_pipe_radius_mm, "mm")
-        if len(self.beam_pipe_length_mm) != 2:
-            raise InputError(
-                f"{prefix}.beam_pipe_length_mm",
-                f"must be [left, right] (2 numbers), got {list(self.beam_pipe_length_mm)}",
-            )
-        for side, value in zip(("left", "right"), self.beam_pipe_length_mm):
-            if not value >= 0:
-                raise InputError(
-                    f"{prefix}.beam_pipe_length_mm", f"{side} length must be >= 0 mm, got {value}"
-                )
+    def cross_check(self, prefix: str) -> None:
         if self.cells == 0 and sum(self.beam_pipe_length_mm) <= 0:
             raise InputError(
                 f"{prefix}.beam_pipe_length_mm", "a plain tube (cells = 0) needs a length > 0 mm"
             )
-        for name in ("mid_cell", "end_cell_left", "end_cell_right", "stiffening_rings"):
-            getattr(self, name).validate(f"{prefix}.{name}")
 
 
 @dataclass(frozen=True)
-class MaterialConfig:
+class MaterialConfig(ConfigSection):
     """Linear isotropic elastic material (default: niobium, room temperature, handbook)."""
 
-    youngs_modulus_gpa: float
-    poisson_ratio: float
-    density_kg_m3: float
-
-    def validate(self, prefix: str) -> None:
-        _positive(f"{prefix}.youngs_modulus_gpa", self.youngs_modulus_gpa, "GPa")
-        _positive(f"{prefix}.density_kg_m3", self.density_kg_m3, "kg/m^3")
-        if not -1.0 < self.poisson_ratio < 0.5:
-            raise InputError(
-                f"{prefix}.poisson_ratio", f"must lie in (-1, 0.5), got {self.poisson_ratio}"
-            )
+    youngs_modulus_gpa: float = spec("Young's modulus", "GPa", lo=0.0, lo_open=True, hi=2000.0)
+    poisson_ratio: float = spec("Poisson's ratio", lo=-1.0, lo_open=True, hi=0.5, hi_open=True)
+    density_kg_m3: float = spec("density", "kg/m^3", lo=0.0, lo_open=True, hi=30000.0)
 
     @property
     def youngs_modulus_pa(self) -> float:
@@ -163,78 +376,53 @@ class MaterialConfig:
 
 
 @dataclass(frozen=True)
-class MeshConfig:
+class MeshConfig(ConfigSection):
     """Gmsh target element size."""
 
-    size_mm: float
-
-    def validate(self, prefix: str) -> None:
-        _positive(f"{prefix}.size_mm", self.size_mm, "mm")
+    size_mm: float = _mm("target element size of the r-z mesh", hi=100.0)
 
 
 @dataclass(frozen=True)
-class ModesConfig:
-    """Which modes to compute: Fourier harmonics, elastic modes per harmonic and support."""
+class ModesConfig(ConfigSection):
+    """Which modes to compute: Fourier harmonics, elastic modes per harmonic and support.
 
-    harmonics: tuple[int, ...]
-    count: int
-    supports: tuple[str, ...] = SUPPORTS
+    Whether the mesh resolves a harmonic circumferentially is checked by
+    :func:`cavityrom.budget.check_harmonics`.
+    """
 
-    def validate(self, prefix: str) -> None:
-        if not self.harmonics:
-            raise InputError(f"{prefix}.harmonics", "must list at least one harmonic n >= 0")
-        for n in self.harmonics:
-            if n < 0:
-                raise InputError(f"{prefix}.harmonics", f"harmonics must be >= 0, got {n}")
-        if self.count <= 0:
-            raise InputError(f"{prefix}.count", f"must be an integer > 0, got {self.count}")
-        if not self.supports:
-            raise InputError(f"{prefix}.supports", f"must list at least one of {', '.join(SUPPORTS)}")
-        for s in self.supports:
-            if s not in SUPPORTS:
-                raise InputError(
-                    f"{prefix}.supports", f"unknown support {s!r}; allowed: {', '.join(SUPPORTS)}"
-                )
+    harmonics: tuple[int, ...] = spec("Fourier harmonics n (0 = axisymmetric, 1 = bending, ...)",
+                                      lo=0, hi=10000, items=(1, 64))
+    count: int = spec("elastic modes per harmonic and support", lo=1, hi=1000)
+    supports: tuple[str, ...] = spec("supports to solve", choices=SUPPORTS, items=(1, 4),
+                                     default=SUPPORTS)
 
 
 @dataclass(frozen=True)
-class RomConfig:
+class RomConfig(ConfigSection):
     """Reduced-order model of the longitudinal modes (paper eqs. 18-34)."""
 
-    bc: str = "mid-fixed"
-    modes: int = 3
-    fmax_hz: float = 0.0
-    damping_ratio: float = 0.01
-    normalisation: str = "mass"
-    static_correction: bool = True
-    keep: str = "driven-observed"
+    bc: str = spec("support of the ROM and of the controller", choices=ACTUATED_SUPPORTS,
+                   why="a clamped end cannot be actuated, so fixed-fixed has no ROM",
+                   default="mid-fixed")
+    modes: int = spec("longitudinal modes kept (used when fmax_hz = 0)", lo=0,
+                      hi=MAX_DESIGN_ROM_MODES, default=3)
+    fmax_hz: float = spec("keep the longitudinal modes up to this frequency instead; 0 = off",
+                          "Hz", lo=0.0, hi=1e5, default=0.0)
+    damping_ratio: float = spec("modal damping ratio", lo=0.0, hi=1.0, hi_open=True, default=0.01)
+    normalisation: str = spec("mass (M = I) or sensor (c = [1 ... 1], eq. 30)",
+                              choices=("mass", "sensor"), default="mass")
+    static_correction: bool = spec("residual flexibility of omitted modes as feedthrough",
+                                   default=True)
+    keep: str = spec("which longitudinal modes are kept", choices=ROM_KEEP_CHOICES,
+                     default="driven-observed")
 
-    def validate(self, prefix: str) -> None:
-        if self.keep not in ROM_KEEP_CHOICES:
-            raise InputError(
-                f"{prefix}.keep",
-                f"must be 'all', 'driven', 'observed' or 'driven-observed', got {self.keep!r}",
-            )
-        if self.bc not in ACTUATED_SUPPORTS:
-            raise InputError(
-                f"{prefix}.bc",
-                f"must be one of {', '.join(ACTUATED_SUPPORTS)} (a clamped end cannot be "
-                f"actuated, so fixed-fixed has no ROM), got {self.bc!r}",
-            )
+    def cross_check(self, prefix: str) -> None:
         if self.modes <= 0 and self.fmax_hz <= 0:
             raise InputError(f"{prefix}.modes", "must be > 0 unless fmax_hz > 0")
-        if self.fmax_hz < 0:
-            raise InputError(f"{prefix}.fmax_hz", f"must be >= 0 Hz, got {self.fmax_hz}")
-        if not 0 <= self.damping_ratio < 1:
-            raise InputError(f"{prefix}.damping_ratio", f"must lie in [0, 1), got {self.damping_ratio}")
-        if self.normalisation not in ("mass", "sensor"):
-            raise InputError(
-                f"{prefix}.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}"
-            )
 
 
 @dataclass(frozen=True)
-class ControlConfig:
+class ControlConfig(ConfigSection):
     """Observer-based Lyapunov controller and its closed-loop simulation (paper Sections 4-5).
 
     ``gamma`` is the velocity-feedback gain of u = -gamma b^T d(delta)/dt in N s/m per unit of
@@ -244,51 +432,55 @@ class ControlConfig:
     ``observer_frequency_ratio`` times the mode's own; ``observer_poles`` overrides them, one
     ``[re, im]`` (rad/s) per pole, a non-real pole standing for itself and its conjugate.
     ``sensor_noise_m`` (rms) and ``disturbance_force_n`` tune the Kalman filter (``observer =
-    "kalman"``). ``duration_s = 0`` picks a simulated time long enough for the slowest transient.
+    "kalman"``). ``duration_s = 0`` picks a simulated time long enough for the slowest transient;
+    at most 60 s, so that the time grid (at most 400 000 samples,
+    :data:`cavityrom.control.simulation.MAX_SAMPLES`) resolves the 300 Hz line with 20 samples
+    per period (a longer run would alias the lines and write a response.csv of ~100 MB).
     """
 
-    gamma: float = 0.0
-    target_attenuation_db: float = 24.0
-    observer: str = "place"
-    observer_damping_ratio: float = 0.7
-    observer_frequency_ratio: float = 4.0
-    observer_poles: tuple[tuple[float, float], ...] = ()
-    sensor_noise_m: float = 1e-9
-    disturbance_force_n: float = 1.0
-    duration_s: float = 0.0
-    spillover_fmax_hz: float = 5000.0
+    gamma: float = spec("Lyapunov velocity-feedback gain; 0 = automatic", "N s/m", lo=0.0,
+                        hi=1e9, default=0.0)
+    target_attenuation_db: float = spec("automatic gain: attenuation at every kept mode", "dB",
+                                        lo=0.0, lo_open=True, hi=80.0, default=24.0)
+    observer: str = spec("Luenberger pole placement or Kalman filter", choices=("place", "kalman"),
+                         default="place")
+    observer_damping_ratio: float = spec("damping ratio of the default observer poles", lo=0.0,
+                                         lo_open=True, hi=1.0, hi_open=True, default=0.7)
+    observer_frequency_ratio: float = spec("default observer poles at this multiple of each "
+                                           "mode's frequency", lo=0.0, lo_open=True, hi=100.0,
+                                           default=4.0)
+    observer_poles: tuple[tuple[float, float], ...] = spec(
+        "user observer poles [[re, im], ...]", "rad/s", lo=-1e9, hi=1e9,
+        items=(0, 4 * MAX_DESIGN_ROM_MODES), default=())
+    sensor_noise_m: float = spec("rms sensor noise (Kalman filter only)", "m", lo=0.0,
+                                 lo_open=True, hi=1e-2, default=1e-9)
+    disturbance_force_n: float = spec("amplitude of each measured microphonic line", "N", lo=0.0,
+                                      hi=1e6, default=1.0)
+    duration_s: float = spec("simulated time; 0 = long enough for the slowest transient", "s",
+                             lo=0.0, hi=60.0, default=0.0)
+    spillover_fmax_hz: float = spec("full-model check: longitudinal modes up to this frequency",
+                                    "Hz", lo=0.0, lo_open=True, hi=20000.0, default=5000.0)
 
-    def validate(self, prefix: str) -> None:
-        if self.gamma < 0:
-            raise InputError(f"{prefix}.gamma", f"must be > 0 N s/m (or 0 = automatic), got {self.gamma}")
-        if self.gamma == 0 and not 0 < self.target_attenuation_db <= 80:
-            raise InputError(
-                f"{prefix}.target_attenuation_db", f"must lie in (0, 80] dB, got {self.target_attenuation_db}"
-            )
-        if self.observer not in ("place", "kalman"):
-            raise InputError(f"{prefix}.observer", f"must be 'place' or 'kalman', got {self.observer!r}")
-        if not 0 < self.observer_damping_ratio < 1:
-            raise InputError(
-                f"{prefix}.observer_damping_ratio",
-                f"must lie in (0, 1), got {self.observer_damping_ratio}",
-            )
-        if not 0 < self.observer_frequency_ratio <= 100:
-            raise InputError(
-                f"{prefix}.observer_frequency_ratio",
-                f"must lie in (0, 100], got {self.observer_frequency_ratio}",
-            )
+    def cross_check(self, prefix: str) -> None:
         for i, (re, im) in enumerate(self.observer_poles):
             if not re < 0:
                 raise InputError(
                     f"{prefix}.observer_poles",
-                    f"pole {i} = {re}{im:+}j rad/s is not in the open left half-plane (real part must be < 0)",
+                    f"pole {i} = {re:g}{im:+g}j rad/s is not in the open left half-plane "
+                    "(real part must be < 0)",
                 )
-        _positive(f"{prefix}.sensor_noise_m", self.sensor_noise_m, "m")
-        if self.disturbance_force_n < 0:
-            raise InputError(f"{prefix}.disturbance_force_n", f"must be >= 0 N, got {self.disturbance_force_n}")
-        if not self.duration_s >= 0:
-            raise InputError(f"{prefix}.duration_s", f"must be >= 0 s (0 = automatic), got {self.duration_s}")
-        _positive(f"{prefix}.spillover_fmax_hz", self.spillover_fmax_hz, "Hz")
+
+
+@dataclass(frozen=True)
+class LimitsConfig(ConfigSection):
+    """Resource budget of one command (:mod:`cavityrom.budget`); 0 = automatic.
+
+    Not part of :meth:`Config.digest`: the budget does not change any result.
+    """
+
+    memory_gb: float = spec("memory budget; 0 = 80 % of the memory available at start", "GB",
+                            lo=0.0, hi=1e5, default=0.0)
+    time_s: float = spec("estimated-time budget; 0 = 3600 s", "s", lo=0.0, hi=1e7, default=0.0)
 
 
 @dataclass(frozen=True)
@@ -301,10 +493,10 @@ class Config:
     modes: ModesConfig
     rom: RomConfig
     control: ControlConfig
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def validate(self) -> None:
-        for f in dataclasses.fields(self):
-            getattr(self, f.name).validate(f.name)
+        check_fields(self, "")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (lists for tuples), as a TOML or JSON file would hold it."""
@@ -317,11 +509,94 @@ class Config:
         return new
 
     def digest(self, *extra: str) -> str:
-        """Content hash of the config and the code version (decides stage reuse)."""
+        """Content hash of the config (without ``[limits]``) and the code version (stage reuse)."""
         from . import __version__
 
-        text = json.dumps(self.to_dict(), sort_keys=True) + __version__ + "".join(extra)
+        data = self.to_dict()
+        data.pop("limits", None)  # a budget changes no result
+        text = json.dumps(data, sort_keys=True) + __version__ + "".join(extra)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# ----------------------------------------------------------------------------------------
+# key declarations by dotted name (for --set, sweep specs, calibration bounds, docs)
+
+
+def _leaves(cls: type, prefix: str) -> Iterator[KeySpec]:
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        if dataclasses.is_dataclass(hints[f.name]):
+            yield from _leaves(hints[f.name], name)
+        else:
+            default = f.default if f.default is not dataclasses.MISSING else (
+                f.default_factory() if f.default_factory is not dataclasses.MISSING
+                else dataclasses.MISSING)
+            yield KeySpec(name, hints[f.name], f.metadata.get("bound", _UNDECLARED), default)
+
+
+def key_specs() -> list[KeySpec]:
+    """The declaration of every leaf key of :class:`Config`, in TOML order."""
+    return list(_leaves(Config, ""))
+
+
+def key_spec(key: str) -> KeySpec:
+    """The declaration of one key, e.g. ``key_spec("geometry.wall_thickness_mm")``.
+
+    Raises
+    ------
+    InputError
+        Unknown key (the message lists the keys allowed at that level).
+    """
+    for s in key_specs():
+        if s.key == key:
+            return s
+    cls: Any = Config  # unknown: name the level where it goes wrong and what is allowed there
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        if not dataclasses.is_dataclass(cls):
+            raise InputError(key, f"{'.'.join(parts[:i])} is a key, not a section")
+        hints = typing.get_type_hints(cls)
+        names = [f.name for f in dataclasses.fields(cls)]
+        if part not in names:
+            raise InputError(key, f"unknown key; allowed here: {', '.join(sorted(names))}")
+        cls = hints[part]
+    raise InputError(key, "is a section, not a key")
+
+
+def validate_value(key: str, value: Any) -> Any:
+    """Check one value for ``key`` (type, finiteness, range; not the cross-key checks).
+
+    Returns the value as the config holds it (ints as floats for float keys, lists as tuples).
+
+    Examples
+    --------
+    >>> validate_value("geometry.beam_pipe_length_mm", [100, 120.5])
+    (100.0, 120.5)
+    >>> validate_value("material.density_kg_m3", float("inf"))
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: material.density_kg_m3: must be a finite number in (0, 30000] kg/m^3, got inf
+    """
+    s = key_spec(key)
+    coerced = _coerce(key, value, s.type)
+    _check_value(key, coerced, s.type, s.bound)
+    return coerced
+
+
+def describe_keys() -> str:
+    """Markdown table of every key: type, unit, allowed values, default, meaning."""
+    rows = ["| key | allowed | default | meaning |", "|---|---|---|---|"]
+    for s in key_specs():
+        tp = typing.get_args(s.type)[0] if typing.get_origin(s.type) is tuple else s.type
+        tp = float if typing.get_origin(tp) is tuple else tp
+        allowed = s.bound.allowed(tp)
+        if typing.get_origin(s.type) is tuple:
+            allowed = ("list of " + allowed.replace("one of ", "").replace("a number", "numbers")
+                       .replace("an integer", "integers"))
+        default = "" if s.default is dataclasses.MISSING else _fmt(s.default)
+        rows.append(f"| `{s.key}` | {allowed} | {default} | {s.bound.doc} |")
+    return "\n".join(rows)
 
 
 # ----------------------------------------------------------------------------------------
@@ -332,33 +607,37 @@ def _coerce(name: str, value: Any, tp: Any) -> Any:
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
-            raise InputError(name, f"must be a table of keys, got {value!r}")
+            raise InputError(name, f"must be a table of keys, got {_fmt(value)}")
         return _build(tp, value, name)
     if tp is bool:
         if not isinstance(value, bool):
-            raise InputError(name, f"must be true or false, got {value!r}")
+            raise InputError(name, f"must be true or false, got {_fmt(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(name, f"must be an integer, got {value!r}")
+            raise InputError(name, f"must be an integer, got {_fmt(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(name, f"must be a number, got {value!r}")
-        return float(value)
+            raise InputError(name, f"must be a number, got {_fmt(value)}")
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise InputError(name, f"must be a finite number, got an integer of "
+                                   f"{len(str(abs(value)))} digits") from None
     if tp is str:
         if not isinstance(value, str):
-            raise InputError(name, f"must be a string, got {value!r}")
+            raise InputError(name, f"must be a string, got {_fmt(value)}")
         return value
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise InputError(name, f"must be a list, got {value!r}")
+            raise InputError(name, f"must be a list, got {_fmt(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(f"{name}[{i}]", v, args[0]) for i, v in enumerate(value))
+            return tuple(_coerce(name, v, args[0]) for v in value)
         if len(value) != len(args):
-            raise InputError(name, f"must be a list of {len(args)} values, got {list(value)}")
-        return tuple(_coerce(f"{name}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args)))
+            raise InputError(name, f"must be a list of {len(args)} values, got {_fmt(value)}")
+        return tuple(_coerce(name, v, a) for v, a in zip(value, args))
     raise TypeError(f"unsupported config type {tp!r} for {name}")  # programming error
 
 
@@ -386,7 +665,7 @@ def _merge(base: dict[str, Any], update: dict[str, Any], prefix: str = "") -> di
             raise InputError(where, f"unknown key; allowed here: {', '.join(sorted(base))}")
         if isinstance(base[key], dict):
             if not isinstance(value, dict):
-                raise InputError(where, f"must be a table of keys, got {value!r}")
+                raise InputError(where, f"must be a table of keys, got {_fmt(value)}")
             out[key] = _merge(base[key], value, where)
         else:
             out[key] = value
@@ -394,7 +673,7 @@ def _merge(base: dict[str, Any], update: dict[str, Any], prefix: str = "") -> di
 
 
 def _default_dict() -> dict[str, Any]:
-    text = resources.files("cavityrom").joinpath("default.toml").read_text()
+    text = resources.files("cavityrom").joinpath("default.toml").read_text(encoding="utf-8")
     return tomllib.loads(text)
 
 
@@ -407,6 +686,8 @@ def _parse_override(item: str) -> dict[str, Any]:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()  # a bare word is a string: --set rom.bc=fixed-free
+    except (ValueError, RecursionError):  # e.g. an integer of more than 4300 digits
+        raise InputError(key or "--set", f"cannot read the value {raw.strip()[:40]!r}") from None
     nested: dict[str, Any] = {}
     node = nested
     parts = key.split(".")
@@ -416,6 +697,34 @@ def _parse_override(item: str) -> dict[str, Any]:
         node = node.setdefault(part, {})
     node[parts[-1]] = value
     return nested
+
+
+def read_text_file(path: str | Path, parameter: str, max_bytes: int = MAX_CONFIG_BYTES) -> str:
+    """The text of a user file, strictly UTF-8; any failure is an :class:`InputError`.
+
+    Parameters
+    ----------
+    path : str or Path
+    parameter : str
+        The option that named the file (``--config``), named in the message with the file.
+    max_bytes : int
+        Larger files are refused without being read.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(parameter, f"no such file: {path}")
+    if not path.is_file():
+        raise InputError(parameter, f"{path} is not a file")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise InputError(parameter, f"{path} is {size / 1e6:.3g} MB, larger than any such file "
+                                    f"(at most {max_bytes / 1e6:g} MB)")
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(parameter, f"{path} is not UTF-8 text (byte 0x{data[exc.start]:02x} at "
+                                    f"offset {exc.start}); save it as UTF-8") from None
 
 
 def config_from_dict(data: dict[str, Any]) -> Config:
@@ -431,24 +740,25 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     Parameters
     ----------
     path : str or Path, optional
-        User TOML file; ``None`` gives the built-in TESLA cavity.
+        User TOML file (UTF-8); ``None`` gives the built-in TESLA cavity.
     overrides : list of str, optional
         ``"section.key=value"`` items, values in TOML syntax (bare words are strings).
 
     Raises
     ------
     InputError
-        Unknown key, wrong type or a value outside its allowed range; the message names the key.
+        Unreadable file (not UTF-8, not TOML), unknown key, wrong type, a non-finite value or a
+        value outside its declared range; the message names the file or the key.
     """
     data = _default_dict()
     if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise InputError("--config", f"no such file: {path}")
+        text = read_text_file(path, "--config")
         try:
-            user = tomllib.loads(path.read_text())
+            user = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InputError("--config", f"{path} is not valid TOML: {exc}") from None
+        except (ValueError, RecursionError) as exc:  # e.g. an integer of more than 4300 digits
+            raise InputError("--config", f"{path} holds a value that cannot be read: {exc}") from None
         data = _merge(data, user)
     for item in overrides or []:
         data = _merge(data, _parse_override(item))

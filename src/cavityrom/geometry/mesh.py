@@ -50,7 +50,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import skfem
 
 __all__ = ["CavityMesh", "mesh_geometry", "outer_offset_error", "BOUNDARY_NAMES", "gmsh_session",
-           "triangle6_shape_functions"]
+           "triangle6_shape_functions", "MAX_MESH_BYTES"]
 
 #: Named boundary lines of every cavity mesh (physical curve groups in the .msh file).
 BOUNDARY_NAMES = ("end_left", "end_right", "mid", "inner", "outer")
@@ -233,35 +233,106 @@ class CavityMesh:
 
     @classmethod
     def load(cls, msh_path: str | Path) -> "CavityMesh":
-        """Read a ``.msh`` written by :meth:`save` (or by gmsh with the same physical names)."""
-        import meshio
+        """Read a ``.msh`` written by :meth:`save` (or by gmsh with the same physical names).
 
+        The file must be a Gmsh mesh (at most :data:`MAX_MESH_BYTES`) of second-order triangles
+        with the five named boundaries; coordinates must be finite with r > 0 (the wall of a body
+        of revolution), every triangle must have a positive area (clockwise ones are turned).
+
+        Raises
+        ------
+        InputError
+            Naming the file and what is wrong with it (meshio's own errors and exits included).
+        """
         path = Path(msh_path)
+        where = str(path)
+        if not path.exists():
+            raise InputError(where, "no such file")
         if not path.is_file():
-            raise InputError(str(path), "no such file")
-        try:
-            m = meshio.read(path)
-        except Exception as exc:  # meshio raises many types for corrupt files
-            raise InputError(str(path), f"cannot be read as a Gmsh mesh: {exc}") from None
-        names = {int(v[0]): k for k, v in m.field_data.items() if int(v[1]) == 1}
+            raise InputError(where, "is not a file")
+        if path.stat().st_size > MAX_MESH_BYTES:
+            raise InputError(where, f"is {path.stat().st_size / 1e6:.3g} MB, larger than any mesh "
+                                    f"cavityrom writes (at most {MAX_MESH_BYTES / 1e6:g} MB)")
+        m = _read_gmsh(path)
+        names = {int(v[0]): k for k, v in m.field_data.items() if len(v) >= 2 and int(v[1]) == 1}
         tri = [c.data for c in m.cells if c.type == "triangle6"]
         if not tri:
-            raise InputError(str(path), "holds no second-order triangles (triangle6)")
+            raise InputError(where, "holds no second-order triangles (triangle6)")
         triangles = np.vstack(tri).astype(np.int64)
+        points = np.asarray(m.points, dtype=float)
+        if points.ndim != 2 or points.shape[1] < 2:
+            raise InputError(where, "has no 2-D node coordinates")
+        if triangles.size and (triangles.min() < 0 or triangles.max() >= points.shape[0]):
+            raise InputError(where, "has triangles that refer to nodes it does not hold")
         boundaries: dict[str, list[np.ndarray]] = {}
         phys = m.cell_data.get("gmsh:physical")
         if phys is None:
-            raise InputError(str(path), "has no physical groups (boundary names)")
+            raise InputError(where, "has no physical groups (boundary names)")
         for block, tags in zip(m.cells, phys):
             if block.type != "line3":
                 continue
             for tag in np.unique(tags):
                 if int(tag) in names:
                     boundaries.setdefault(names[int(tag)], []).append(block.data[tags == tag])
-        nodes, triangles, lines = _triangle_nodes_only(
-            m.points[:, :2], triangles,
-            {k: np.vstack(v).astype(np.int64) for k, v in boundaries.items()})
+        missing = [name for name in BOUNDARY_NAMES if name not in boundaries]
+        if missing:
+            raise InputError(where, f"lacks the named boundaries {', '.join(missing)} (a mesh.msh "
+                                    "from `cavityrom geometry` has end_left, end_right, mid, inner, "
+                                    "outer)")
+        lines = {k: np.vstack(v).astype(np.int64) for k, v in boundaries.items()}
+        if any(v.min() < 0 or v.max() >= points.shape[0] for v in lines.values()):
+            raise InputError(where, "has boundary lines that refer to nodes it does not hold")
+        nodes, triangles, lines = _triangle_nodes_only(points[:, :2], triangles, lines)
+        if any(np.any(v < 0) for v in lines.values()):
+            raise InputError(where, "has boundary lines whose nodes belong to no triangle")
+        _check_elements(nodes, triangles, where)
         return cls(nodes=nodes, triangles=triangles, boundaries=lines)
+
+
+#: Largest mesh file read (bytes); the default cavity's mesh.msh is about 2 MB.
+MAX_MESH_BYTES = 500_000_000
+
+
+def _read_gmsh(path: Path) -> "meshio.Mesh":
+    """meshio's Gmsh reader, with its printed messages and ``sys.exit`` turned into InputError."""
+    import io
+    import meshio
+
+    sink = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            return meshio.read(path, file_format="gmsh")
+    except (Exception, SystemExit) as exc:  # meshio raises many types, or exits, on corrupt files
+        if isinstance(exc, UnicodeDecodeError):
+            reason = "it is not a text or binary Gmsh file (undecodable bytes)"
+        elif isinstance(exc, SystemExit):  # meshio printed its reason, then exited
+            reason = " ".join(sink.getvalue().split())[:160] or "not a Gmsh file"
+        else:
+            text = " ".join((str(exc) or sink.getvalue() or type(exc).__name__).split())
+            reason = text[:160]
+        raise InputError(str(path), f"cannot be read as a Gmsh mesh: {reason}") from None
+
+
+def _check_elements(nodes: np.ndarray, triangles: np.ndarray, where: str) -> None:
+    """Finite coordinates with r > 0, no collapsed triangle; turn clockwise ones (in place)."""
+    if not np.all(np.isfinite(nodes)):
+        k = int(np.argwhere(~np.isfinite(nodes))[0, 0])
+        raise InputError(where, f"node {k} has a coordinate that is not a finite number")
+    if np.any(nodes[:, 0] <= 0):
+        k = int(np.argmin(nodes[:, 0]))
+        raise InputError(where, f"node {k} lies at r = {nodes[k, 0]:g} m: the wall of a body of "
+                                "revolution must lie at r > 0 (x = r, y = z)")
+    p = nodes[triangles[:, :3]]
+    area2 = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
+        p[:, 1, 1] - p[:, 0, 1])
+    edge = np.max(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
+    collapsed = np.abs(area2) <= 1e-8 * edge**2
+    if np.any(collapsed):
+        k = int(np.argmax(collapsed))
+        raise InputError(where, f"triangle {k} has zero area ({int(collapsed.sum())} collapsed "
+                                "elements): the mesh is degenerate")
+    flip = area2 < 0
+    triangles[flip] = triangles[flip][:, [0, 2, 1, 5, 4, 3]]
 
 
 # ---------------------------------------------------------------------------- gmsh model
@@ -426,8 +497,9 @@ def mesh_geometry(geom: CavityGeometry, size_mm: float) -> CavityMesh:
     SolverError
         Gmsh failed.
     """
-    if isinstance(size_mm, bool) or not isinstance(size_mm, numbers.Real) or not size_mm > 0:
-        raise InputError("mesh.size_mm", f"must be a number > 0 mm, got {size_mm!r}")
+    if (isinstance(size_mm, bool) or not isinstance(size_mm, numbers.Real)
+            or not (np.isfinite(size_mm) and size_mm > 0)):
+        raise InputError("mesh.size_mm", f"must be a finite number > 0 mm, got {size_mm!r}")
     t = geom.wall_thickness_mm
     area_mm2 = sum(s.length() for s in geom.segments_mm) * t + sum(
         (g.r_outer_mm - g.r_inner_mm) * g.thickness_mm for g in geom.rings)

@@ -22,9 +22,16 @@ from .._io import read_json, write_json
 from ..config import ACTUATED_SUPPORTS
 from ..errors import InputError
 
-__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc"]
+__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc", "MAX_ROM_MODES", "ROM_LIMITS"]
 
 ROM_SCHEMA = "cavityrom.rom/1"
+#: Most modes a ROM file may hold (the spillover model of the TESLA cavity up to 5 kHz has 18;
+#: the controller's closed loop and its simulations grow as the cube of the mode count).
+MAX_ROM_MODES = 200
+#: Largest magnitude of each per-mode field (and of the feedthrough): far beyond any cavity, small
+#: enough that (2 pi f)^2 m and every product of the state-space model stay finite.
+ROM_LIMITS = {"frequencies_hz": 1e6, "modal_mass_kg": 1e12, "b": 1e12, "c": 1e12,
+              "feedthrough_m_per_n": 1e3}
 #: Supports a ROM can belong to (a clamped end cannot carry the tuner: no fixed-fixed ROM).
 ROM_BCS = ACTUATED_SUPPORTS
 
@@ -41,6 +48,11 @@ def check_rom_bc(bc: Any, parameter: str = "rom.bc") -> str:
     if bc not in ROM_BCS:
         raise InputError(parameter, f"must be one of {', '.join(ROM_BCS)}, got {bc!r}")
     return bc
+
+
+def _key(where: str, key: str) -> str:
+    """``rom.bc`` for a dict, ``path/rom.json: bc`` for a file."""
+    return f"{where}.{key}" if where == "rom" else f"{where}: {key}"
 
 
 def _is_number_list(value: Any) -> bool:
@@ -107,14 +119,21 @@ class ModalROM:
                 raise InputError(f"rom.{name}", f"must have {k} entries (one per mode), got shape {arr.shape}")
             if not np.all(np.isfinite(arr)):
                 raise InputError(f"rom.{name}", "must be finite numbers")
+            limit = ROM_LIMITS.get(name)
+            if limit is not None and np.any(np.abs(arr) > limit):
+                i = int(np.argmax(np.abs(arr)))
+                raise InputError(f"rom.{name}", f"entry {i} = {float(arr[i]):g} exceeds the bound "
+                                                f"{limit:g} in magnitude")
         if np.any(self.frequencies_hz <= 0):
             raise InputError("rom.frequencies_hz", "must be > 0 Hz (rigid modes are not part of a ROM)")
         if np.any(self.modal_mass_kg <= 0):
             raise InputError("rom.modal_mass_kg", "must be > 0")
         if np.any(self.damping_ratio < 0) or np.any(self.damping_ratio >= 1):
             raise InputError("rom.damping_ratio", "must lie in [0, 1)")
-        if not np.isfinite(self.feedthrough_m_per_n):
-            raise InputError("rom.feedthrough_m_per_n", "must be a finite number")
+        if not (np.isfinite(self.feedthrough_m_per_n)
+                and abs(self.feedthrough_m_per_n) <= ROM_LIMITS["feedthrough_m_per_n"]):
+            raise InputError("rom.feedthrough_m_per_n", f"must be a finite number of magnitude <= "
+                             f"{ROM_LIMITS['feedthrough_m_per_n']:g} m/N, got {self.feedthrough_m_per_n:g}")
         if self.normalisation not in ("mass", "sensor"):
             raise InputError("rom.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}")
         check_rom_bc(self.bc, "rom.bc")
@@ -209,47 +228,58 @@ class ModalROM:
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], where: str = "rom") -> "ModalROM":
-        """Build from a ``rom.json`` dict, checking the schema and every field."""
+    def from_dict(cls, data: dict[str, Any], where: str = "rom",
+                  max_modes: int = MAX_ROM_MODES) -> "ModalROM":
+        """Build from a ``rom.json`` dict, checking the schema, the size and every field.
+
+        ``max_modes`` bounds the number of modes (checked before any array is built).
+        """
         if not isinstance(data, dict):
             raise InputError(where, "must be a JSON object")
         if not isinstance(data.get("schema"), str) or not data["schema"].startswith("cavityrom.rom/"):
-            raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r} (not a cavityrom ROM file?), "
+            raise InputError(_key(where, "schema"), f"must be {ROM_SCHEMA!r} (not a cavityrom ROM file?), "
                                                 f"got {data.get('schema')!r}")
         if data.get("schema") != ROM_SCHEMA:
-            raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r}, got {data.get('schema')!r}")
+            raise InputError(_key(where, "schema"), f"must be {ROM_SCHEMA!r}, got {data.get('schema')!r}")
         required = ("bc", "normalisation", "frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c")
         for key in required:
             if key not in data:
-                raise InputError(f"{where}.{key}", "missing")
+                raise InputError(_key(where, key), "missing")
         kwargs = {key: data[key] for key in required}
         for key in ("bc", "normalisation"):
             if not isinstance(kwargs[key], str):
-                raise InputError(f"{where}.{key}", f"must be a string, got {kwargs[key]!r}")
+                raise InputError(_key(where, key), f"must be a string, got {kwargs[key]!r}")
         for key in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
             if not _is_number_list(kwargs[key]):
-                raise InputError(f"{where}.{key}", "must be a list of numbers (one per mode)")
+                raise InputError(_key(where, key), "must be a list of numbers (one per mode)")
+        n_modes = len(kwargs["frequencies_hz"])
+        if n_modes > max_modes:
+            raise InputError(_key(where, "frequencies_hz"), f"holds {n_modes} modes; at most "
+                                                        f"{max_modes} are allowed here")
         fd = data.get("feedthrough_m_per_n", 0.0)
         if isinstance(fd, bool) or not isinstance(fd, (int, float)):
-            raise InputError(f"{where}.feedthrough_m_per_n", f"must be a number (m/N), got {fd!r}")
+            raise InputError(_key(where, "feedthrough_m_per_n"), f"must be a number (m/N), got {fd!r}")
         try:
             rom = cls(**kwargs, feedthrough_m_per_n=fd,
                       source=data.get("source", {}), mode_info=data.get("mode_info", []))
         except InputError as exc:
-            raise InputError(f"{where}: {exc.parameter}", exc.message) from None
-        except (TypeError, ValueError) as exc:
+            raise InputError(_key(where, exc.parameter.removeprefix("rom.")), exc.message) from None
+        except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: int beyond float
             raise InputError(where, f"bad field values: {exc}") from None
         if "modal_stiffness_n_per_m" in data:
             k_list = data["modal_stiffness_n_per_m"]
             if not _is_number_list(k_list):
-                raise InputError(f"{where}.modal_stiffness_n_per_m", "must be a list of numbers (one per mode)")
-            k_file = np.asarray(k_list, dtype=float)
+                raise InputError(_key(where, "modal_stiffness_n_per_m"), "must be a list of numbers (one per mode)")
+            try:
+                k_file = np.asarray(k_list, dtype=float)
+            except OverflowError:
+                raise InputError(_key(where, "modal_stiffness_n_per_m"), "must be finite numbers > 0") from None
             if np.any(~np.isfinite(k_file)) or np.any(k_file <= 0):
-                raise InputError(f"{where}.modal_stiffness_n_per_m", "must be finite numbers > 0")
+                raise InputError(_key(where, "modal_stiffness_n_per_m"), "must be finite numbers > 0")
             if k_file.shape != rom.modal_stiffness_n_per_m.shape or not np.allclose(
                 k_file, rom.modal_stiffness_n_per_m, rtol=1e-9
             ):
-                raise InputError(f"{where}.modal_stiffness_n_per_m",
+                raise InputError(_key(where, "modal_stiffness_n_per_m"),
                                  "disagrees with (2 pi frequencies_hz)^2 * modal_mass_kg")
         return rom
 
@@ -293,9 +323,14 @@ class ModalROM:
         return Path(path)
 
     @classmethod
-    def load(cls, path: str | Path) -> "ModalROM":
-        """Read and validate a ``rom.json``; a corrupted or truncated file gives :class:`InputError`."""
-        return cls.from_dict(read_json(path), where=str(path))
+    def load(cls, path: str | Path, max_modes: int = MAX_ROM_MODES) -> "ModalROM":
+        """Read and validate a ``rom.json``.
+
+        A file that is missing, not UTF-8, not JSON, not a ``cavityrom.rom/1`` object, holds more
+        than ``max_modes`` modes, or values that are not finite or beyond :data:`ROM_LIMITS`
+        gives :class:`InputError` naming the file and the field.
+        """
+        return cls.from_dict(read_json(path), where=str(path), max_modes=max_modes)
 
     def replace(self, **changes: Any) -> "ModalROM":
         return dataclasses.replace(self, **changes)

@@ -1,0 +1,155 @@
+"""Every check of a command that can fail, run before its first progress line and its first file.
+
+:func:`preflight` is what ``cavityrom.cli.main`` calls between loading the config and running the
+command: the output folder, the input files the options name (ROM, mesh, modes folder), the
+resource budget (:mod:`cavityrom.budget`) and the geometry's feasibility. A refusal is one
+:class:`~cavityrom.errors.InputError` naming the option, file or key. The checks read the
+options as a plain mapping (``vars(args)``) and call the same library functions the commands
+call later, so they cannot disagree with them.
+
+Examples
+--------
+>>> from cavityrom.config import load_config
+>>> preflight("geometry", load_config(), {"out": ""})
+Traceback (most recent call last):
+...
+cavityrom.errors.InputError: --out: must name a folder, got an empty string
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from .config import MAX_DESIGN_ROM_MODES, Config
+from .errors import InputError
+
+__all__ = ["check_out", "preflight", "check_rom_file"]
+
+logger = logging.getLogger(__name__)
+
+
+def check_out(out: Any, parameter: str = "--out") -> Path:
+    """The output folder as a Path; refuse ``''``, an existing non-folder, or a path under a file.
+
+    Nothing is created: the command makes the folder once its work has succeeded.
+    """
+    if out is None or str(out).strip() == "":
+        raise InputError(parameter, "must name a folder, got an empty string")
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise InputError(parameter, f"{path} exists and is not a folder")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(parameter, f"{path} lies under {parent}, which is a file")
+            break
+    return path
+
+
+def check_rom_file(path: Any, parameter: str, max_modes: int):
+    """Load a ROM file (:meth:`ModalROM.load`, which validates it) with a bound on its modes."""
+    from .rom.model import ModalROM
+
+    if path is None:
+        return None
+    p = Path(path)
+    if not p.exists():
+        raise InputError(parameter, f"no such file: {p}")
+    if not p.is_file():
+        raise InputError(parameter, f"{p} is not a file")
+    return ModalROM.load(p, max_modes=max_modes)
+
+
+def _control(config: Config, options: Mapping[str, Any]) -> str | None:
+    """``control``: the ROM files, the gain, the observer poles against the ROM; the command's
+    geometry when it builds the ROMs (returned as the budget's command, or None)."""
+    from .control.lyapunov import check_gamma
+    from .control.observer import poles_from_pairs, validate_poles
+    from .rom.model import MAX_ROM_MODES, check_rom_bc
+
+    if options.get("gamma") is not None:
+        check_gamma(options["gamma"], "--gamma")
+    rom = check_rom_file(options.get("rom"), "--rom", MAX_DESIGN_ROM_MODES)
+    full = check_rom_file(options.get("full_rom"), "--full-rom", MAX_ROM_MODES)
+    if rom is not None and full is not None and full.bc != rom.bc:
+        raise InputError("--full-rom", f"support {full.bc!r} differs from the design ROM's {rom.bc!r}")
+    if rom is not None:
+        if config.control.observer_poles:
+            validate_poles(poles_from_pairs(config.control.observer_poles), 2 * rom.n_modes)
+        return None
+    check_rom_bc(options.get("bc") or config.rom.bc, "--bc")
+    return "control"
+
+
+def _modes_config(config: Config, options: Mapping[str, Any]):
+    """The ``[modes]`` section with ``--harmonics``/``--count``/``--bc`` applied (as the command)."""
+    from .fem.command import modes_config_from_args
+
+    keys = ("harmonics", "count", "bc")
+    return modes_config_from_args(argparse.Namespace(**{k: options.get(k) for k in keys}), config)
+
+
+def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
+    """Run every check of ``command`` that can fail, before any work, message or file.
+
+    Parameters
+    ----------
+    command : str
+        ``geometry``, ``modes``, ``table2``, ``rom``, ``control`` or ``run``.
+    config : Config
+        The loaded (validated) configuration.
+    options : mapping
+        The command's options (``vars(args)``): ``out`` and those of the command
+        (``rom``, ``full_rom``, ``mesh``, ``modes``, ``harmonics``, ``count``, ``bc``, ``gamma``).
+
+    Raises
+    ------
+    InputError
+        The first failed check: output folder, an input file, the budget, the geometry.
+    """
+    from .budget import check_budget
+
+    check_out(options.get("out"))
+    modes = None
+    unknowns = None
+    budget_command: str | None = command
+    if command == "control":
+        budget_command = _control(config, options)
+    elif command == "modes":
+        modes = _modes_config(config, options)
+        if options.get("mesh") is not None:
+            from .geometry import CavityMesh
+
+            mesh_file = Path(options["mesh"])
+            if not mesh_file.is_file():
+                raise InputError("--mesh", f"no such file: {mesh_file}")
+            unknowns = 3 * CavityMesh.load(mesh_file).n_nodes
+    elif command == "table2" and options.get("modes") is not None:
+        _check_modes_folder(options["modes"])
+    if budget_command is None:
+        return
+    check_budget(config, budget_command, modes=modes, unknowns=unknowns)
+    if unknowns is None:  # the command builds the geometry: its feasibility, silently, now
+        from .geometry import build_geometry
+
+        build_geometry(config.geometry)
+
+
+def _check_modes_folder(folder: Any) -> None:
+    """``table2 --modes DIR``: a readable ``modes.json`` (and ``modes.npz`` if present)."""
+    from .fem import ModalResult
+
+    d = Path(folder)
+    if not d.is_dir():
+        raise InputError("--modes", f"{d} is not a folder written by `cavityrom modes`")
+    try:
+        ModalResult.load(d)
+    except InputError:
+        raise
+    except Exception as exc:  # a corrupted modes.npz (zip, pickle or shape errors)
+        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(str(d), f"cannot be read as a `cavityrom modes` folder: {reason}") from None

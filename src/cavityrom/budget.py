@@ -17,8 +17,8 @@ measurement):
   eigen solve ``0.85 (N / 54117)^1.5 (k + 10) / 22 s`` for k modes.
 
 The default budget is 80 % of the memory available when the command starts (``/proc/meminfo``
-``MemAvailable``, else ``os.sysconf``) and 3600 s of estimated FE time; ``[limits]`` raises them
-(``--set limits.memory_gb=64``).
+``MemAvailable``, else ``os.sysconf``; at least 2 GB, or half the machine) and 3600 s of
+estimated FE time; ``[limits]`` raises them (``--set limits.memory_gb=64``).
 
 Examples
 --------
@@ -56,6 +56,8 @@ _N_REF = 54117  # unknowns per harmonic of the default mesh (reference of the ti
 ELEMENTS_PER_WAVELENGTH = 4
 DEFAULT_TIME_BUDGET_S = 3600.0
 MEMORY_FRACTION = 0.8
+#: jobs estimated below this (GB) always fit the automatic budget
+SMALL_JOB_GB = 2.0
 
 #: command -> what it solves: harmonics assembled ("config" = modes.harmonics) and eigen solves
 #: per (harmonic, support) with their mode count (at least modes.count), plus extra work. The
@@ -255,10 +257,22 @@ def available_memory_gb() -> float:
         return 8.0
 
 
+def total_memory_gb() -> float:
+    """Physical memory of the machine, GB."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 1e9
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8.0
+
+
 def memory_budget_gb(config: Config) -> float:
-    """``limits.memory_gb``, or 80 % of :func:`available_memory_gb` when it is 0."""
+    """``limits.memory_gb``; when it is 0, 80 % of :func:`available_memory_gb`, but never below
+    :data:`SMALL_JOB_GB` (or half the machine): a small job is not refused because other programs
+    hold memory for a moment."""
     given = config.limits.memory_gb
-    return given if given > 0 else MEMORY_FRACTION * available_memory_gb()
+    if given > 0:
+        return given
+    return max(MEMORY_FRACTION * available_memory_gb(), min(SMALL_JOB_GB, 0.5 * total_memory_gb()))
 
 
 def time_budget_s(config: Config) -> float:
@@ -334,7 +348,8 @@ def check_budget(config: Config, command: str, modes: ModesConfig | None = None,
     est = estimate_work(config, command, modes, unknowns)
     mem, tim = memory_budget_gb(config), time_budget_s(config)
     how_mem = (f"limits.memory_gb = {config.limits.memory_gb:g} GB" if config.limits.memory_gb > 0
-               else f"80 % of the {mem / MEMORY_FRACTION:.3g} GB available")
+               else f"80 % of the {available_memory_gb():.3g} GB available, at least "
+                    f"{min(SMALL_JOB_GB, 0.5 * total_memory_gb()):.3g} GB")
     if est.memory_gb > mem:
         key = _driving_key(config, command, modes, "memory_gb", unknowns)
         raise InputError(key, f"`{command}` would need {est.describe()}; over the memory budget "

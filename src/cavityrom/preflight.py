@@ -128,8 +128,8 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
             if not mesh_file.is_file():
                 raise InputError("--mesh", f"no such file: {mesh_file}")
             unknowns = 3 * CavityMesh.load(mesh_file).n_nodes
-    elif command == "table2" and options.get("modes") is not None:
-        _check_modes_folder(options["modes"])
+    elif command == "table2":
+        _check_table2(config, options)
     if budget_command is None:
         return
     check_budget(config, budget_command, modes=modes, unknowns=unknowns)
@@ -139,7 +139,18 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
         build_geometry(config.geometry)
 
 
-def _check_modes_folder(folder: Any) -> None:
+def _check_table2(config: Config, options: Mapping[str, Any]) -> None:
+    """``table2``: its options, and a ``--modes DIR`` that is readable and covers the table."""
+    from .compare.command import check_modes_cover, validate_options
+
+    fmax, supports = validate_options(config, options.get("fmax_hz"),
+                                      options.get("sensitivity_step", 0.05),
+                                      options.get("sensitivity_size_mm"))
+    if options.get("modes") is not None:
+        check_modes_cover(_load_modes_folder(options["modes"]), config, fmax, supports, "--modes")
+
+
+def _load_modes_folder(folder: Any):
     """``table2 --modes DIR``: a readable ``modes.json`` (and ``modes.npz`` if present)."""
     from .fem import ModalResult
 
@@ -147,7 +158,7 @@ def _check_modes_folder(folder: Any) -> None:
     if not d.is_dir():
         raise InputError("--modes", f"{d} is not a folder written by `cavityrom modes`")
     try:
-        ModalResult.load(d)
+        return ModalResult.load(d)
     except InputError:
         raise
     except Exception as exc:  # a corrupted modes.npz (zip, pickle or shape errors)

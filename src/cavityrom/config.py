@@ -86,6 +86,8 @@ ROM_KEEP_CHOICES = ("all", "driven", "observed", "driven-observed")
 #: single-output model is ill-conditioned beyond this (measured: 40 modes, the SVD in
 #: python-control's place does not converge; 10-30 modes already give an unstable observer).
 MAX_DESIGN_ROM_MODES = 30
+#: Shortest beam pipe (mm) other than none: a shorter one is a degenerate contour segment.
+MIN_PIPE_LENGTH_MM = 0.01
 #: Largest config file read (bytes): a config is a few kB; anything far larger is not one.
 MAX_CONFIG_BYTES = 1_000_000
 
@@ -356,6 +358,11 @@ class GeometryConfig(ConfigSection):
                                                    default_factory=StiffeningRingsConfig)
 
     def cross_check(self, prefix: str) -> None:
+        for side, length in zip(("left", "right"), self.beam_pipe_length_mm):
+            if 0 < length < MIN_PIPE_LENGTH_MM:
+                raise InputError(f"{prefix}.beam_pipe_length_mm",
+                                 f"the {side} pipe must be 0 (none) or at least "
+                                 f"{MIN_PIPE_LENGTH_MM:g} mm long, got {length:g}")
         if self.cells == 0 and sum(self.beam_pipe_length_mm) <= 0:
             raise InputError(
                 f"{prefix}.beam_pipe_length_mm", "a plain tube (cells = 0) needs a length > 0 mm"

@@ -71,3 +71,169 @@ def test_digest_changes_with_any_key():
     a = load_config().digest()
     assert a == config_from_dict({}).digest()
     assert a != load_config(overrides=["mesh.size_mm=2.0"]).digest()
+
+
+# ---------------------------------------------------------------- declared bounds (issue 11)
+import dataclasses  # noqa: E402
+import math  # noqa: E402
+import tomllib  # noqa: E402
+import typing  # noqa: E402
+from importlib import resources  # noqa: E402
+
+from cavityrom.config import key_spec, key_specs, validate_value  # noqa: E402
+
+SPECS = key_specs()
+
+
+def _flat(d, prefix=""):
+    for k, v in d.items():
+        name = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict):
+            yield from _flat(v, name)
+        else:
+            yield name
+
+
+def _scalar_type(tp):
+    while typing.get_origin(tp) is tuple:
+        tp = typing.get_args(tp)[0]
+    return tp
+
+
+def _toml(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if value != value else ("inf" if value > 0 else "-inf")
+    return repr(value) if not isinstance(value, str) else f'"{value}"'
+
+
+def _with_first(value, new):
+    """``value`` (a scalar or nested list) with its first scalar replaced by ``new``."""
+    if isinstance(value, (list, tuple)):
+        if not value:
+            return [[new, 1.0]]  # observer_poles: an empty list of [re, im] pairs
+        return [_with_first(value[0], new)] + list(value[1:])
+    return new
+
+
+DEFAULTS = load_config().to_dict()
+
+
+def _default(key):
+    node = DEFAULTS
+    for part in key.split("."):
+        node = node[part]
+    return node
+
+
+def test_every_key_is_declared_once_with_its_documentation():
+    """Oracle: default.toml is the list of keys; each has a Bound with a meaning and a unit/range."""
+    toml_keys = set(_flat(tomllib.loads(resources.files("cavityrom").joinpath("default.toml")
+                                        .read_text(encoding="utf-8"))))
+    assert {s.key for s in SPECS} == toml_keys
+    for s in SPECS:
+        assert s.bound.doc, s.key
+        tp = _scalar_type(s.type)
+        if tp in (int, float):
+            assert s.bound.lo is not None and s.bound.hi is not None, f"{s.key} needs a range"
+        if tp is str:
+            assert s.bound.choices, s.key
+
+
+NUMBER_KEYS = [s.key for s in SPECS if _scalar_type(s.type) in (int, float)]
+
+
+@pytest.mark.parametrize("key", NUMBER_KEYS)
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+def test_non_finite_values_are_refused_for_every_number_key(key, bad):
+    value = _with_first(_default(key), bad)
+    with pytest.raises(InputError) as err:
+        load_config(overrides=[f"{key}={_toml(value)}"])
+    assert err.value.parameter == key
+
+
+@pytest.mark.parametrize("key", NUMBER_KEYS)
+def test_every_range_end_is_enforced(key):
+    """Just outside each declared end is refused (naming the key); the closed ends are allowed."""
+    b = key_spec(key).bound
+    tp = _scalar_type(key_spec(key).type)
+    default = _default(key)
+    for end, open_, step in ((b.lo, b.lo_open, -1), (b.hi, b.hi_open, +1)):
+        outside = end + step * (1 if tp is int else max(abs(end) * 1e-6, 1e-9))
+        if open_:
+            outside = end
+        with pytest.raises(InputError) as err:
+            validate_value(key, _with_first(default, tp(outside)))
+        assert err.value.parameter == key
+        if not open_:
+            validate_value(key, _with_first(default, tp(end)))
+
+
+@pytest.mark.parametrize("key", [s.key for s in SPECS if _scalar_type(s.type) is int])
+def test_integer_keys_refuse_fractions(key):
+    with pytest.raises(InputError) as err:
+        load_config(overrides=[f"{key}={_toml(_with_first(_default(key), 2.5))}"])
+    assert err.value.parameter == key
+
+
+def test_key_spec_and_validate_value_serve_sweeps_and_calibration():
+    s = key_spec("geometry.wall_thickness_mm")
+    assert (s.bound.unit, s.bound.lo, s.bound.lo_open, s.type) == ("mm", 0.0, True, float)
+    assert validate_value("geometry.wall_thickness_mm", 3) == 3.0
+    assert validate_value("modes.harmonics", [0, 1, 2]) == (0, 1, 2)
+    with pytest.raises(InputError, match="allowed here"):
+        key_spec("geometry.wall_thicknes_mm")
+    with pytest.raises(InputError) as err:
+        validate_value("rom.bc", "fixed-fixed")
+    assert err.value.parameter == "rom.bc" and "cannot be actuated" in err.value.message
+    # a direct construction is checked by the same declarations
+    bad = dataclasses.replace(load_config().geometry, cells=2.5)
+    with pytest.raises(InputError, match="geometry.cells"):
+        bad.validate("geometry")
+
+
+def test_duration_bound_keeps_the_lines_resolved():
+    """Oracle: sampling -- the longest allowed run still has 20 samples per period of the
+    top measured line (300.088 Hz) within the grid's sample cap."""
+    from cavityrom.control.disturbance import MEASURED_LINES_HZ
+    from cavityrom.control.simulation import SAMPLES_PER_PERIOD, max_duration_s, time_grid
+
+    hi = key_spec("control.duration_s").bound.hi
+    top = float(MEASURED_LINES_HZ.max())
+    assert hi <= max_duration_s(top)
+    t = time_grid(hi, top)
+    assert (t[1] - t[0]) * top <= 1 / SAMPLES_PER_PERIOD
+    t = time_grid(1e6, top)  # what 1e6 s would have given: steps far beyond the line's period
+    assert (t[1] - t[0]) * top > 100
+
+
+def test_limits_do_not_change_the_digest():
+    assert load_config(overrides=["limits.memory_gb=64"]).digest() == load_config().digest()
+
+
+def test_config_files_are_decoded_strictly(tmp_path):
+    f = tmp_path / "latin1.toml"
+    f.write_bytes("# Wandstärke\n[geometry]\ncells = 3\n".encode("latin-1"))
+    with pytest.raises(InputError, match="latin1.toml is not UTF-8") as err:
+        load_config(f)
+    assert err.value.parameter == "--config"
+    big = tmp_path / "big.toml"
+    big.write_text("# " + "x" * 1_100_000 + "\n")
+    with pytest.raises(InputError, match="larger than any such file"):
+        load_config(big)
+    with pytest.raises(InputError, match="is not a file"):
+        load_config(tmp_path)
+    huge = tmp_path / "huge.toml"
+    huge.write_text("[geometry]\ncells = " + "9" * 5000 + "\n")
+    with pytest.raises(InputError, match="huge.toml"):
+        load_config(huge)
+
+
+def test_messages_show_numbers_as_the_user_writes_them():
+    import numpy as np
+
+    err = InputError("control.observer_poles", f"pole {np.float64(-0.0418)!r} and {np.int64(3)!r}")
+    assert str(err) == "control.observer_poles: pole -0.0418 and 3"

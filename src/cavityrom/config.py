@@ -32,6 +32,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -679,9 +680,13 @@ def _merge(base: dict[str, Any], update: dict[str, Any], prefix: str = "") -> di
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def _default_text() -> str:
+    return resources.files("cavityrom").joinpath("default.toml").read_text(encoding="utf-8")
+
+
 def _default_dict() -> dict[str, Any]:
-    text = resources.files("cavityrom").joinpath("default.toml").read_text(encoding="utf-8")
-    return tomllib.loads(text)
+    return tomllib.loads(_default_text())
 
 
 def _parse_override(item: str) -> dict[str, Any]:

@@ -14,18 +14,38 @@ Examples
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 
 from .closed_loop import ClosedLoop
 
-__all__ = ["SAMPLES_PER_PERIOD", "time_grid", "auto_duration", "simulate", "Response",
-           "steady_state_amplitude", "simulated_attenuation_db", "ActuatorDemand",
-           "actuator_demand"]
+__all__ = ["SAMPLES_PER_PERIOD", "MAX_SAMPLES", "time_grid", "auto_duration", "max_duration_s",
+           "simulate", "Response", "steady_state_amplitude",
+           "simulated_attenuation_db", "ActuatorDemand", "actuator_demand"]
+
+logger = logging.getLogger(__name__)
 
 SAMPLES_PER_PERIOD = 20
 MAX_SAMPLES = 400_000
+
+
+def max_duration_s(highest_hz: float, samples_per_period: int = SAMPLES_PER_PERIOD) -> float:
+    """Longest simulation whose grid of at most :data:`MAX_SAMPLES` points still gives
+    ``samples_per_period`` samples per period of ``highest_hz``: ``MAX_SAMPLES / (f s)``.
+
+    The bound of ``control.duration_s`` (60 s) lies below this for the top measured line
+    (300.088 Hz: 66.6 s): a longer run would alias the disturbance (a 10^6 s run had 2.5 s steps
+    against 20-300 Hz lines) and write a response.csv of ~100 MB. Modes above the lines are
+    integrated exactly by the discretisation whatever the step.
+
+    Examples
+    --------
+    >>> round(max_duration_s(300.088), 1)
+    66.6
+    """
+    return MAX_SAMPLES / (float(highest_hz) * samples_per_period)
 
 
 def auto_duration(decay_rate: float, lowest_hz: float, time_constants: float = 8.0,
@@ -41,6 +61,9 @@ def time_grid(duration_s: float, highest_hz: float,
               samples_per_period: int = SAMPLES_PER_PERIOD) -> np.ndarray:
     """Uniform grid from 0 to ``duration_s`` resolving ``highest_hz`` (at most MAX_SAMPLES points)."""
     n = int(np.ceil(duration_s * highest_hz * samples_per_period)) + 1
+    if n > MAX_SAMPLES:
+        logger.warning("time grid capped at %d samples: %.3g s at %.4g Hz would need %d", MAX_SAMPLES,
+                       duration_s, highest_hz, n)
     n = int(min(max(n, 16), MAX_SAMPLES))
     return np.linspace(0.0, duration_s, n)
 

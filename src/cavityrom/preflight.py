@@ -78,11 +78,30 @@ def _control(config: Config, options: Mapping[str, Any]) -> str | None:
     if rom is not None and full is not None and full.bc != rom.bc:
         raise InputError("--full-rom", f"support {full.bc!r} differs from the design ROM's {rom.bc!r}")
     if rom is not None:
+        _check_distinct_frequencies(rom, str(options["rom"]))
         if config.control.observer_poles:
             validate_poles(poles_from_pairs(config.control.observer_poles), 2 * rom.n_modes)
         return None
     check_rom_bc(options.get("bc") or config.rom.bc, "--bc")
     return "control"
+
+
+def _check_distinct_frequencies(rom, where: str) -> None:
+    """One end sensor cannot observe (nor the observer poles tell apart) two modes of one
+    frequency: refuse such a design ROM naming the file, before the design names its poles."""
+    import numpy as np
+
+    from .control.observer import DISTINCT_RELATIVE
+
+    f = rom.frequencies_hz
+    order = np.argsort(f)
+    gaps = np.diff(f[order]) <= DISTINCT_RELATIVE * f[order][1:]
+    if np.any(gaps):
+        k = int(np.argmax(gaps))
+        i, j = sorted((int(order[k]), int(order[k + 1])))
+        raise InputError(f"{where}: frequencies_hz", f"modes {i + 1} and {j + 1} share the frequency "
+                                                     f"{f[i]:g} Hz: one end sensor cannot observe "
+                                                     "both; keep one of them")
 
 
 def _modes_config(config: Config, options: Mapping[str, Any]):

@@ -55,6 +55,9 @@ def main() -> None:
     write("rom_bigint.json", text.replace('"feedthrough_m_per_n": 0.0',
                                           '"feedthrough_m_per_n": ' + "9" * 5000, 1))
     write("rom_deep.json", "[" * 5000 + "]" * 5000)
+    repeated = dict(ok, frequencies_hz=[142.0, 142.0, 710.0])
+    repeated.pop("modal_stiffness_n_per_m")
+    write("rom_repeated_frequency.json", json.dumps(repeated, indent=1))
     write("rom_wrong_schema.json", json.dumps(dict(ok, schema="cavityrom.modes/1")))
     write("rom_array.json", json.dumps([ok]))
     write("rom_stiffness_overflow.json", text.replace('"modal_stiffness_n_per_m": [\n  ',

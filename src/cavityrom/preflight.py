@@ -50,6 +50,21 @@ def check_out(out: Any, parameter: str = "--out") -> Path:
     return path
 
 
+#: command-line options that bound the work, and their largest values
+TABLE2_MAX_FMAX_HZ = 5000.0     # the listing doubles its mode count until it reaches fmax
+ROM_MAX_CHECK_FREQUENCIES = 5000  # one direct FE solve each (0.1 s on the default mesh)
+
+
+def _as_key(option: str, value: Any, key: str) -> Any:
+    """Check an option's value against the declaration of the config key it stands for."""
+    from .config import validate_value
+
+    try:
+        return validate_value(key, value)
+    except InputError as exc:
+        raise InputError(option, exc.message) from None
+
+
 def check_rom_file(path: Any, parameter: str, max_modes: int):
     """Load a ROM file (:meth:`ModalROM.load`, which validates it) with a bound on its modes."""
     from .rom.model import ModalROM
@@ -73,6 +88,7 @@ def _control(config: Config, options: Mapping[str, Any]) -> str | None:
 
     if options.get("gamma") is not None:
         check_gamma(options["gamma"], "--gamma")
+        _as_key("--gamma", options["gamma"], "control.gamma")
     rom = check_rom_file(options.get("rom"), "--rom", MAX_DESIGN_ROM_MODES)
     full = check_rom_file(options.get("full_rom"), "--full-rom", MAX_ROM_MODES)
     if rom is not None and full is not None and full.bc != rom.bc:
@@ -149,6 +165,8 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
             unknowns = 3 * CavityMesh.load(mesh_file).n_nodes
     elif command == "table2":
         _check_table2(config, options)
+    elif command == "rom":
+        _check_rom_options(options)
     if budget_command is None:
         return
     check_budget(config, budget_command, modes=modes, unknowns=unknowns)
@@ -165,8 +183,37 @@ def _check_table2(config: Config, options: Mapping[str, Any]) -> None:
     fmax, supports = validate_options(config, options.get("fmax_hz"),
                                       options.get("sensitivity_step", 0.05),
                                       options.get("sensitivity_size_mm"))
+    if fmax > TABLE2_MAX_FMAX_HZ:
+        raise InputError("--fmax-hz", f"must be at most {TABLE2_MAX_FMAX_HZ:g} Hz (the listing "
+                                      f"compares with Table 2, which ends at 342.29 Hz), got {fmax:g}")
+    size = options.get("sensitivity_size_mm")
+    if size is not None and not options.get("no_sensitivity"):
+        from dataclasses import replace
+
+        from .budget import check_budget
+
+        _as_key("--sensitivity-size-mm", size, "mesh.size_mm")
+        try:
+            check_budget(replace(config, mesh=replace(config.mesh, size_mm=float(size))), "modes")
+        except InputError as exc:
+            raise InputError("--sensitivity-size-mm", exc.message) from None
     if options.get("modes") is not None:
         check_modes_cover(_load_modes_folder(options["modes"]), config, fmax, supports, "--modes")
+
+
+def _check_rom_options(options: Mapping[str, Any]) -> None:
+    """``rom``: --modes within a ROM file's bound, --fmax like rom.fmax_hz, --check-frequencies."""
+    from .rom.model import MAX_ROM_MODES
+
+    modes = options.get("modes")
+    if modes is not None and not 0 < modes <= MAX_ROM_MODES:
+        raise InputError("--modes", f"must be an integer in [1, {MAX_ROM_MODES}], got {modes}")
+    if options.get("fmax") is not None:
+        _as_key("--fmax", options["fmax"], "rom.fmax_hz")
+    n = options.get("check_frequencies")
+    if n is not None and not 0 <= n <= ROM_MAX_CHECK_FREQUENCIES:
+        raise InputError("--check-frequencies", f"must be an integer in [0, "
+                                                f"{ROM_MAX_CHECK_FREQUENCIES}], got {n}")
 
 
 def _load_modes_folder(folder: Any):

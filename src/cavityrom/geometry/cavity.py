@@ -189,7 +189,8 @@ class CavityGeometry:
     def load(cls, path: str | Path) -> "CavityGeometry":
         """Rebuild the geometry from the ``config`` stored in ``geometry.json``."""
         data = read_json(path)
-        if data.get("schema") != SCHEMA or "config" not in data:
+        if not isinstance(data, dict) or data.get("schema") != SCHEMA or not isinstance(
+                data.get("config"), dict):
             raise InputError(str(path), f"is not a {SCHEMA} file")
         cfg = _build(GeometryConfig, data["config"], "geometry")
         return build_geometry(cfg)

@@ -24,15 +24,14 @@ import time
 
 import pytest
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, event, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
-from cavityrom._progress import set_quiet  # noqa: E402
-from cavityrom.config import config_from_dict, key_specs  # noqa: E402
-from cavityrom.errors import InputError  # noqa: E402
-from cavityrom.geometry import build_geometry, mesh_geometry  # noqa: E402
-from cavityrom.geometry.contour import gauss_legendre  # noqa: E402
+from cavityrom._progress import set_quiet
+from cavityrom.config import config_from_dict, key_specs
+from cavityrom.errors import InputError
+from cavityrom.geometry import build_geometry, mesh_geometry
+from cavityrom.geometry.contour import gauss_legendre
 
 settings.register_profile("cavityrom-reduced", max_examples=20, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])

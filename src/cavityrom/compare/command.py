@@ -24,7 +24,7 @@ from ..config import Config
 from ..errors import InputError
 from ..outdir import check_out_dir, output_lock
 from ..paper import table2_max_hz
-from .stage import save_outputs, table2, validate_options
+from .stage import check_same_model, save_outputs, table2, validate_options
 
 __all__ = ["add_arguments", "run"]
 
@@ -58,11 +58,7 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
         if not (Path(args.modes) / "modes.json").is_file():
             raise InputError("--modes", f"no modes.json in {args.modes}")
         modes = load_modes(args.modes)
-        want = config.to_dict()
-        for section in ("geometry", "mesh", "material"):
-            if modes.config.get(section) != want[section]:
-                raise InputError("--modes", f"the modes in {args.modes} were computed with a "
-                                            f"different [{section}] section than this config")
+        check_same_model(modes, config, "--modes")
     else:
         modes = operators(build(config), config)
     cmp = table2(modes, fmax_hz=args.fmax_hz, sensitivity=not args.no_sensitivity,

@@ -26,7 +26,7 @@ from .report import model_assumptions, summary_markdown, table2_markdown
 from .sensitivity import check_step, sensitivity_table
 from .spectrum import covers, probe_harmonic_modes, table2_modes
 
-__all__ = ["table2", "save_outputs", "validate_options", "model_part", "STAGE"]
+__all__ = ["table2", "save_outputs", "validate_options", "check_same_model", "model_part", "STAGE"]
 
 logger = logging.getLogger(__name__)
 
@@ -58,6 +58,15 @@ def validate_options(supports, fmax_hz: float | None, sensitivity_step: float,
     if not supports:
         raise InputError("modes.supports", f"must include at least one of {', '.join(PAPER_TABLE2_HZ)}")
     return fmax, supports
+
+
+def check_same_model(modes, config: Any, parameter: str = "modes") -> None:
+    """Refuse modes computed with another geometry, mesh or material than ``config``."""
+    want = config.to_dict()
+    for section in ("geometry", "mesh", "material"):
+        if modes.config.get(section) != want[section]:
+            raise InputError(parameter, f"the modes were computed with a different [{section}] "
+                                        "section than this config")
 
 
 def _covers_all(modes, supports, fmax: float) -> bool:

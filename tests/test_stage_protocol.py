@@ -28,7 +28,7 @@ from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 #: another valid value for keys whose type alone does not give one
 ALTERNATIVES = {
     "rom.bc": "fixed-free", "rom.normalisation": "sensor", "rom.keep": "all",
-    "control.observer": "kalman", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
+    "control.observer": "kalman", "rf.end_closure": "magnetic", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
     "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0]],
 }
 

@@ -18,8 +18,6 @@ import time
 
 CHILD = r"""
 import json, resource, sys, time
-from cavityrom._progress import set_quiet
-set_quiet(True)
 from cavityrom.config import load_config
 from cavityrom.geometry import build_geometry, mesh_geometry
 from cavityrom.fem import assemble, solve_modes

@@ -4,7 +4,6 @@ import math
 
 import pytest
 
-from cavityrom._progress import set_quiet
 from cavityrom.budget import (available_memory_gb, check_budget, check_harmonics, contour_length_mm,
                               estimate_work, max_resolved_harmonic)
 from cavityrom.config import load_config
@@ -26,7 +25,6 @@ def test_contour_length_equals_the_built_contour(overrides):
                                              (["geometry.cells=0"], 1.0)])
 def test_size_estimate_matches_gmsh(overrides, size):
     """Oracle: the Gmsh mesh itself (triangles, and unknowns = 3 x nodes), within 15 %."""
-    set_quiet(True)
     cfg = load_config(overrides=overrides + [f"mesh.size_mm={size}"])
     mesh = mesh_geometry(build_geometry(cfg.geometry), size)
     est = estimate_work(cfg, "geometry")

@@ -27,7 +27,6 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from cavityrom._progress import set_quiet
 from cavityrom.config import config_from_dict, key_specs
 from cavityrom.errors import InputError
 from cavityrom.geometry import build_geometry, mesh_geometry
@@ -96,7 +95,6 @@ def exact_wall_mass_kg(geom) -> float:
 @settings.get_profile(PROFILE)
 @given(data=cavities())
 def test_sampled_cavity_meshes_with_exact_mass_or_is_refused(data):
-    set_quiet(True)
     t0 = time.perf_counter()
     try:
         cfg = config_from_dict(data)
@@ -118,7 +116,6 @@ def test_sampled_cavity_meshes_with_exact_mass_or_is_refused(data):
 
 def test_exact_mass_oracle_on_the_default_cavity():
     """The oracle itself: on the TESLA cavity the correction is tiny and the mesh agrees to 1e-6."""
-    set_quiet(True)
     cfg = config_from_dict({})
     geom = build_geometry(cfg.geometry)
     exact = exact_wall_mass_kg(geom)

@@ -16,7 +16,7 @@ import pytest
 from cavityrom.config import default_config, load_config
 from cavityrom.geometry import build_geometry
 from cavityrom.rf import C0, MU0, RFResult, analyse_rf, summary_markdown, write_figures
-from cavityrom.rf.command import write_outputs
+from cavityrom.rf.stage import save_outputs
 
 ISSUE_KEYS = ("pi_mode_frequency_hz", "passband_hz", "cell_coupling", "field_flatness",
               "r_over_q_ohm", "geometry_factor_ohm", "epk_over_eacc", "bpk_over_eacc_mt_per_mv_m",
@@ -103,7 +103,7 @@ def test_surface_fields_sit_where_expected(tesla):
 
 
 def test_files_roundtrip_and_exact_interpolation(tesla, tmp_path):
-    write_outputs(tmp_path, tesla, figures=False)
+    save_outputs(tesla, tmp_path, figures=False)
     raw = (tmp_path / "rf.json").read_text()
     data = json.loads(raw, parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
     assert data["schema"] == "cavityrom.rf/1"
@@ -140,7 +140,7 @@ def test_single_cell_magnetic_closure_and_higher_modes(tmp_path):
     assert r.higher_modes_hz.size == 2 and r.higher_modes_hz[0] > r.pi_mode_frequency_hz
     assert r.end_closure == "magnetic"
     assert abs(r.closure_shift_hz) / r.pi_mode_frequency_hz < 1e-6
-    write_outputs(tmp_path, r, figures=False)
+    save_outputs(r, tmp_path, figures=False)
     data = json.loads((tmp_path / "rf.json").read_text())
     assert data["cell_coupling"] is None
     back = RFResult.load(tmp_path)

@@ -33,11 +33,9 @@ def write(name: str, data: bytes | str) -> None:
 
 
 def main() -> None:
-    from cavityrom._progress import set_quiet
     from cavityrom.config import load_config
     from cavityrom.geometry import CavityMesh, build_geometry, mesh_geometry
 
-    set_quiet(True)
     ok = rod_rom(3)
     write("rom_ok.json", json.dumps(ok, indent=1))
     write("rom_other_bc.json", json.dumps(rod_rom(3, "free-free"), indent=1))

@@ -131,7 +131,11 @@ def test_a_change_recomputes_the_stages_that_read_it_and_their_downstream(tmp_pa
     assert calls == ["rom", "control"]
     calls.clear()
     run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake)
-    assert calls == ["geometry", "modes", "table2", "rom", "control"]  # the mass is geometry's
+    assert calls == [st.name for st in STAGES]  # the mass is geometry's: everything downstream
+    calls.clear()
+    run_pipeline(load_config(overrides=["material.density_kg_m3=9000", "rf.end_closure=magnetic"]),
+                 out, stages=fake)
+    assert calls[0] == "rf" and "modes" not in calls and "table2" not in calls
     calls.clear()
     run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake, force=True)
     assert calls == [st.name for st in STAGES]

@@ -364,5 +364,5 @@ def check_budget(config: Config, command: str, modes: ModesConfig | None = None,
         raise InputError("modes.count", f"{modes.count} modes per harmonic and support asks for "
                                         f"more than the about {est.unknowns:.2g} unknowns of the "
                                         "mesh can give; ask fewer or use a smaller mesh.size_mm")
-    logger.info("budget: %s", est.describe())
+    logger.debug("budget: %s", est.describe())  # silent: checks run before any progress
     return est

@@ -18,10 +18,10 @@ cavityrom.errors.InputError: --out: must name a folder, got an empty string
 
 from __future__ import annotations
 
-import argparse
 import logging
 from collections.abc import Mapping
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from .config import MAX_DESIGN_ROM_MODES, Config
@@ -108,7 +108,7 @@ def _modes_config(config: Config, options: Mapping[str, Any]):
     from .fem.command import modes_config_from_args
 
     keys = ("harmonics", "count", "bc")
-    return modes_config_from_args(argparse.Namespace(**{k: options.get(k) for k in keys}), config)
+    return modes_config_from_args(SimpleNamespace(**{k: options.get(k) for k in keys}), config)
 
 
 def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:

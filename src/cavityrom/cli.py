@@ -24,6 +24,7 @@ COMMANDS = {
     "table2": ("cavityrom.compare.command", "compare the modes with the paper's Table 2 and the measured lines"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
+    "sweep": ("cavityrom.sweep.command", "grid or Monte Carlo study of config keys on Dask"),
     "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rom -> control -> report"),
 }
 

@@ -1,0 +1,130 @@
+"""Running sample tasks on dask.distributed: a LocalCluster by default, or an existing scheduler.
+
+:func:`connect` gives a ``Client``: a ``LocalCluster`` of ``workers`` processes with one thread
+each (Dask's nanny starts them with ``OMP_NUM_THREADS=1`` and friends; the task also pins BLAS with
+``threadpoolctl``), or a client of the scheduler at ``tcp://HOST:PORT`` after a quick reachability
+check (an unreachable address is an :class:`~cavityrom.errors.InputError` within seconds).
+:func:`run_tasks` submits one task per sample (key = the sample's hash, ``retries`` for a task
+that raised; tasks of a worker that died are rerun by the scheduler) and hands each row to a
+callback as it finishes, logging done/total, the rate and an ETA.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import socket
+import time
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+from urllib.parse import urlparse
+
+from ..errors import InputError
+
+__all__ = ["check_scheduler", "connect", "run_tasks", "Progress", "CONNECT_TIMEOUT_S",
+           "WORKER_WAIT_S"]
+
+logger = logging.getLogger(__name__)
+
+#: seconds to reach a --scheduler address
+CONNECT_TIMEOUT_S = 5.0
+#: seconds to wait for a first worker of an existing cluster
+WORKER_WAIT_S = 60.0
+#: BLAS/OpenMP thread variables pinned to 1 in worker processes
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> str:
+    """``address`` (``tcp://HOST:PORT``) if a TCP connection to it opens within ``timeout`` s."""
+    url = urlparse(address if "://" in address else f"tcp://{address}")
+    if url.scheme != "tcp" or not url.hostname or url.port is None:
+        raise InputError("--scheduler", f"must be tcp://HOST:PORT, got {address!r}")
+    try:
+        with socket.create_connection((url.hostname, url.port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise InputError("--scheduler", f"no Dask scheduler reachable at {address} ({exc}); "
+                                        "start one with `dask scheduler` or leave out --scheduler "
+                                        "for a local cluster") from None
+    return f"tcp://{url.hostname}:{url.port}"
+
+
+@contextlib.contextmanager
+def connect(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+    """A ``distributed.Client``: of a new LocalCluster, or of the scheduler at ``scheduler``."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        address = check_scheduler(scheduler)
+        with Client(address, timeout=f"{CONNECT_TIMEOUT_S:g}s") as client:
+            try:
+                client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                raise InputError("--scheduler", f"no worker joined {address} within "
+                                                f"{WORKER_WAIT_S:g} s; start one with "
+                                                f"`dask worker {address}`") from None
+            logger.info("sweep: scheduler %s, %d workers", address,
+                        len(client.scheduler_info(n_workers=-1)["workers"]))
+            yield client
+        return
+    n = workers or os.cpu_count() or 1
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})  # inherited by the worker processes
+    try:
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                          dashboard_address=None, host="127.0.0.1") as cluster, \
+                Client(cluster) as client:
+            logger.info("sweep: local cluster of %d workers (1 thread each)", n)
+            yield client
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+class Progress:
+    """done/total with the rate and an ETA, logged at most every ``every_s`` seconds."""
+
+    def __init__(self, total: int, skipped: int = 0, every_s: float = 2.0):
+        self.total, self.skipped, self.every_s = total, skipped, every_s
+        self.done, self.t0, self._last = 0, time.perf_counter(), -1e9
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        now = time.perf_counter()
+        if now - self._last < self.every_s and self.done < self.total:
+            return
+        self._last = now
+        elapsed = now - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        width = 24
+        filled = int(width * (self.done + self.skipped) / max(self.total + self.skipped, 1))
+        logger.info("sweep: [%s%s] %d/%d samples, %.1f per min, ETA %s", "#" * filled,
+                    "." * (width - filled), self.done + self.skipped, self.total + self.skipped,
+                    60 * rate, "-" if eta == float("inf") else f"{eta:.0f} s")
+
+
+def run_tasks(client: Any, func: Callable[..., dict], tasks: Sequence[tuple[str, tuple]],
+              on_result: Callable[[str, dict], None], retries: int = 2,
+              skipped: int = 0) -> None:
+    """Run ``func(*args)`` for every ``(key, args)`` on ``client``; ``on_result(key, row)`` as
+    each finishes (in completion order). A task that still fails after ``retries`` reruns raises."""
+    from distributed import as_completed
+
+    progress = Progress(len(tasks), skipped)
+    futures = [client.submit(func, *args, key=f"cavityrom-sample-{key}", retries=retries,
+                             pure=False) for key, args in tasks]
+    names = {f.key: key for f, (key, _) in zip(futures, tasks)}
+    try:
+        for future in as_completed(futures):
+            row = future.result()
+            on_result(names[future.key], row)
+            progress.update()
+    finally:
+        for f in futures:
+            f.release()

@@ -74,7 +74,7 @@ def connect(workers: int | None = None, scheduler: str | None = None) -> Iterato
     os.environ.update({k: "1" for k in _THREAD_VARS})  # inherited by the worker processes
     try:
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                          dashboard_address=None, host="127.0.0.1") as cluster, \
+                          dashboard_address=":0", host="127.0.0.1") as cluster, \
                 Client(cluster) as client:
             logger.info("sweep: local cluster of %d workers (1 thread each)", n)
             yield client

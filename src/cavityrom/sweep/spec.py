@@ -150,9 +150,10 @@ def parse_vary(item: str, parameter: str = "--vary") -> Axis:
         else:
             values = tuple(float(v) for v in grid)
     else:
-        raw = _scalar(text, parameter) if text.lstrip().startswith("[") else None
-        values = tuple(raw) if isinstance(raw, list) else \
-            tuple(_scalar(v, parameter) for v in _split_commas(text))
+        try:  # TOML values: 2.6, 2.8 or [0], [0, 1] or "a", "b"
+            values = tuple(tomllib.loads(f"v = [{text}]")["v"])
+        except tomllib.TOMLDecodeError:  # bare words: fixed-free,mid-fixed
+            values = tuple(_scalar(v, parameter) for v in _split_commas(text))
         if not values:
             raise InputError(parameter, f"{item}: no values")
     if len(set(map(repr, values))) != len(values):
@@ -303,7 +304,7 @@ def spec_from_toml(path: str | Path, parameter: str = "--spec") -> dict[str, Any
     axes = []
     for key, value in vary.items():
         if isinstance(value, list):
-            axes.append(parse_vary(f"{key}=[{', '.join(map(_toml, value))}]", f"{parameter} vary"))
+            axes.append(parse_vary(f"{key}={', '.join(map(_toml, value))}", f"{parameter} vary"))
         else:
             axes.append(parse_vary(f"{key}={value}", f"{parameter} vary"))
     out["axes"] = tuple(axes)

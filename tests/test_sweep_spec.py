@@ -1,0 +1,139 @@
+"""``cavityrom sweep`` specs and bad input: points, sampling, validation before any work.
+
+Fast in-process tests (no cluster). Oracles: the Cartesian product and linspace by definition,
+the Latin hypercube's one-point-per-stratum property, the law of large numbers for the Monte
+Carlo draws, an exact linear model for the sensitivities, and "exit 2, one line naming the key,
+nothing written" for every bad spec.
+"""
+
+from __future__ import annotations
+
+import itertools
+import socket
+import time
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from cavityrom import load_config
+from cavityrom.cli import main
+from cavityrom.errors import InputError
+from cavityrom.sweep import SweepSpec, parse_sample, parse_vary, prepare, spec_from_toml
+from cavityrom.sweep.summary import analyse
+
+SMALL = ["geometry.cells=1", "mesh.size_mm=2.8", "modes.count=3"]
+
+
+def test_grid_points_are_the_cartesian_product():
+    a = parse_vary("geometry.wall_thickness_mm=2.6:3.0:3")
+    b = parse_vary("material.youngs_modulus_gpa=100,110")
+    c = parse_vary("geometry.cells=1:3:3")
+    assert a.values == (2.6, 2.8, 3.0) and b.values == (100, 110) and c.values == (1, 2, 3)
+    assert all(isinstance(v, int) for v in c.values)
+    spec = SweepSpec(axes=(a, b))
+    assert len(spec) == 6
+    assert [tuple(p.values()) for p in spec.points()] == list(itertools.product(a.values, b.values))
+    assert parse_vary('modes.supports=["free-free"],["mid-fixed"]').values == (["free-free"], ["mid-fixed"])
+
+
+def test_monte_carlo_is_reproducible_and_the_latin_hypercube_is_stratified():
+    dists = (parse_sample("material.youngs_modulus_gpa=normal(104.9, 2)"),
+             parse_sample("geometry.wall_thickness_mm=uniform(2.7, 2.9)"))
+    spec = SweepSpec(distributions=dists, samples=2000, seed=3)
+    p1, p2 = spec.points(), spec.points()
+    assert p1 == p2 and SweepSpec(distributions=dists, samples=2000, seed=4).points() != p1
+    e = np.array([p["material.youngs_modulus_gpa"] for p in p1])
+    t = np.array([p["geometry.wall_thickness_mm"] for p in p1])
+    # law of large numbers: mean within 4 standard errors, sd within 10 %
+    assert abs(e.mean() - 104.9) < 4 * 2 / np.sqrt(2000) and abs(e.std() / 2 - 1) < 0.1
+    assert abs(t.mean() - 2.8) < 4 * (0.2 / np.sqrt(12)) / np.sqrt(2000) and t.min() >= 2.7 and t.max() <= 2.9
+    n = 20
+    lhs = SweepSpec(distributions=dists, samples=n, seed=1, latin_hypercube=True).points()
+    u_e = norm.cdf((np.array([p["material.youngs_modulus_gpa"] for p in lhs]) - 104.9) / 2)
+    u_t = (np.array([p["geometry.wall_thickness_mm"] for p in lhs]) - 2.7) / 0.2
+    for u in (u_e, u_t):  # one point in each of the n equal-probability strata of every key
+        assert sorted(np.floor(u * n).astype(int)) == list(range(n))
+
+
+def test_spec_file_gives_the_same_points_as_the_command_line(tmp_path):
+    f = tmp_path / "spec.toml"
+    f.write_text('outputs = ["mass"]\n[vary]\n"geometry.wall_thickness_mm" = "2.6:3.0:3"\n'
+                 '"material.youngs_modulus_gpa" = [100, 110]\n')
+    from_file = SweepSpec(**spec_from_toml(f))
+    cli = SweepSpec(axes=(parse_vary("geometry.wall_thickness_mm=2.6:3.0:3"),
+                          parse_vary("material.youngs_modulus_gpa=100,110")), outputs=("mass",))
+    assert from_file == cli
+    g = tmp_path / "mc.toml"
+    g.write_text('samples = 5\nseed = 2\n[sample.material]\npoisson_ratio = "normal(0.397, 0.005)"\n')
+    assert SweepSpec(**spec_from_toml(g)).points() == \
+        SweepSpec(distributions=(parse_sample("material.poisson_ratio=normal(0.397,0.005)"),),
+                  samples=5, seed=2).points()
+
+
+def test_point_hash_covers_the_read_parts_only():
+    """The hash of a point is that of its needed stages' config parts: a key no needed stage reads
+    (rom.damping_ratio for the lowest frequencies) is refused as a varied key, and the same point
+    under a different unread base value keeps its hash (the sample is reused)."""
+    spec = SweepSpec(axes=(parse_vary("material.youngs_modulus_gpa=100,110"),))
+    base = load_config(overrides=SMALL)
+    h1 = [p.hash for p in prepare(spec, base, ("lowest",))]
+    h2 = [p.hash for p in prepare(spec, load_config(overrides=SMALL + ["rom.damping_ratio=0.02"]),
+                                  ("lowest",))]
+    h3 = [p.hash for p in prepare(spec, base, ("lowest", "rom"))]
+    assert h1 == h2 and len(set(h1)) == 2 and not set(h1) & set(h3)
+    with pytest.raises(InputError, match="rom.damping_ratio: is not read"):
+        prepare(SweepSpec(axes=(parse_vary("rom.damping_ratio=0.01,0.02"),)), base, ("lowest",))
+
+
+def test_sensitivities_of_an_exact_linear_model():
+    """Oracle: y = 3 x1 - 2 x2 exactly, so the +1 sd change is 3 sd(x1) and -2 sd(x2), R^2 = 1."""
+    from cavityrom.sweep.points import SamplePoint
+
+    spec = SweepSpec(distributions=(parse_sample("a.x1=normal(0,1)"), parse_sample("a.x2=uniform(0,1)")),
+                     samples=50, seed=5)
+    pts = [SamplePoint(i, v, None, str(i)) for i, v in enumerate(spec.points())]
+    recs = {p.hash: {"outputs": {"y_hz": 3 * p.values["a.x1"] - 2 * p.values["a.x2"]}} for p in pts}
+    s = analyse(spec, pts, recs)
+    x1 = np.array([p.values["a.x1"] for p in pts])
+    x2 = np.array([p.values["a.x2"] for p in pts])
+    sens = s.sensitivities[0]
+    assert sens.per_sd["a.x1"] == pytest.approx(3 * x1.std(ddof=1), rel=1e-10)
+    assert sens.per_sd["a.x2"] == pytest.approx(-2 * x2.std(ddof=1), rel=1e-10)
+    assert sens.r2 == pytest.approx(1.0, abs=1e-12)
+    y = 3 * x1 - 2 * x2
+    st = s.stats[0]
+    assert (st.mean, st.p50) == pytest.approx((y.mean(), np.median(y)), rel=1e-12)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("args, names", [
+    (["--vary", "geometry.wall_thickness_mm=3:1:0"], "--vary: geometry.wall_thickness_mm=3:1:0"),
+    (["--vary", "geometry.wall_thicknes_mm=2,3"], "geometry.wall_thicknes_mm: unknown config key"),
+    (["--vary", "geometri.cells=1,2"], "geometri.cells: unknown config section"),
+    (["--sample", "material.poisson_ratio=normal(1,-1)"], "standard deviation must be > 0"),
+    (["--sample", "material.poisson_ratio=normal(0.3,0.01)", "--samples", "0"], "--samples"),
+    (["--sample", "material.poisson_ratio=normal(0.3,0.01)"], "--samples"),
+    (["--vary", "material.poisson_ratio=0.3,0.6"],
+     "material.poisson_ratio: must lie in (-1, 0.5), got 0.6 (at sweep point 1"),
+    (["--vary", "geometry.wall_thickness_mm=2.8,9"],
+     "geometry.wall_thickness_mm: must be < 6.328 mm"),
+    (["--vary", "mesh.size_mm=2,3", "--outputs", "lowest,stiffness"], "--outputs: unknown output"),
+    (["--vary", "mesh.size_mm=2,3", "--scheduler", "tcp://127.0.0.1:PORT"],
+     "--scheduler: no Dask scheduler reachable at tcp://127.0.0.1:"),
+])
+def test_bad_specs_exit_2_with_one_line_and_nothing_written(tmp_path, capsys, args, names):
+    out = tmp_path / "out"
+    args = [a.replace("PORT", str(_free_port())) for a in args]
+    t = time.perf_counter()
+    sets = [x for s in SMALL for x in ("--set", s)]
+    assert main(["sweep", *sets, *args, "--quiet", "--out", str(out)]) == 2
+    assert time.perf_counter() - t < 20
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and names in err[0], err
+    assert not out.exists()

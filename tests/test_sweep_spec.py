@@ -137,3 +137,32 @@ def test_bad_specs_exit_2_with_one_line_and_nothing_written(tmp_path, capsys, ar
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and names in err[0], err
     assert not out.exists()
+
+
+def test_task_outputs_equal_the_scripting_api_and_reuse_the_mesh():
+    """Oracle: the five-call scripting API on the same config (1e-9): the ROM output (built on the
+    n = 0 operators alone) equals reduce() on a full modal solve, and the attenuation output equals
+    control.design(); a second sample of the same geometry (other E) reuses the worker's mesh."""
+    import cavityrom as cr
+    from cavityrom.sweep import evaluate
+    from cavityrom.sweep.task import clear_cache
+
+    cfg = load_config(overrides=SMALL + ['modes.supports=["mid-fixed"]', "modes.harmonics=[0]"])
+    clear_cache()
+    row = evaluate(cfg.to_dict(), ["rom", "attenuation", "lowest"])
+    assert row["error"] is None and row["mesh_reused"] is False
+    modes = cr.fem.solve(cr.geometry.build(cfg), cfg)
+    rom = cr.rom.reduce(modes, cfg)
+    study = cr.control.design(rom, cfg)
+    out = row["outputs"]
+    got = [out[f"rom_f{i + 1}_mid-fixed_hz"] for i in range(rom.n_modes)]
+    assert got == pytest.approx(list(rom.frequencies_hz), rel=1e-9)
+    assert out["f_longitudinal_mid-fixed_hz"] == pytest.approx(rom.frequencies_hz[0], rel=1e-9)
+    att = [out[f"attenuation_mode{i + 1}_db"] for i in range(rom.n_modes)]
+    assert att == pytest.approx(list(study.attenuation_modes_db), rel=1e-9)
+    assert out["attenuation_min_db"] >= cfg.control.target_attenuation_db - 1e-6
+    other = load_config(overrides=SMALL + ['modes.supports=["mid-fixed"]', "modes.harmonics=[0]",
+                                           "material.youngs_modulus_gpa=110"])
+    row2 = evaluate(other.to_dict(), ["rom"])
+    assert row2["mesh_reused"] is True
+    assert row2["outputs"]["rom_f1_mid-fixed_hz"] / got[0] == pytest.approx((110 / 104.9) ** 0.5, rel=1e-8)

@@ -6,13 +6,13 @@ samples are found (``DIR/samples/<hash>.json``), the others run as Dask tasks wh
 written as they finish and merged into ``DIR/sweep.csv`` every few seconds and at the end; last
 come ``summary.md``/``summary.json`` and the figures.
 
-Examples
---------
->>> from cavityrom import load_config
->>> from cavityrom.sweep import SweepSpec, parse_vary
->>> spec = SweepSpec(axes=(parse_vary("geometry.wall_thickness_mm=2.8,3.0"),), outputs=("mass",))
->>> result = run_sweep(spec, load_config(overrides=["geometry.cells=0", "mesh.size_mm=2.8"]),
-...                    out=None, workers=1)  # doctest: +SKIP
+Example (a script; it starts a two-worker LocalCluster)::
+
+    from cavityrom import load_config
+    from cavityrom.sweep import SweepSpec, parse_vary, run_sweep
+    spec = SweepSpec(axes=(parse_vary("geometry.wall_thickness_mm=2.6:3.0:5"),))
+    result = run_sweep(spec, load_config(), "out/sweep", workers=2)
+    result.column("f_longitudinal_free-free_hz")
 """
 
 from __future__ import annotations

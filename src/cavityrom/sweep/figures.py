@@ -93,7 +93,7 @@ def _tornado(summary: SweepSummary, path: Path) -> Path:
         v = np.array([val for _, val in items])
         ax.barh(pos, v, color="C0", label="+1 sd")
         ax.barh(pos, -v, color="C1", label="-1 sd")
-        ax.set_yticks(pos, [k for k, _ in items], fontsize=7)
+        ax.set_yticks(pos, [k.split(".")[-1] for k, _ in items], fontsize=7)
         ax.axvline(0, color="k", lw=0.8)
         ax.set_xlabel(f"change of {_label(s.column)}")
         ax.set_title(f"R^2 = {s.r2:.3f}" if s.r2 is not None else "", fontsize=8)

@@ -6,13 +6,14 @@ samples are found (``DIR/samples/<hash>.json``), the others run as Dask tasks wh
 written as they finish and merged into ``DIR/sweep.csv`` every few seconds and at the end; last
 come ``summary.md``/``summary.json`` and the figures.
 
-Example (a script; it starts a two-worker LocalCluster)::
+Example (a script; it starts a two-worker LocalCluster of spawned processes, hence the guard)::
 
     from cavityrom import load_config
     from cavityrom.sweep import SweepSpec, parse_vary, run_sweep
-    spec = SweepSpec(axes=(parse_vary("geometry.wall_thickness_mm=2.6:3.0:5"),))
-    result = run_sweep(spec, load_config(), "out/sweep", workers=2)
-    result.column("f_longitudinal_free-free_hz")
+    if __name__ == "__main__":
+        spec = SweepSpec(axes=(parse_vary("geometry.wall_thickness_mm=2.6:3.0:5"),))
+        result = run_sweep(spec, load_config(), "out/sweep", workers=2)
+        result.column("f_longitudinal_free-free_hz")
 """
 
 from __future__ import annotations

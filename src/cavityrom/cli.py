@@ -25,6 +25,7 @@ COMMANDS = {
     "rf": ("cavityrom.rf.command", "accelerating pi mode of the same contour and its RF figures of merit"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
+    "sweep": ("cavityrom.sweep.command", "grid or Monte Carlo study of config keys on Dask"),
     "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> rom -> control -> report"),
 }
 

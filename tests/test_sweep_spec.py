@@ -120,7 +120,7 @@ def _free_port() -> int:
     (["--sample", "material.poisson_ratio=normal(0.3,0.01)", "--samples", "0"], "--samples"),
     (["--sample", "material.poisson_ratio=normal(0.3,0.01)"], "--samples"),
     (["--vary", "material.poisson_ratio=0.3,0.6"],
-     "material.poisson_ratio: must lie in (-1, 0.5), got 0.6 (at sweep point 1"),
+     "material.poisson_ratio: must be a number in (-1, 0.5), got 0.6 (at sweep point 1"),
     (["--vary", "geometry.wall_thickness_mm=2.8,9"],
      "geometry.wall_thickness_mm: must be < 6.328 mm"),
     (["--vary", "mesh.size_mm=2,3", "--outputs", "lowest,stiffness"], "--outputs: unknown output"),

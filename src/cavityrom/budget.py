@@ -71,6 +71,10 @@ COMMAND_PLANS = {
     "control": {"harmonics": (0,), "supports": 1, "count": 40, "extra": ()},
     "run": {"harmonics": "config", "extra": ("table2 n = 2", "rom", "response check",
                                              "sensitivity")},
+    # the vacuum mesh of the RF stage is bounded by its own keys; the wall is not meshed
+    "rf": {"harmonics": (), "extra": ()},
+    # each sample is a `modes`-sized job at most; its points are checked by the sweep itself
+    "sweep": {"harmonics": "config", "extra": ()},
 }
 
 

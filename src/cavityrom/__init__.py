@@ -39,6 +39,7 @@ _LAZY = {
     "control": ("cavityrom.control", None),
     "rf": ("cavityrom.rf", None),
     "sweep": ("cavityrom.sweep", None),
+    "calibrate": ("cavityrom.calibrate", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),
     "mesh_geometry": ("cavityrom.geometry", "mesh_geometry"),
     "assemble": ("cavityrom.fem", "assemble"),

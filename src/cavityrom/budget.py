@@ -75,6 +75,8 @@ COMMAND_PLANS = {
     "rf": {"harmonics": (), "extra": ()},
     # each sample is a `modes`-sized job at most; its points are checked by the sweep itself
     "sweep": {"harmonics": "config", "extra": ()},
+    # each model evaluation of a calibration is a `modes`-sized job
+    "calibrate": {"harmonics": "config", "extra": ()},
 }
 
 

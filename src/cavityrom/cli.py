@@ -26,6 +26,7 @@ COMMANDS = {
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
     "sweep": ("cavityrom.sweep.command", "grid or Monte Carlo study of config keys on Dask"),
+    "calibrate": ("cavityrom.calibrate.command", "fit config keys to measured frequencies (FE model updating)"),
     "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> rom -> control -> report"),
 }
 

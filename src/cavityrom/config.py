@@ -358,6 +358,9 @@ class GeometryConfig(ConfigSection):
     end_cell_right: HalfCellConfig = spec("right end half-cell shape")
     stiffening_rings: StiffeningRingsConfig = spec("stiffening rings",
                                                    default_factory=StiffeningRingsConfig)
+    end_mass_kg: tuple[float, float] = spec(
+        "lumped mass on each end face [left, right] (flanges, end groups), moving with the face",
+        "kg", lo=0.0, hi=1e4, default=(0.0, 0.0))
 
     def cross_check(self, prefix: str) -> None:
         for side, length in zip(("left", "right"), self.beam_pipe_length_mm):

@@ -49,6 +49,7 @@ def compute_modes(
     supports: Sequence[str],
     count: int,
     config: dict | None = None,
+    end_mass_kg: tuple[float, float] = (0.0, 0.0),
 ) -> ModalResult:
     """Modes of every harmonic and support; K and M assembled once per harmonic.
 
@@ -66,6 +67,8 @@ def compute_modes(
     config : dict, optional
         Stored in the result (the run's configuration, ``Config.to_dict()``); the FE mesh facts
         (``triangles``, ``unknowns_per_harmonic``) are added under ``"fe_mesh"``.
+    end_mass_kg : (float, float)
+        Lumped masses on the end faces (``geometry.end_mass_kg``), kg.
 
     Returns
     -------
@@ -93,7 +96,7 @@ def compute_modes(
     systems: dict[int, HarmonicSystem] = {}
     for n in dict.fromkeys(harmonics):
         with step(f"assembling harmonic n = {n}"):
-            system = assemble(mesh, facets, material, n)
+            system = assemble(mesh, facets, material, n, end_mass_kg=end_mass_kg)
         systems[n] = system
         ndof = system.ndof
         progress(f"harmonic n = {n}: {ndof} unknowns")

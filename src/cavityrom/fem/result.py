@@ -115,7 +115,9 @@ class ModalResult:
                 raise InputError("modes", "no mesh attached to the modal result (attach the "
                                           "geometry stage's Cavity as `cavity`)")
             mesh, facets = self.cavity.to_skfem()
-            self.systems[harmonic] = assemble(mesh, facets, self.material, harmonic)
+            end_mass = tuple(self.config.get("geometry", {}).get("end_mass_kg", (0.0, 0.0)))
+            self.systems[harmonic] = assemble(mesh, facets, self.material, harmonic,
+                                              end_mass_kg=end_mass)
         return self.systems[harmonic]
 
     def solve(self, bc: str, harmonic: int, count: int):

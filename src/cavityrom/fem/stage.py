@@ -88,7 +88,8 @@ def solve(cavity: Any, config: Any) -> ModalResult:
     mesh, facets = cavity.to_skfem()
     t0 = time.perf_counter()
     result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
-                           config=provenance(cavity, config))
+                           config=provenance(cavity, config),
+                           end_mass_kg=tuple(cavity.geometry.config.end_mass_kg))
     result.timings["assembly and eigen solves"] = time.perf_counter() - t0
     result.cavity = cavity
     return result

@@ -117,6 +117,7 @@ def assemble(
     material: MaterialConfig,
     harmonic: int,
     intorder: int = 4,
+    end_mass_kg: tuple[float, float] = (0.0, 0.0),
 ) -> HarmonicSystem:
     """Assemble K and M of Fourier harmonic ``harmonic`` on an r-z mesh.
 
@@ -132,6 +133,9 @@ def assemble(
         Fourier harmonic n >= 0.
     intorder : int
         Quadrature order (4 integrates the P2 stiffness exactly up to the r and 1/r weights).
+    end_mass_kg : (float, float)
+        Lumped masses on the end faces (``geometry.end_mass_kg``), added to M by
+        :func:`cavityrom.fem.endmass.end_mass_matrix`.
 
     Returns
     -------
@@ -162,6 +166,10 @@ def assemble(
     basis = harmonic_basis(mesh, intorder)
     K = asm(stiffness_form(n, material.youngs_modulus_pa, material.poisson_ratio), basis)
     M = _mass(basis, n, material.density_kg_m3)
+    if any(end_mass_kg):  # additive term of the end masses (issue 16)
+        from .endmass import end_mass_matrix
+
+        M = M + end_mass_matrix(basis, facets, end_mass_kg, n)
     return HarmonicSystem(
         harmonic=n,
         basis=basis,

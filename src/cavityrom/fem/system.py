@@ -11,14 +11,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 import skfem
-from skfem import Basis, ElementTriP2, ElementVector, asm
+from skfem import Basis, ElementTriP2, ElementVector
 
 from ..config import MaterialConfig
 from ..errors import InputError
-from .forms import mass_form, scalar_mass_form, stiffness_form
+from .forms import local_mass, local_stiffness_parts, scalar_grams
 from .supports import CLAMPED_BOUNDARIES, check_harmonic, check_support
 
-__all__ = ["HarmonicSystem", "assemble", "harmonic_basis", "COMPONENTS"]
+__all__ = ["HarmonicSystem", "FourierOperators", "assemble", "harmonic_basis", "COMPONENTS"]
 
 #: displacement components of the vector field, in basis order
 COMPONENTS = ("r", "z", "theta")
@@ -94,15 +94,169 @@ def harmonic_basis(mesh: skfem.MeshTri2, intorder: int = 4) -> Basis:
     return Basis(mesh, ElementVector(ElementTriP2(), 3), intorder=intorder)
 
 
-def _mass(basis: Basis, n: int, density_kg_m3: float) -> sp.csr_matrix:
-    """Vector mass matrix; via the scalar P2 mass ⊗ I₃ when the dofs are interleaved."""
-    comp = basis.split_indices()
-    N = basis.N // 3
-    if all(np.array_equal(comp[c], 3 * np.arange(N) + c) for c in range(3)):
-        scalar = Basis(basis.mesh, ElementTriP2(), quadrature=basis.quadrature)
-        Ms = asm(scalar_mass_form(n, density_kg_m3), scalar)
-        return sp.csr_matrix(sp.kron(Ms, sp.identity(3, format="csr"), format="csr"))
-    return sp.csr_matrix(asm(mass_form(n, density_kg_m3), basis))
+class _Pattern:
+    """CSR patterns of the vector stiffness and mass, and the scatter of element entries into them.
+
+    Built from the *scalar* P2 connectivity (9x fewer pairs than the vector one): scikit-fem
+    numbers the vector dofs interleaved, dof = 3·node + c, so vector row 3i + c holds the columns
+    3j + d of every scalar neighbour j of node i (all d for K, d = c for the component-diagonal
+    M), in sorted order. Element matrices come component-major, K as (c, d, e, a, b) and M as
+    (c, e, a, b); :meth:`sum` adds them into CSR data with one ``bincount``.
+    """
+
+    def __init__(self, nodes: np.ndarray, vector_dofs: np.ndarray):
+        nloc, ne = nodes.shape
+        nn = vector_dofs.shape[1]
+        if not np.array_equal(vector_dofs, 3 * np.arange(nn) + np.arange(3)[:, None]):
+            raise NotImplementedError("FourierOperators needs interleaved vector dofs "
+                                      "(dof = 3·node + component), as ElementVector numbers them")
+        key = (nodes[:, None, :].astype(np.int64) * nn + nodes[None, :, :]).transpose(2, 0, 1)
+        unique, p = np.unique(key.ravel(), return_inverse=True)      # p: (e, a, b) -> position
+        start = np.searchsorted(unique // nn, np.arange(nn + 1))    # scalar indptr
+        length = np.diff(start)
+        col = unique % nn
+        row = np.repeat(np.arange(nn), length)
+        off = np.arange(unique.size) - start[row]                   # position within its row
+        c = np.arange(3)
+        # K: row 3i + c starts at 9 start_i + 3 c L_i; entry (j, d) at + 3 off + d
+        self.indptr = np.empty(3 * nn + 1, dtype=np.int64)
+        self.indptr[:-1] = (9 * start[:-1, None] + 3 * c[None, :] * length[:, None]).ravel()
+        self.indptr[-1] = 9 * unique.size
+        base = 9 * start[row] + 3 * off                               # (nnz_s,)
+        pos = base[None, :, None] + 3 * (c[:, None] * length[row])[:, :, None] + c[None, None, :]
+        self.indices = np.empty(9 * unique.size, dtype=np.int32)
+        self.indices[pos.ravel()] = np.broadcast_to(3 * col[None, :, None] + c, pos.shape).ravel()
+        # M: row 3i + c starts at 3 start_i + c L_i; entry j at + off
+        self.mass_indptr = np.empty(3 * nn + 1, dtype=np.int64)
+        self.mass_indptr[:-1] = (3 * start[:-1, None] + c[None, :] * length[:, None]).ravel()
+        self.mass_indptr[-1] = 3 * unique.size
+        mpos = (3 * start[row] + off)[None, :] + (c[:, None] * length[row])
+        self.mass_indices = np.empty(3 * unique.size, dtype=np.int32)
+        self.mass_indices[mpos.ravel()] = (3 * col[None, :] + c[:, None]).ravel()
+        # element scatter: local (c, d, e, a, b) and (c, e, a, b)
+        ia = np.broadcast_to(nodes.T[:, :, None], (ne, nloc, nloc))   # node of (e, a)
+        pe, le = p.reshape(ne, nloc, nloc), length[ia]
+        offe = pe - start[ia]
+        self.scatter = (9 * start[ia] + 3 * offe)[None, None] + 3 * (c[:, None, None, None, None]
+                        * le[None, None]) + c[None, :, None, None, None]
+        self.scatter = self.scatter.ravel()
+        self.mass_scatter = ((3 * start[ia] + offe)[None] + c[:, None, None, None] * le[None]).ravel()
+        self.shape = (3 * nn, 3 * nn)
+
+    def sum(self, local: np.ndarray) -> np.ndarray:
+        """CSR data of the K pattern: Σ_e of element matrices (c, d, e, a, b)."""
+        return np.bincount(self.scatter, weights=local.ravel(), minlength=self.indices.size)
+
+    def sum_mass(self, local: np.ndarray) -> np.ndarray:
+        """CSR data of the M pattern: Σ_e of element matrices (c, e, a, b)."""
+        return np.bincount(self.mass_scatter, weights=local.ravel(), minlength=self.mass_indices.size)
+
+    def matrix(self, data: np.ndarray, mass: bool = False) -> sp.csr_matrix:
+        """A ``csr_matrix`` on the K (or M) pattern, sorted indices, no duplicates."""
+        indices, indptr = (self.mass_indices, self.mass_indptr) if mass else (self.indices, self.indptr)
+        A = sp.csr_matrix((data, indices, indptr), shape=self.shape)
+        A.has_sorted_indices = True
+        return A
+
+
+class FourierOperators:
+    """K and M of every Fourier harmonic of one mesh and material, assembled once.
+
+    The strain of harmonic n is ε_a + n ε_b (:func:`~cavityrom.fem.forms.strain_split`), so
+
+        K(n) = s_n (K0 + n K1 + n² K2),   M(n) = s_n M1,   s_0 = 2, s_n = 1 (n >= 1),
+
+    with K0, K1, K2, M1 assembled once with the θ-weight π (c_0 = 2π = 2·π). :meth:`system`
+    returns the :class:`HarmonicSystem` of any n from these four matrices, all on one sparsity
+    pattern (M on its component-diagonal part), so every harmonic, support and re-solve shares
+    the mesh work.
+
+    Parameters
+    ----------
+    mesh : skfem.MeshTri2
+        Second-order triangles, ``p[0] = r > 0``, ``p[1] = z`` (m).
+    facets : dict
+        Boundary name -> facet indices.
+    material : MaterialConfig
+    intorder : int
+        Quadrature order (4: exact for the P2 stiffness up to the r and 1/r weights).
+
+    Examples
+    --------
+    >>> from cavityrom.config import default_config
+    >>> from cavityrom.fem.tube import tube_mesh
+    >>> mesh, facets = tube_mesh(0.039, 0.0028, 0.3, n_radial=1, n_axial=10)
+    >>> material = default_config().material
+    >>> ops = FourierOperators(mesh, facets, material)
+    >>> from skfem import asm
+    >>> from cavityrom.fem.forms import stiffness_form
+    >>> K_ref = asm(stiffness_form(2, material.youngs_modulus_pa, material.poisson_ratio), ops.basis)
+    >>> bool(abs(ops.system(2).K - K_ref).max() < 1e-12 * abs(K_ref).max())
+    True
+    """
+
+    def __init__(self, mesh: skfem.MeshTri2, facets: dict[str, np.ndarray],
+                 material: MaterialConfig, intorder: int = 4):
+        _check_material(material)
+        _check_mesh(mesh)
+        self.mesh = mesh
+        self.facets = {k: np.asarray(v) for k, v in facets.items()}
+        self.material = material
+        self.basis = harmonic_basis(mesh, intorder)
+        b = self.basis
+        # each local basis function moves one component c by one scalar P2 function a; with
+        # scikit-fem's interleaved numbering its dof is 3·(node of a) + c (checked by _Pattern)
+        fields = [b.basis[i][0] for i in range(b.Nbfun)]
+        comp = np.array([int(np.argmax(np.abs(np.asarray(f)).sum(axis=(1, 2))))
+                         for f in fields])
+        local = [np.flatnonzero(comp == c) for c in range(3)]
+        nodes = b.element_dofs[local[0]] // 3                          # (nloc, E) scalar nodes
+        if not all(np.array_equal(b.element_dofs[local[c]], 3 * nodes + c) for c in range(3)):
+            raise NotImplementedError("local dofs of ElementVector not ordered node by node")
+        phi = np.stack([np.asarray(fields[i])[0] for i in local[0]])
+        dr = np.stack([np.asarray(fields[i].grad[0, 0]) for i in local[0]])
+        dz = np.stack([np.asarray(fields[i].grad[0, 1]) for i in local[0]])
+        r = np.asarray(b.global_coordinates())[0]
+        G = scalar_grams(phi, dr, dz, r, b.dx)
+        K0, K1, K2 = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
+        self._pattern = _Pattern(nodes, np.array(b.split_indices()))
+        self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
+        self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
+        self._systems: dict[int, HarmonicSystem] = {}
+
+    @property
+    def ndof(self) -> int:
+        return int(self.basis.N)
+
+    def stiffness(self, n: int) -> sp.csr_matrix:
+        """K(n) = s_n (K0 + n K1 + n² K2) (N/m)."""
+        n = check_harmonic(n)
+        K0, K1, K2 = self._K
+        data = 2.0 * K0 if n == 0 else K0 + n * K1 + (n * n) * K2
+        return self._pattern.matrix(data)
+
+    def mass(self, n: int) -> sp.csr_matrix:
+        """M(n) = s_n M1 (kg)."""
+        n = check_harmonic(n)
+        return self._pattern.matrix(2.0 * self._M if n == 0 else self._M.copy(), mass=True)
+
+    def system(self, n: int) -> HarmonicSystem:
+        """The :class:`HarmonicSystem` of harmonic ``n`` (built once per n, then reused)."""
+        n = check_harmonic(n)
+        if n not in self._systems:
+            self._systems[n] = HarmonicSystem(harmonic=n, basis=self.basis, K=self.stiffness(n),
+                                              M=self.mass(n), facets=self.facets,
+                                              material=self.material)
+        return self._systems[n]
+
+
+def _check_mesh(mesh) -> None:
+    if not isinstance(mesh, skfem.MeshTri2):
+        raise InputError("mesh", f"must be a skfem.MeshTri2 (second-order triangles), got "
+                                 f"{type(mesh).__name__}")
+    if np.min(mesh.p[0]) <= 0:
+        raise InputError("mesh", "all nodes need r > 0: the wall may not touch the axis "
+                                 f"(min r = {np.min(mesh.p[0])!r} m)")
 
 
 def _check_material(material: MaterialConfig) -> None:
@@ -152,21 +306,4 @@ def assemble(
     1.8273
     """
     n = check_harmonic(harmonic)
-    _check_material(material)
-    if not isinstance(mesh, skfem.MeshTri2):
-        raise InputError("mesh", f"must be a skfem.MeshTri2 (second-order triangles), got "
-                                 f"{type(mesh).__name__}")
-    if np.min(mesh.p[0]) <= 0:
-        raise InputError("mesh", "all nodes need r > 0: the wall may not touch the axis "
-                                 f"(min r = {np.min(mesh.p[0])!r} m)")
-    basis = harmonic_basis(mesh, intorder)
-    K = asm(stiffness_form(n, material.youngs_modulus_pa, material.poisson_ratio), basis)
-    M = _mass(basis, n, material.density_kg_m3)
-    return HarmonicSystem(
-        harmonic=n,
-        basis=basis,
-        K=sp.csr_matrix(K),
-        M=sp.csr_matrix(M),
-        facets={k: np.asarray(v) for k, v in facets.items()},
-        material=material,
-    )
+    return FourierOperators(mesh, facets, material, intorder).system(n)

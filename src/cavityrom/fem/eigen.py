@@ -13,6 +13,7 @@ elastic modes are made exactly M-orthogonal to them. ``count`` counts elastic mo
 
 from __future__ import annotations
 
+import ctypes
 from typing import NamedTuple
 
 import numpy as np
@@ -25,7 +26,8 @@ from ..errors import InputError, SolverError
 from .supports import check_count, check_support, rigid_body_fields, rigid_mode_count
 from .system import HarmonicSystem
 
-__all__ = ["EigenSolution", "solve_modes", "RESIDUAL_TOL", "RIGID_SUBSPACE_TOL"]
+__all__ = ["EigenSolution", "solve_modes", "factorise", "BandedPattern", "BandedCholesky",
+           "RESIDUAL_TOL", "RIGID_SUBSPACE_TOL"]
 
 #: largest accepted backward error ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖)‖φ‖) of a returned mode
 RESIDUAL_TOL = 1e-9
@@ -51,48 +53,321 @@ class EigenSolution(NamedTuple):
     relative_residuals: np.ndarray  # (k,) ‖Kφ − λMφ‖ / ‖Kφ‖ (NaN for rigid modes), information
 
 
-class _BandedCholesky:
-    """Cholesky factor of an SPD matrix in banded storage after reverse Cuthill–McKee ordering.
+class BandedPattern:
+    """Reverse Cuthill–McKee ordering of a sparsity pattern and the map of its entries into
+    LAPACK lower band storage, computed once and reused by every matrix on that pattern.
 
-    The r-z section of a cavity wall is a long thin strip, so RCM gives a tiny bandwidth
-    (about 60 at 54 k unknowns) and LAPACK's banded Cholesky (dpbtrf/dpbtrs) factors and solves
-    faster than a general sparse LU with half its memory.
+    The r-z section of a cavity wall is a long thin strip, so RCM gives a tiny bandwidth (about
+    60 at 54 k unknowns) and LAPACK's banded Cholesky (dpbtrf/dpbtrs) factors and solves faster
+    than a general sparse LU with half its memory.
     """
 
-    def __init__(self, Ap: sp.coo_matrix, perm: np.ndarray, bandwidth: int):
-        """``Ap``: the matrix with rows and columns already in the order ``perm``."""
-        low = Ap.row >= Ap.col
-        ab = np.zeros((bandwidth + 1, Ap.shape[0]))
-        ab[(Ap.row - Ap.col)[low], Ap.col[low]] = Ap.data[low]
-        self.factor = scipy.linalg.cholesky_banded(ab, lower=True, check_finite=False)
+    def __init__(self, A: sp.csr_matrix, reorder: bool = True):
+        A = sp.csr_matrix(A)
+        self.shape = A.shape
+        rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+        if reorder:
+            self.perm = reverse_cuthill_mckee(A, symmetric_mode=True).astype(np.int64)
+            inverse = np.empty_like(self.perm)
+            inverse[self.perm] = np.arange(self.perm.size)
+            pr, pc = inverse[rows], inverse[A.indices]      # permuted row and column of each entry
+        else:   # A is in band order already
+            self.perm, pr, pc = None, rows, A.indices.astype(np.int64)
+        self.bandwidth = int(np.max(np.abs(pr - pc))) if A.nnz else 0
+        self._low = np.flatnonzero(pr >= pc)               # stored entries in the lower band
+        # LAPACK lower band storage, column-major ab(bandwidth + 1, n): (i, j) at (i − j, j)
+        self._flat = pc[self._low] * (self.bandwidth + 1) + (pr - pc)[self._low]
+        self._indptr, self._indices = A.indptr, A.indices
+
+    def same_pattern(self, A: sp.csr_matrix) -> bool:
+        return (A.shape == self.shape and A.indptr is self._indptr and A.indices is self._indices) \
+            or (A.shape == self.shape and np.array_equal(A.indptr, self._indptr)
+                and np.array_equal(A.indices, self._indices))
+
+    def cholesky(self, data: np.ndarray) -> "BandedCholesky":
+        """Banded Cholesky of the matrix with CSR ``data`` on this pattern (LinAlgError if not
+        positive definite)."""
+        ab = np.zeros((self.bandwidth + 1) * self.shape[0])
+        ab[self._flat] = data[self._low]   # each (i, j) appears once in a canonical CSR
+        return BandedCholesky(ab.reshape(self.shape[0], self.bandwidth + 1).T, self.perm)
+
+
+def _lapack(name: str, *argtypes):
+    """A LAPACK routine of SciPy's own library through :mod:`scipy.linalg.cython_lapack`'s C API,
+    called by :mod:`ctypes`, which releases the GIL for the call (SciPy's f2py wrappers of
+    dpbtrf/dpbtrs hold it, so threads could not overlap the solves)."""
+    from scipy.linalg import cython_lapack
+
+    api = ctypes.pythonapi
+    api.PyCapsule_GetName.restype = ctypes.c_char_p
+    api.PyCapsule_GetName.argtypes = [ctypes.py_object]
+    api.PyCapsule_GetPointer.restype = ctypes.c_void_p
+    api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+    capsule = cython_lapack.__pyx_capi__[name]
+    pointer = api.PyCapsule_GetPointer(capsule, api.PyCapsule_GetName(capsule))
+    return ctypes.CFUNCTYPE(None, *argtypes)(pointer)
+
+
+_INT = ctypes.POINTER(ctypes.c_int)
+_CHAR = ctypes.c_char_p
+_PTR = ctypes.c_void_p
+#: dpbtrf(uplo, n, kd, ab, ldab, info) and dpbtrs(uplo, n, kd, nrhs, ab, ldab, b, ldb, info)
+_DPBTRF = _lapack("dpbtrf", _CHAR, _INT, _INT, _PTR, _INT, _INT)
+_DPBTRS = _lapack("dpbtrs", _CHAR, _INT, _INT, _INT, _PTR, _INT, _PTR, _INT, _INT)
+
+
+def _ref(value: int):
+    return ctypes.byref(ctypes.c_int(value))
+
+
+class BandedCholesky:
+    """L Lᵀ = P A Pᵀ in LAPACK lower band storage (dpbtrf); :meth:`solve` (dpbtrs) takes
+    vectors or blocks and runs without the GIL.
+
+    Parameters
+    ----------
+    ab : (bandwidth + 1, n) Fortran-ordered array
+        Lower band of P A Pᵀ, overwritten by the factor.
+    perm : array or None
+        The ordering P (None: A is in band order already).
+    """
+
+    def __init__(self, ab: np.ndarray, perm: np.ndarray | None):
+        self.factor = np.asfortranarray(ab)
         self.perm = perm
+        self.kd, self.n = self.factor.shape[0] - 1, self.factor.shape[1]
+        info = ctypes.c_int(0)
+        _DPBTRF(b"L", _ref(self.n), _ref(self.kd), self.factor.ctypes.data, _ref(self.kd + 1),
+                ctypes.byref(info))
+        if info.value != 0:
+            raise np.linalg.LinAlgError(f"dpbtrf: info = {info.value} (not positive definite)")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        x = np.empty_like(b, dtype=float)
-        x[self.perm] = scipy.linalg.cho_solve_banded((self.factor, True), b[self.perm],
-                                                     check_finite=False)
-        return x
+        """A⁻¹ b for b of shape (n,) or (n, k) (one dpbtrs call for the block)."""
+        b = np.asarray(b, dtype=float)
+        x = np.array(b if self.perm is None else b[self.perm], order="F", copy=True)
+        info = ctypes.c_int(0)
+        _DPBTRS(b"L", _ref(self.n), _ref(self.kd), _ref(1 if x.ndim == 1 else x.shape[1]),
+                self.factor.ctypes.data, _ref(self.kd + 1), x.ctypes.data, _ref(self.n),
+                ctypes.byref(info))
+        if self.perm is None:
+            return x
+        out = np.empty_like(x)
+        out[self.perm] = x
+        return out
 
 
 #: use the banded Cholesky when the RCM bandwidth is at most this (else sparse LU)
 MAX_BANDWIDTH = 400
 
 
-def _factorise(A: sp.spmatrix):
-    """Factor K − σM: banded Cholesky when the RCM ordering makes the band narrow and the
-    matrix is positive definite (σ below the lowest eigenvalue), else SuperLU. Both have
-    ``.solve(b)``."""
+def factorise(A: sp.spmatrix, pattern: BandedPattern | None = None):
+    """Factor a symmetric matrix (K − σM): banded Cholesky when the RCM ordering makes the band
+    narrow and the matrix is positive definite (σ below the lowest eigenvalue), else SuperLU.
+
+    Parameters
+    ----------
+    A : sparse matrix
+        Symmetric, with a symmetric sparsity pattern.
+    pattern : BandedPattern, optional
+        The RCM ordering and band map of A's pattern, when already computed (reused by every
+        solve of one support).
+
+    Returns
+    -------
+    object with ``.solve(b)``
+        :class:`BandedCholesky` or SuperLU; ``b`` may be a vector or an (n, k) block.
+    """
     A = sp.csr_matrix(A)
-    perm = reverse_cuthill_mckee(A, symmetric_mode=True)
-    Ap = sp.coo_matrix(A[perm][:, perm])
-    bandwidth = int(np.max(np.abs(Ap.row - Ap.col))) if Ap.nnz else 0
-    if bandwidth <= MAX_BANDWIDTH:
+    if not A.has_canonical_format:
+        A.sum_duplicates()
+    if pattern is None or not pattern.same_pattern(A):
+        pattern = BandedPattern(A)
+    if pattern.bandwidth <= MAX_BANDWIDTH:
         try:
-            return _BandedCholesky(Ap, perm, bandwidth)
+            return pattern.cholesky(A.data)
         except np.linalg.LinAlgError:
             pass  # indefinite (a positive shift above the lowest mode): LU handles it
     return splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                 options={"SymmetricMode": True})
+
+
+#: the name another module imported before :func:`factorise` was public
+_factorise = factorise
+
+
+class _Slice:
+    """Rows and columns ``free`` of every CSR matrix on one pattern: the data positions kept and
+    the sliced pattern, computed once (K[free][:, free] costs a copy of index arrays per call)."""
+
+    def __init__(self, A: sp.csr_matrix, free: np.ndarray):
+        n = A.shape[0]
+        new = np.full(n, -1, dtype=np.int64)
+        new[free] = np.arange(free.size)
+        rows = np.repeat(np.arange(n), np.diff(A.indptr))
+        keep = np.flatnonzero((new[rows] >= 0) & (new[A.indices] >= 0))
+        r, c = new[rows[keep]], new[A.indices[keep]]
+        if np.all(np.diff(free) > 0):      # order kept: already sorted by (row, column)
+            order = slice(None)
+        else:
+            order = np.argsort(r * free.size + c, kind="stable")
+        self.take = keep[order]
+        self.indices = c[order].astype(np.int32)
+        counts = np.bincount(r, minlength=free.size)
+        self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.full_indptr = A.indptr.copy()
+        self.shape = (free.size, free.size)
+
+    def fits(self, A: sp.csr_matrix) -> bool:
+        return np.array_equal(A.indptr, self.full_indptr)
+
+    def __call__(self, A: sp.csr_matrix) -> sp.csr_matrix:
+        B = sp.csr_matrix((A.data[self.take], self.indices, self.indptr), shape=self.shape)
+        B.has_sorted_indices = True
+        return B
+
+
+class _SupportPlan:
+    """Pattern work of one support, shared by every harmonic of one mesh: the free dofs in
+    reverse Cuthill–McKee order (so K − σM is banded as it stands), the K and M slices in that
+    order, where M's entries sit in K's pattern, and the band map of K − σM."""
+
+    def __init__(self, K: sp.csr_matrix, M: sp.csr_matrix, free: np.ndarray):
+        Kf = _Slice(K, free)
+        pattern = sp.csr_matrix((np.ones(Kf.take.size), Kf.indices, Kf.indptr), shape=Kf.shape)
+        self.free = free[reverse_cuthill_mckee(pattern, symmetric_mode=True)]
+        self.k_slice, self.m_slice = _Slice(K, self.free), _Slice(M, self.free)
+        kk = self.k_slice.indptr, self.k_slice.indices
+        mk = self.m_slice.indptr, self.m_slice.indices
+        n = free.size
+        key_k = np.repeat(np.arange(n), np.diff(kk[0])) * n + kk[1]
+        key_m = np.repeat(np.arange(n), np.diff(mk[0])) * n + mk[1]
+        pos = np.searchsorted(key_k, key_m)
+        pos[pos >= key_k.size] = 0
+        self.m_in_k = pos if np.array_equal(key_k[pos], key_m) else None
+        self.band = BandedPattern(sp.csr_matrix((np.ones(key_k.size), kk[1], kk[0]), shape=(n, n)),
+                                  reorder=False)
+
+    def fits(self, K, M) -> bool:
+        return self.k_slice.fits(K) and self.m_slice.fits(M)
+
+
+class SupportOperators:
+    """K and M of one harmonic restricted to the free dofs of one support, with their norms;
+    built once per (system, support) by :func:`support_operators` and reused by every solve."""
+
+    def __init__(self, system: HarmonicSystem, bc: str):
+        free = system.free_dofs(bc)   # sorted; self.free holds them in band order
+        K, M = sp.csr_matrix(system.K), sp.csr_matrix(system.M)
+        for A in (K, M):
+            if not A.has_canonical_format:
+                A.sum_duplicates()
+        key = ("support plan", bc)
+        plan = system._dof_cache.get(key)
+        if plan is None or not plan.fits(K, M):
+            plan = system._dof_cache[key] = _SupportPlan(K, M, free)
+        self.plan = plan
+        self.free = plan.free        # in band order
+        self.K, self.M = plan.k_slice(K), plan.m_slice(M)
+        # ‖·‖ of a matrix estimated by its largest absolute column sum (symmetric: row sum)
+        self.K_norm = float(np.abs(self.K).sum(axis=1).max())
+        self.M_norm = float(np.abs(self.M).sum(axis=1).max())
+
+    def shifted(self, sigma: float) -> sp.csr_matrix:
+        """K − σM on the free dofs (on K's pattern when M's lies inside it)."""
+        if self.plan.m_in_k is None:
+            return sp.csr_matrix(self.K - sigma * self.M)
+        data = self.K.data.copy()
+        data[self.plan.m_in_k] -= sigma * self.M.data
+        A = sp.csr_matrix((data, self.K.indices, self.K.indptr), shape=self.K.shape)
+        A.has_sorted_indices = True
+        return A
+
+    def factor(self, sigma: float):
+        """:func:`factorise` of K − σM, reusing the support's band map."""
+        return factorise(self.shifted(sigma), self.plan.band)
+
+
+def support_operators(system: HarmonicSystem, bc: str) -> SupportOperators:
+    """:class:`SupportOperators` of ``system`` under support ``bc``: slicing and band map are
+    planned once per mesh and support (shared by the harmonics of one
+    :class:`~cavityrom.fem.system.FourierOperators`), the values taken per call."""
+    return SupportOperators(system, check_support(bc))
+
+
+#: Lanczos stops when every wanted Ritz pair of (K − σM)⁻¹M has a residual estimate below this
+#: (relative to its Ritz value); the refinement step and the backward-error check follow
+LANCZOS_TOL = 1e-11
+
+
+def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
+             tol: float = LANCZOS_TOL) -> tuple[np.ndarray, np.ndarray] | None:
+    """Shift-invert Lanczos for the k largest θ of OP = (K − σM)⁻¹M in the M inner product.
+
+    OP is self-adjoint in ⟨x, y⟩ = xᵀMy, so Lanczos builds an M-orthonormal basis Q with
+    QᵀM OP Q = T tridiagonal. Full re-orthogonalisation (classical Gram–Schmidt, repeated when
+    it cancels more than half the norm: Daniel–Gragg–Kaufman–Stewart) keeps Q orthonormal to
+    round-off, so no restart is needed: the basis grows, one solve with the factor and one
+    product with M per step, until the k largest Ritz values θ of T have residual estimates
+    β_m |s_m| ≤ tol·θ (the last row of T's eigenvectors). Storing MQ makes every M-inner
+    product a plain dot product.
+
+    The recurrence also gives OP applied to the Ritz vectors X = Q S for free:
+    OP Q = Q H + β_m q_{m+1} e_mᵀ holds for the computed solves, with H the (Hessenberg) matrix
+    of all orthogonalisation coefficients, so OP X = Q_{m+1} [H; β_m e_mᵀ] S — one step of
+    subspace iteration (the refinement of :func:`_refine`) without another solve.
+
+    Returns
+    -------
+    (X, Y) or None
+        M-orthonormal Ritz vectors of the k largest θ and Y = OP X, or None when ``max_dim``
+        steps do not converge (the caller falls back to ARPACK).
+    """
+    n = v0.size
+    m = min(max_dim, n - 1)
+    Q = np.empty((n, m + 1), order="F")
+    MQ = np.empty((n, m + 1), order="F")
+    H = np.zeros((m + 1, m))
+    w = solve(M @ v0)                      # start in the range of OP (kills null-space noise)
+    Mw = M @ w
+    b = np.sqrt(w @ Mw)
+    Q[:, 0], MQ[:, 0] = w / b, Mw / b
+    check = max(k, 8)                      # first convergence test
+    for j in range(m):
+        w = solve(MQ[:, j])
+        h = MQ[:, :j + 1].T @ w
+        w -= Q[:, :j + 1] @ h
+        Mw = M @ w
+        b2 = max(w @ Mw, 0.0)
+        if b2 < 0.5 * (h @ h + b2):        # lost more than 1/√2 of its norm: once more
+            h2 = MQ[:, :j + 1].T @ w
+            w -= Q[:, :j + 1] @ h2
+            h += h2
+            Mw = M @ w
+            b2 = max(w @ Mw, 0.0)
+        H[:j + 1, j] = h
+        H[j + 1, j] = beta = np.sqrt(b2)
+        if j + 1 >= check or beta == 0.0:
+            d = np.diagonal(H)[:j + 1]
+            theta, S = scipy.linalg.eigh_tridiagonal(d, np.diagonal(H, -1)[:j], check_finite=False)
+            top = np.argsort(theta)[::-1][:k]
+            if top.size == k and np.all(beta * np.abs(S[j, top]) <= tol * np.abs(theta[top])):
+                S = S[:, top]
+                if beta > 0.0:
+                    Q[:, j + 1] = w / beta
+                return Q[:, :j + 1] @ S, Q[:, :j + 2] @ (H[:j + 2, :j + 1] @ S)
+            check = j + 2
+        if beta == 0.0:                    # invariant subspace without k converged pairs
+            return None
+        Q[:, j + 1], MQ[:, j + 1] = w / beta, Mw / beta
+    return None
+
+
+def _rayleigh_ritz(K: sp.spmatrix, M: sp.spmatrix, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenpairs of (YᵀKY, YᵀMY): ascending λ and the M-orthonormal vectors Y Q."""
+    KY, MY = K @ Y, M @ Y
+    lam, Q = scipy.linalg.eigh(Y.T @ KY, Y.T @ MY)
+    return lam, Y @ Q
 
 
 def _refine(lu, K: sp.spmatrix, M: sp.spmatrix, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -103,9 +378,7 @@ def _refine(lu, K: sp.spmatrix, M: sp.spmatrix, X: np.ndarray) -> tuple[np.ndarr
     more solve with the same factor damps those by (λ − σ)/(λ_high − σ) at the cost of one
     triangular solve per mode.
     """
-    Y = lu.solve(np.asarray(M @ X))
-    lam, Q = scipy.linalg.eigh(Y.T @ (K @ Y), Y.T @ (M @ Y))
-    return lam, Y @ Q
+    return _rayleigh_ritz(K, M, lu.solve(np.asarray(M @ X)))
 
 
 def solve_modes(
@@ -158,32 +431,35 @@ def solve_modes(
     count = check_count(count)
     n_rigid = rigid_mode_count(bc, system.harmonic)
     k = count + n_rigid
-    free = system.free_dofs(bc)
+    ops = support_operators(system, bc)
+    K, M, free = ops.K, ops.M, ops.free   # free dofs in band order
     if k >= free.size - 1:
         raise InputError("count", f"asks {k} modes of a system with only {free.size} free "
                                   "unknowns; refine the mesh or ask fewer")
-    if free.size == system.ndof:   # free-free: no slicing
-        K, M = system.K, system.M
-    else:
-        K, M = system.K[free][:, free], system.M[free][:, free]
     sigma = float(np.sign(shift_hz) * (2 * np.pi * shift_hz) ** 2)
     try:
-        lu = _factorise(K - sigma * M)
-        opinv = LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+        lu = ops.factor(sigma)
     except RuntimeError as exc:  # singular factor: a body with an unsupported mechanism
         raise SolverError(f"harmonic {system.harmonic}, {bc}: K − σM is singular ({exc})") from None
     v0 = np.random.default_rng(12345).standard_normal(free.size)
-    try:
-        lam, Xf = eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=opinv, tol=tol,
-                        maxiter=maxiter, v0=v0)
-    except ArpackNoConvergence as exc:
-        raise SolverError(
-            f"harmonic {system.harmonic}, {bc}: eigsh did not converge "
-            f"({len(exc.eigenvalues)} of {k} modes); try a smaller count or another shift_hz"
-        ) from None
-    except ArpackError as exc:
-        raise SolverError(f"harmonic {system.harmonic}, {bc}: ARPACK failed: {exc}") from None
-    lam, Xf = _refine(lu, K, M, Xf)
+    found = None
+    if tol == 0.0 and maxiter is None:
+        found = _lanczos(lu.solve, M, v0, k, max_dim=max(4 * k, k + 60))
+    if found is not None:
+        lam, Xf = _rayleigh_ritz(K, M, found[1])
+    else:  # ARPACK's implicitly restarted Lanczos with the same factor
+        opinv = LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+        try:
+            lam, Xf = eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=opinv, tol=tol,
+                            maxiter=maxiter, v0=v0)
+        except ArpackNoConvergence as exc:
+            raise SolverError(
+                f"harmonic {system.harmonic}, {bc}: eigsh did not converge "
+                f"({len(exc.eigenvalues)} of {k} modes); try a smaller count or another shift_hz"
+            ) from None
+        except ArpackError as exc:
+            raise SolverError(f"harmonic {system.harmonic}, {bc}: ARPACK failed: {exc}") from None
+        lam, Xf = _refine(lu, K, M, Xf)
     # mass-normalise explicitly and fix the sign (largest entry positive)
     Xf = Xf / np.sqrt(np.einsum("ik,ik->k", Xf, M @ Xf))
     rigid = np.arange(k) < n_rigid
@@ -213,16 +489,17 @@ def solve_modes(
         for group in _clusters(lam, DEGENERACY_GAP):
             if group.size > 1 and not rigid[group[0]]:
                 Xf[:, group] = _rotate_by(Xf[:, group], _component_mass(system, free, M, "theta"))
-    idx = np.argmax(np.abs(Xf), axis=0)
-    Xf = Xf * np.sign(Xf[idx, np.arange(k)])
+    # sign: largest entry positive, the first one in dof order on ties (free is in band order)
+    order = np.argsort(free)
+    first = order[np.argmax(np.abs(Xf[order]), axis=0)]
+    Xf = Xf * np.sign(Xf[first, np.arange(k)])
     KX, MX = K @ Xf, M @ Xf
     # Check: the normwise backward error η = ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖) ‖φ‖) (Tisseur 2000),
     # ‖·‖ of a matrix estimated by its largest absolute column sum. The plain relative residual
     # ‖Kφ − λMφ‖ / ‖Kφ‖ is kept for information only: Kφ = λMφ is tiny for the lowest modes,
     # so that ratio is bounded below by round-off, ≈ ε·λ_max/λ (1e-6..1e-4 for a 9 Hz
     # cantilever mode on a fine mesh), whatever the accuracy of φ.
-    K_norm = float(abs(K).sum(axis=0).max())
-    M_norm = float(abs(M).sum(axis=0).max())
+    K_norm, M_norm = ops.K_norm, ops.M_norm
     res_norm = np.linalg.norm(KX - MX * lam, axis=0)
     residuals = res_norm / ((K_norm + np.abs(lam) * M_norm) * np.linalg.norm(Xf, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):

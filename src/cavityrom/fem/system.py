@@ -80,7 +80,10 @@ class HarmonicSystem:
 
     def free_dofs(self, bc: str) -> np.ndarray:
         """The complement of :meth:`clamped_dofs` (sorted)."""
-        return np.setdiff1d(np.arange(self.ndof), self.clamped_dofs(bc))
+        key = ("free", bc)
+        if key not in self._dof_cache:
+            self._dof_cache[key] = np.setdiff1d(np.arange(self.ndof), self.clamped_dofs(bc))
+        return self._dof_cache[key]
 
     def axial_unit_displacement(self) -> np.ndarray:
         """The dof vector of a uniform axial displacement U_z = 1 (P2 interpolates it exactly)."""
@@ -223,6 +226,7 @@ class FourierOperators:
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
         self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
         self._systems: dict[int, HarmonicSystem] = {}
+        self._dof_cache: dict = {}   # dofs, slices and band maps: the same for every harmonic
 
     @property
     def ndof(self) -> int:
@@ -246,7 +250,7 @@ class FourierOperators:
         if n not in self._systems:
             self._systems[n] = HarmonicSystem(harmonic=n, basis=self.basis, K=self.stiffness(n),
                                               M=self.mass(n), facets=self.facets,
-                                              material=self.material)
+                                              material=self.material, _dof_cache=self._dof_cache)
         return self._systems[n]
 
 

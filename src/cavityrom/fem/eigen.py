@@ -27,6 +27,7 @@ from .supports import check_count, check_support, rigid_body_fields, rigid_mode_
 from .system import HarmonicSystem
 
 __all__ = ["EigenSolution", "solve_modes", "factorise", "BandedPattern", "BandedCholesky",
+           "SupportOperators", "support_operators", "plan_support", "single_threaded_blas",
            "RESIDUAL_TOL", "RIGID_SUBSPACE_TOL"]
 
 #: largest accepted backward error ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖)‖φ‖) of a returned mode
@@ -197,51 +198,48 @@ _factorise = factorise
 
 
 class _Slice:
-    """Rows and columns ``free`` of every CSR matrix on one pattern: the data positions kept and
-    the sliced pattern, computed once (K[free][:, free] costs a copy of index arrays per call)."""
+    """Rows and columns ``free`` (in that order) of every CSR matrix on one pattern: the data
+    positions kept and the sliced pattern, computed once by slicing a matrix of entry numbers
+    (SciPy's C++ indexing), so each later slice is one gather of the data."""
 
     def __init__(self, A: sp.csr_matrix, free: np.ndarray):
-        n = A.shape[0]
-        new = np.full(n, -1, dtype=np.int64)
-        new[free] = np.arange(free.size)
-        rows = np.repeat(np.arange(n), np.diff(A.indptr))
-        keep = np.flatnonzero((new[rows] >= 0) & (new[A.indices] >= 0))
-        r, c = new[rows[keep]], new[A.indices[keep]]
-        if np.all(np.diff(free) > 0):      # order kept: already sorted by (row, column)
-            order = slice(None)
-        else:
-            order = np.argsort(r * free.size + c, kind="stable")
-        self.take = keep[order]
-        self.indices = c[order].astype(np.int32)
-        counts = np.bincount(r, minlength=free.size)
-        self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        numbers = sp.csr_matrix((np.arange(A.nnz, dtype=float), A.indices, A.indptr),
+                                shape=A.shape)
+        B = numbers[free][:, free]
+        B.sort_indices()
+        self.take = B.data.astype(np.int64)
+        self.indices, self.indptr = B.indices, B.indptr
         self.full_indptr = A.indptr.copy()
-        self.shape = (free.size, free.size)
+        self.shape = B.shape
 
     def fits(self, A: sp.csr_matrix) -> bool:
         return np.array_equal(A.indptr, self.full_indptr)
 
     def __call__(self, A: sp.csr_matrix) -> sp.csr_matrix:
         B = sp.csr_matrix((A.data[self.take], self.indices, self.indptr), shape=self.shape)
-        B.has_sorted_indices = True
+        B.has_canonical_format = True
         return B
 
 
 class _SupportPlan:
     """Pattern work of one support, shared by every harmonic of one mesh: the free dofs in
     reverse Cuthill–McKee order (so K − σM is banded as it stands), the K and M slices in that
-    order, where M's entries sit in K's pattern, and the band map of K − σM."""
+    order, where M's entries sit in K's pattern, and the band map of K − σM.
+
+    RCM is run on the free dofs' own graph: SciPy starts it at a node of least degree, which
+    next to a clamped face follows the wall from there (bandwidth 56 at 54 k unknowns, against
+    98 for the whole, unclamped wall).
+    """
 
     def __init__(self, K: sp.csr_matrix, M: sp.csr_matrix, free: np.ndarray):
-        Kf = _Slice(K, free)
-        pattern = sp.csr_matrix((np.ones(Kf.take.size), Kf.indices, Kf.indptr), shape=Kf.shape)
-        self.free = free[reverse_cuthill_mckee(pattern, symmetric_mode=True)]
+        graph = K[free][:, free]
+        self.free = free[reverse_cuthill_mckee(graph, symmetric_mode=True)]
         self.k_slice, self.m_slice = _Slice(K, self.free), _Slice(M, self.free)
         kk = self.k_slice.indptr, self.k_slice.indices
         mk = self.m_slice.indptr, self.m_slice.indices
         n = free.size
-        key_k = np.repeat(np.arange(n), np.diff(kk[0])) * n + kk[1]
-        key_m = np.repeat(np.arange(n), np.diff(mk[0])) * n + mk[1]
+        key_k = np.repeat(np.arange(n, dtype=np.int64), np.diff(kk[0])) * n + kk[1]
+        key_m = np.repeat(np.arange(n, dtype=np.int64), np.diff(mk[0])) * n + mk[1]
         pos = np.searchsorted(key_k, key_m)
         pos[pos >= key_k.size] = 0
         self.m_in_k = pos if np.array_equal(key_k[pos], key_m) else None
@@ -257,16 +255,9 @@ class SupportOperators:
     built once per (system, support) by :func:`support_operators` and reused by every solve."""
 
     def __init__(self, system: HarmonicSystem, bc: str):
-        free = system.free_dofs(bc)   # sorted; self.free holds them in band order
-        K, M = sp.csr_matrix(system.K), sp.csr_matrix(system.M)
-        for A in (K, M):
-            if not A.has_canonical_format:
-                A.sum_duplicates()
-        key = ("support plan", bc)
-        plan = system._dof_cache.get(key)
-        if plan is None or not plan.fits(K, M):
-            plan = system._dof_cache[key] = _SupportPlan(K, M, free)
-        self.plan = plan
+        K, M = _canonical(system.K), _canonical(system.M)
+        plan_support(system, bc)
+        self.plan = plan = system._dof_cache[("support plan", bc)]
         self.free = plan.free        # in band order
         self.K, self.M = plan.k_slice(K), plan.m_slice(M)
         # ‖·‖ of a matrix estimated by its largest absolute column sum (symmetric: row sum)
@@ -280,12 +271,50 @@ class SupportOperators:
         data = self.K.data.copy()
         data[self.plan.m_in_k] -= sigma * self.M.data
         A = sp.csr_matrix((data, self.K.indices, self.K.indptr), shape=self.K.shape)
-        A.has_sorted_indices = True
+        A.has_canonical_format = True
         return A
 
     def factor(self, sigma: float):
         """:func:`factorise` of K − σM, reusing the support's band map."""
         return factorise(self.shifted(sigma), self.plan.band)
+
+
+def _canonical(A: sp.spmatrix) -> sp.csr_matrix:
+    """CSR with sorted indices and no duplicates (a copy only when A is not so already)."""
+    A = sp.csr_matrix(A)
+    if not A.has_canonical_format:
+        A = A.copy()
+        A.sum_duplicates()
+    return A
+
+
+def plan_support(system: HarmonicSystem, bc: str) -> None:
+    """Build (once) the slicing and band map of support ``bc``, shared by every harmonic of the
+    same :class:`~cavityrom.fem.system.FourierOperators`; call before solving in threads."""
+    K, M = _canonical(system.K), _canonical(system.M)
+    key = ("support plan", check_support(bc))
+    plan = system._dof_cache.get(key)
+    if plan is None or not plan.fits(K, M):
+        system._dof_cache[key] = _SupportPlan(K, M, system.free_dofs(bc))
+
+
+_BLAS = None
+
+
+def single_threaded_blas():
+    """Context manager limiting BLAS to one thread (threadpoolctl).
+
+    The Lanczos loop makes many small BLAS calls; threaded OpenBLAS spins on them, and on a
+    loaded or many-core machine that costs more than the work (issue 14 measured 4-7x). The
+    solves of different supports and harmonics run in parallel instead
+    (:func:`cavityrom.fem.compute_modes`).
+    """
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
 
 
 def support_operators(system: HarmonicSystem, bc: str) -> SupportOperators:
@@ -301,7 +330,7 @@ LANCZOS_TOL = 1e-11
 
 
 def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
-             tol: float = LANCZOS_TOL) -> tuple[np.ndarray, np.ndarray] | None:
+             tol: float = LANCZOS_TOL) -> np.ndarray | None:
     """Shift-invert Lanczos for the k largest θ of OP = (K − σM)⁻¹M in the M inner product.
 
     OP is self-adjoint in ⟨x, y⟩ = xᵀMy, so Lanczos builds an M-orthonormal basis Q with
@@ -312,16 +341,17 @@ def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
     β_m |s_m| ≤ tol·θ (the last row of T's eigenvectors). Storing MQ makes every M-inner
     product a plain dot product.
 
-    The recurrence also gives OP applied to the Ritz vectors X = Q S for free:
-    OP Q = Q H + β_m q_{m+1} e_mᵀ holds for the computed solves, with H the (Hessenberg) matrix
-    of all orthogonalisation coefficients, so OP X = Q_{m+1} [H; β_m e_mᵀ] S — one step of
-    subspace iteration (the refinement of :func:`_refine`) without another solve.
-
     Returns
     -------
-    (X, Y) or None
-        M-orthonormal Ritz vectors of the k largest θ and Y = OP X, or None when ``max_dim``
-        steps do not converge (the caller falls back to ARPACK).
+    X or None
+        M-orthonormal Ritz vectors of the k largest θ, or None when ``max_dim`` steps do not
+        converge (the caller falls back to ARPACK).
+
+    Notes
+    -----
+    OP X is also available from the recurrence (OP Q = Q H + β q eᵀ) without another solve,
+    but its round-off is not smoothed by the solve: measured backward errors 1e-12 against
+    1e-17 with the explicit refinement step (:func:`_refine`), which is kept.
     """
     n = v0.size
     m = min(max_dim, n - 1)
@@ -352,10 +382,7 @@ def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
             theta, S = scipy.linalg.eigh_tridiagonal(d, np.diagonal(H, -1)[:j], check_finite=False)
             top = np.argsort(theta)[::-1][:k]
             if top.size == k and np.all(beta * np.abs(S[j, top]) <= tol * np.abs(theta[top])):
-                S = S[:, top]
-                if beta > 0.0:
-                    Q[:, j + 1] = w / beta
-                return Q[:, :j + 1] @ S, Q[:, :j + 2] @ (H[:j + 2, :j + 1] @ S)
+                return Q[:, :j + 1] @ S[:, top]
             check = j + 2
         if beta == 0.0:                    # invariant subspace without k converged pairs
             return None
@@ -444,14 +471,16 @@ def solve_modes(
     v0 = np.random.default_rng(12345).standard_normal(free.size)
     found = None
     if tol == 0.0 and maxiter is None:
-        found = _lanczos(lu.solve, M, v0, k, max_dim=max(4 * k, k + 60))
+        with single_threaded_blas():
+            found = _lanczos(lu.solve, M, v0, k, max_dim=max(4 * k, k + 60))
     if found is not None:
-        lam, Xf = _rayleigh_ritz(K, M, found[1])
+        lam, Xf = _refine(lu, K, M, found)
     else:  # ARPACK's implicitly restarted Lanczos with the same factor
         opinv = LinearOperator(K.shape, matvec=lu.solve, dtype=float)
         try:
-            lam, Xf = eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=opinv, tol=tol,
-                            maxiter=maxiter, v0=v0)
+            with single_threaded_blas():
+                lam, Xf = eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=opinv, tol=tol,
+                                maxiter=maxiter, v0=v0)
         except ArpackNoConvergence as exc:
             raise SolverError(
                 f"harmonic {system.harmonic}, {bc}: eigsh did not converge "

@@ -1,8 +1,17 @@
-"""The whole modal analysis: assemble once per harmonic, solve every support, classify."""
+"""The whole modal analysis: assemble once per mesh, solve every (harmonic, support), classify.
+
+The (harmonic, support) solves are independent and their heavy parts (banded Cholesky, sparse
+products, BLAS) run without the GIL, so they share a thread pool on the available cores, with
+BLAS itself single-threaded (no oversubscription on a loaded or many-core machine).
+"""
 
 from __future__ import annotations
 
+import logging
+import os
+import time
 from collections.abc import Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import skfem
@@ -11,12 +20,22 @@ from .._progress import progress, step
 from ..config import MaterialConfig
 from ..errors import InputError
 from .classify import classify, effective_axial_mass, energy_shares, multiplicity
-from .eigen import solve_modes
+from .eigen import plan_support, single_threaded_blas, solve_modes
 from .result import ModalResult, Mode
 from .supports import check_count, check_harmonic, check_support
-from .system import COMPONENTS, HarmonicSystem, assemble
+from .system import COMPONENTS, FourierOperators, HarmonicSystem
 
-__all__ = ["compute_modes", "modes_of"]
+__all__ = ["compute_modes", "modes_of", "available_cores"]
+
+logger = logging.getLogger(__name__)
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity, else ``os.cpu_count()``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def modes_of(system: HarmonicSystem, bc: str, count: int, **solver) -> tuple[list[Mode], np.ndarray]:
@@ -49,8 +68,10 @@ def compute_modes(
     supports: Sequence[str],
     count: int,
     config: dict | None = None,
+    operators: FourierOperators | None = None,
+    workers: int | None = None,
 ) -> ModalResult:
-    """Modes of every harmonic and support; K and M assembled once per harmonic.
+    """Modes of every harmonic and support; K and M assembled once for all harmonics.
 
     Parameters
     ----------
@@ -66,6 +87,11 @@ def compute_modes(
     config : dict, optional
         Stored in the result (the run's configuration, ``Config.to_dict()``); the FE mesh facts
         (``triangles``, ``unknowns_per_harmonic``) are added under ``"fe_mesh"``.
+    operators : FourierOperators, optional
+        K0, K1, K2, M of this mesh and material, when already assembled (else built here).
+    workers : int, optional
+        Threads for the (harmonic, support) solves (default: one per available core, at most
+        one per pair). The results do not depend on it.
 
     Returns
     -------
@@ -87,19 +113,39 @@ def compute_modes(
     if not supports:
         raise InputError("bc", "must list at least one support")
     count = check_count(count)
+    if operators is None:
+        with step("assembling K0, K1, K2 and M (every harmonic)"):
+            operators = FourierOperators(mesh, facets, material)
+    harmonics = list(dict.fromkeys(harmonics))
+    systems = {n: operators.system(n) for n in harmonics}
+    ndof = operators.ndof
+    progress(f"harmonics {', '.join(map(str, harmonics))}: {ndof} unknowns each")
+    first = systems[harmonics[0]]
+    first.component_dofs  # noqa: B018 - fill the shared caches before the threads read them
+    for bc in supports:
+        plan_support(first, bc)
+    tasks = [(n, bc) for n in harmonics for bc in supports]
+
+    def solve(task):
+        t = time.perf_counter()
+        rows, X = modes_of(systems[task[0]], task[1], count)
+        return rows, X, time.perf_counter() - t
+
+    workers = min(len(tasks), available_cores()) if workers is None else max(1, int(workers))
+    with step(f"eigen solves: {len(tasks)} (harmonic, support) pairs, {count} elastic modes, "
+              f"{workers} threads"), single_threaded_blas():
+        if workers == 1:
+            results = [solve(t) for t in tasks]
+        else:
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                results = list(pool.map(solve, tasks))
     modes: list[Mode] = []
     shapes: dict[tuple[str, int], np.ndarray] = {}
     by_support: dict[str, list[Mode]] = {bc: [] for bc in supports}
-    for n in dict.fromkeys(harmonics):
-        with step(f"assembling harmonic n = {n}"):
-            system = assemble(mesh, facets, material, n)
-        ndof = system.ndof
-        progress(f"harmonic n = {n}: {ndof} unknowns")
-        for bc in supports:
-            with step(f"eigen solve n = {n}, {bc}, {count} elastic modes"):
-                rows, X = modes_of(system, bc, count)
-            by_support[bc].extend(rows)
-            shapes[(bc, n)] = X
+    for (n, bc), (rows, X, elapsed) in zip(tasks, results):
+        logger.info("eigen solve n = %d, %s: %.2f s", n, bc, elapsed)
+        by_support[bc].extend(rows)
+        shapes[(bc, n)] = X
     for bc in supports:
         modes.extend(by_support[bc])
     info = dict(config or {})

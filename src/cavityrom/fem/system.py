@@ -158,7 +158,7 @@ class _Pattern:
         """A ``csr_matrix`` on the K (or M) pattern, sorted indices, no duplicates."""
         indices, indptr = (self.mass_indices, self.mass_indptr) if mass else (self.indices, self.indptr)
         A = sp.csr_matrix((data, indices, indptr), shape=self.shape)
-        A.has_sorted_indices = True
+        A.has_canonical_format = True
         return A
 
 

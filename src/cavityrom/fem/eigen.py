@@ -257,7 +257,7 @@ class SupportOperators:
     def __init__(self, system: HarmonicSystem, bc: str):
         K, M = _canonical(system.K), _canonical(system.M)
         plan_support(system, bc)
-        self.plan = plan = system._dof_cache[("support plan", bc)]
+        self.plan = plan = system._dof_cache[("support plan", bc, K.nnz, M.nnz)]
         self.free = plan.free        # in band order
         self.K, self.M = plan.k_slice(K), plan.m_slice(M)
         # ‖·‖ of a matrix estimated by its largest absolute column sum (symmetric: row sum)
@@ -292,7 +292,7 @@ def plan_support(system: HarmonicSystem, bc: str) -> None:
     """Build (once) the slicing and band map of support ``bc``, shared by every harmonic of the
     same :class:`~cavityrom.fem.system.FourierOperators`; call before solving in threads."""
     K, M = _canonical(system.K), _canonical(system.M)
-    key = ("support plan", check_support(bc))
+    key = ("support plan", check_support(bc), K.nnz, M.nnz)
     plan = system._dof_cache.get(key)
     if plan is None or not plan.fits(K, M):
         system._dof_cache[key] = _SupportPlan(K, M, system.free_dofs(bc))
@@ -334,8 +334,8 @@ def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
     """Shift-invert Lanczos for the k largest θ of OP = (K − σM)⁻¹M in the M inner product.
 
     OP is self-adjoint in ⟨x, y⟩ = xᵀMy, so Lanczos builds an M-orthonormal basis Q with
-    QᵀM OP Q = T tridiagonal. Full re-orthogonalisation (classical Gram–Schmidt, repeated when
-    it cancels more than half the norm: Daniel–Gragg–Kaufman–Stewart) keeps Q orthonormal to
+    QᵀM OP Q = T tridiagonal. Full re-orthogonalisation (two passes of classical Gram–Schmidt;
+    measured: a conditional second pass is needed at almost every step) keeps Q orthonormal to
     round-off, so no restart is needed: the basis grows, one solve with the factor and one
     product with M per step, until the k largest Ritz values θ of T have residual estimates
     β_m |s_m| ≤ tol·θ (the last row of T's eigenvectors). Storing MQ makes every M-inner
@@ -367,14 +367,11 @@ def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
         w = solve(MQ[:, j])
         h = MQ[:, :j + 1].T @ w
         w -= Q[:, :j + 1] @ h
+        h2 = MQ[:, :j + 1].T @ w           # second pass: "twice is enough" (Kahan–Parlett)
+        w -= Q[:, :j + 1] @ h2
+        h += h2
         Mw = M @ w
         b2 = max(w @ Mw, 0.0)
-        if b2 < 0.5 * (h @ h + b2):        # lost more than 1/√2 of its norm: once more
-            h2 = MQ[:, :j + 1].T @ w
-            w -= Q[:, :j + 1] @ h2
-            h += h2
-            Mw = M @ w
-            b2 = max(w @ Mw, 0.0)
         H[:j + 1, j] = h
         H[j + 1, j] = beta = np.sqrt(b2)
         if j + 1 >= check or beta == 0.0:

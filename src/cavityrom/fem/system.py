@@ -236,8 +236,13 @@ class FourierOperators:
         """K(n) = s_n (K0 + n K1 + n² K2) (N/m)."""
         n = check_harmonic(n)
         K0, K1, K2 = self._K
-        data = 2.0 * K0 if n == 0 else K0 + n * K1 + (n * n) * K2
-        return self._pattern.matrix(data)
+        if n == 0:
+            # U_θ and (U_r, U_z) are uncoupled at n = 0: their blocks of K0 are exact zeros;
+            # dropping them splits the graph, so the band of each family is narrower
+            K = self._pattern.matrix(2.0 * K0).copy()   # own index arrays: the pattern is shared
+            K.eliminate_zeros()
+            return K
+        return self._pattern.matrix(K0 + n * K1 + (n * n) * K2)
 
     def mass(self, n: int) -> sp.csr_matrix:
         """M(n) = s_n M1 (kg)."""

@@ -23,6 +23,16 @@ from .result import ModalResult, Mode  # noqa: E402
 
 __all__ = ["frequency_chart", "section_shapes", "bending_3d", "FAMILY_COLOURS"]
 
+
+def _margins(fig, rows: int, left: float, right: float, bottom: float, top: float,
+             gap: float = 0.0) -> None:
+    """Fixed margins in inches (and vertical ``gap`` between ``rows`` rows of axes): the layout
+    of these figures is known, and ``tight_layout`` measured a quarter of their drawing time."""
+    w, h = fig.get_size_inches()
+    axes_h = (h - bottom - top - gap * (rows - 1)) / rows
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=gap / max(axes_h, 1e-3))
+
 FAMILY_COLOURS = {"rigid": "0.5", "longitudinal": "tab:blue", "torsional": "tab:green",
                   "bending": "tab:red", "shell": "tab:purple"}
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
@@ -55,7 +65,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
                       fontsize=8, frameon=False)
     axes[-1, 0].set_xlabel("frequency (Hz)")
     fig.suptitle("Natural frequencies per support and mode family")
-    fig.tight_layout()
+    _margins(fig, len(supports), left=1.2, right=0.2, bottom=0.5, top=0.75, gap=0.35)
     return save_figure(fig, path)
 
 
@@ -106,7 +116,7 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
                      fontsize=9, loc="left")
         ax.set_xlabel("z (mm)")
         ax.set_ylabel("r (mm)")
-    fig.tight_layout()
+    _margins(fig, max(len(chosen), 1), left=0.75, right=0.1, bottom=0.5, top=0.3, gap=0.8)
     return save_figure(fig, path)
 
 
@@ -133,7 +143,7 @@ def _outer_chain(mesh: skfem.Mesh, facets: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.ndarray],
-               path: str | Path, n_theta: int = 24, max_points: int = 150) -> Path:
+               path: str | Path, n_theta: int = 24, max_points: int = 90) -> Path:
     """3-D view of the outer surface in the first n = 1 (bending) mode of every support.
 
     u_r = U_r cos θ, u_θ = U_θ sin θ, u_z = U_z cos θ on the surface of revolution of the outer
@@ -170,5 +180,5 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
         ax.view_init(elev=18, azim=-80)
         ax.set_title(f"{mode.bc}: first bending mode, {mode.frequency_hz:.2f} Hz (n = 1, pair)\n"
                      f"colour: |u|, deformation x{s:.3g} (φᵀMφ = 1 kg)", fontsize=9)
-    fig.tight_layout()
+    _margins(fig, nrow, left=0.1, right=0.1, bottom=0.05, top=0.45, gap=0.45)
     return save_figure(fig, path)

@@ -1,60 +1,158 @@
-"""Benchmark of the FE modal stage on the default TESLA nine-cell cavity.
+"""Benchmark of the FE modal stage on the default TESLA nine-cell cavity (issue 14).
 
-Prints, at the configured mesh (``mesh.size_mm``, 1.4 mm by default):
+Prints, at the configured mesh (``mesh.size_mm``, 1.4 mm by default, 54 117 unknowns):
 
-1. unknowns per harmonic, assembly time per harmonic, eigen-solve time per support, and the
-   total for the Table 2 set (4 supports x n = 0, 1 x 12 elastic modes; target < 10 s);
-2. mesh convergence: the first 10 frequencies of every support and harmonic at 2h, h, h/2,
+1. **The Table 2 set** (4 supports x n = 0, 1 x 12 elastic modes), assembly + eigen solves,
+   wall and CPU seconds, median of ``--repeat`` runs (target <= 1.5 s wall on 2 cores), against
+   a peer on the same mesh, with the largest frequency difference:
+   - always the plain scikit-fem pattern: per harmonic ``asm`` of the reference weak forms
+     (:mod:`cavityrom.fem.forms`) and per support
+     ``solve(*condense(K, M, D=D), solver=solver_eigen_scipy_sym(sigma=σ, k=k))``;
+   - DOLFINx + SLEPc (``bench/dolfinx_peer.py`` when present) only if ``dolfinx`` imports.
+     Its optional environment: a Python 3.12 venv via pyenv
+     (``pyenv install 3.12; ~/.pyenv/versions/3.12.*/bin/python -m venv /work/venv-dolfinx;
+     /work/venv-dolfinx/bin/pip install dolfinx-solver-real``), run with
+     ``UCX_TLS=self,sm,tcp``. Not installed here: the line says so.
+2. **``cavityrom modes --harmonics 0,1 --count 12``**, the whole command in a fresh
+   interpreter (imports, Gmsh, solves, files and figures), wall seconds (target <= 5 s).
+3. mesh convergence: the first 10 frequencies of every support and harmonic at 2h, h, h/2,
    the largest change from h to h/2 (must be < 0.1 %), the observed order p and the
    Richardson estimate f_∞ = f_{h/2} + (f_{h/2} − f_h)/(2^p − 1) (skip with ``--quick``);
-3. the CalculiX peer (CAX8, n = 0, same geometry; see ``ccx_peer.py``): frequencies within
+4. the CalculiX peer (CAX8, n = 0, same geometry; see ``ccx_peer.py``): frequencies within
    0.2 % and both times side by side (skipped when ``ccx`` is not installed).
 
-Usage: ``OMP_NUM_THREADS=1 python bench/bench_modes.py [--quick] [--ccx-all]``
+The CPU time is printed next to the wall time: on a shared machine the wall time of a
+2-thread run is only meaningful when the other core is idle (the load average is printed).
+
+Usage: ``python bench/bench_modes.py [--quick] [--no-ccx] [--repeat N] [--no-peer]``
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
 
 from cavityrom._progress import set_quiet
 from cavityrom.config import SUPPORTS, default_config
-from cavityrom.fem import assemble, compute_modes, solve_modes
+from cavityrom.fem import compute_modes
+from cavityrom.fem.supports import rigid_mode_count
+from cavityrom.fem.system import FourierOperators
 from cavityrom.geometry import build_geometry, mesh_geometry
 
 
-def timing(cfg, size_mm: float, count: int) -> None:
-    """Wall-clock and CPU seconds (the CPU time is what a shared machine does not inflate)."""
-    t = time.perf_counter()
-    cmesh = mesh_geometry(build_geometry(cfg.geometry), size_mm)
-    mesh, facets = cmesh.to_skfem()
-    t_mesh = time.perf_counter() - t
-    print(f"== timing: default cavity, mesh {size_mm} mm: {cmesh.n_elements} triangle6, "
-          f"{cmesh.n_nodes} nodes (geometry + Gmsh {t_mesh:.2f} s, not in the total)")
-    total = cpu_total = 0.0
+def _clock(fn):
+    t, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t, time.process_time() - c
+
+
+def cavityrom_table2(mesh, facets, material, count: int):
+    """FourierOperators once (every harmonic), then the 8 (harmonic, support) solves."""
+    ops, t_asm, c_asm = _clock(lambda: FourierOperators(mesh, facets, material))
+    res, t_eig, c_eig = _clock(lambda: compute_modes(mesh, facets, material, [0, 1], SUPPORTS,
+                                                     count, operators=ops))
+    freqs = {(bc, n): np.array([m.frequency_hz for m in res.select(bc=bc, harmonic=n)])
+             for bc in SUPPORTS for n in (0, 1)}
+    return freqs, (t_asm, c_asm), (t_eig, c_eig)
+
+
+def skfem_table2(mesh, facets, material, count: int):
+    """The plain scikit-fem pattern: asm per harmonic, condense + eigsh(sigma) per support."""
+    from skfem import asm, condense, solve, solver_eigen_scipy_sym
+
+    from cavityrom.fem.forms import mass_form, stiffness_form
+    from cavityrom.fem.system import HarmonicSystem, harmonic_basis
+
+    sigma = -(2 * np.pi * 1.0) ** 2
+    freqs = {}
+    t_asm = c_asm = t_eig = c_eig = 0.0
     for n in (0, 1):
-        t, c = time.perf_counter(), time.process_time()
-        system = assemble(mesh, facets, cfg.material, n)
-        t_asm, c_asm = time.perf_counter() - t, time.process_time() - c
-        total += t_asm
-        cpu_total += c_asm
-        print(f"  n = {n}: {system.ndof} unknowns, assembly {t_asm:.2f} s (cpu {c_asm:.2f} s)")
+        def assemble():
+            basis = harmonic_basis(mesh)
+            return (basis, asm(stiffness_form(n, material.youngs_modulus_pa,
+                                              material.poisson_ratio), basis),
+                    asm(mass_form(n, material.density_kg_m3), basis))
+        (basis, K, M), t, c = _clock(assemble)
+        t_asm, c_asm = t_asm + t, c_asm + c
+        dofs = HarmonicSystem(n, basis, K, M, facets)
         for bc in SUPPORTS:
-            t, c = time.perf_counter(), time.process_time()
-            sol = solve_modes(system, bc, count)
-            t_eig, c_eig = time.perf_counter() - t, time.process_time() - c
-            total += t_eig
-            cpu_total += c_eig
-            f = sol.frequencies_hz[~sol.rigid]
-            print(f"    {bc:12s} eigen {t_eig:5.2f} s (cpu {c_eig:5.2f} s)  {count} modes "
-                  f"{f[0]:8.3f} .. {f[-1]:8.3f} Hz  (max backward error {sol.residuals.max():.1e})")
-    print(f"  TOTAL assembly + eigen, 4 supports x n = 0, 1 x {count} modes: {total:.2f} s wall, "
-          f"{cpu_total:.2f} s cpu (target < 10 s; load average {os.getloadavg()[0]:.1f} on "
-          f"{os.cpu_count()} cores)")
+            k = count + rigid_mode_count(bc, n)
+            D = dofs.clamped_dofs(bc)
+            solver = solver_eigen_scipy_sym(sigma=sigma, k=k)
+            if D.size:
+                (lam, _), t, c = _clock(lambda: solve(*condense(K, M, D=D), solver=solver))
+            else:
+                (lam, _), t, c = _clock(lambda: solve(K, M, solver=solver))
+            t_eig, c_eig = t_eig + t, c_eig + c
+            f = np.sqrt(np.clip(np.sort(lam), 0, None)) / (2 * np.pi)
+            f[:rigid_mode_count(bc, n)] = 0.0
+            freqs[(bc, n)] = f
+    return freqs, (t_asm, c_asm), (t_eig, c_eig)
+
+
+def _max_rel_diff(a: dict, b: dict) -> float:
+    worst = 0.0
+    for key, fa in a.items():
+        fb = b[key]
+        m = fa > 0
+        worst = max(worst, float(np.max(np.abs(fb[m] / fa[m] - 1))))
+    return worst
+
+
+def timing(cfg, size_mm: float, count: int, repeat: int, peer: bool) -> None:
+    """The Table 2 set, cavityrom against the peers, median of ``repeat`` runs."""
+    cmesh, t_mesh, _ = _clock(lambda: mesh_geometry(build_geometry(cfg.geometry), size_mm))
+    mesh, facets = cmesh.to_skfem()
+    print(f"== Table 2 set: default cavity, mesh {size_mm} mm: {cmesh.n_elements} triangle6, "
+          f"{cmesh.n_nodes} nodes, {3 * cmesh.n_nodes} unknowns per harmonic; 4 supports x "
+          f"n = 0, 1 x {count} elastic modes (geometry + Gmsh {t_mesh:.2f} s, not counted)")
+    runs = [cavityrom_table2(mesh, facets, cfg.material, count) for _ in range(repeat)]
+    freqs = runs[0][0]
+    med = {part: [float(np.median([r[i][j] for r in runs])) for j in (0, 1)]
+           for i, part in ((1, "assembly"), (2, "solves"))}
+    total = med["assembly"][0] + med["solves"][0]
+    print(f"  cavityrom : assembly {med['assembly'][0]:5.2f} s (cpu {med['assembly'][1]:.2f}), "
+          f"eigen solves {med['solves'][0]:5.2f} s (cpu {med['solves'][1]:.2f}), "
+          f"TOTAL {total:5.2f} s wall (target <= 1.5 s), median of {repeat}")
+    if peer:
+        pf, pa, pe = skfem_table2(mesh, facets, cfg.material, count)
+        peer_total = pa[0] + pe[0]
+        print(f"  scikit-fem: assembly {pa[0]:5.2f} s (cpu {pa[1]:.2f}), eigen solves "
+              f"{pe[0]:5.2f} s (cpu {pe[1]:.2f}), TOTAL {peer_total:5.2f} s wall "
+              f"[asm + condense + solver_eigen_scipy_sym(sigma)]")
+        print(f"  speed-up over plain scikit-fem: {peer_total / total:.1f}x (target >= 5x); "
+              f"largest frequency difference {_max_rel_diff(pf, freqs):.1e} (relative)")
+    if importlib.util.find_spec("dolfinx") is None:
+        print("  DOLFINx + SLEPc: not installed in this interpreter, skipped (see the docstring "
+              "for its optional environment)")
+    else:
+        print("  DOLFINx + SLEPc: installed, but no DOLFINx peer script is part of the project "
+              "yet; skipped")
+    print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+
+
+def modes_command(count: int = 12) -> None:
+    """``cavityrom modes --harmonics 0,1 --count 12`` in a fresh interpreter, wall seconds."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "cavityrom.cli", "modes", "--harmonics", "0,1", "--count",
+               str(count), "--out", tmp, "--quiet"]
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True)
+        wall = time.perf_counter() - t
+        summary = open(os.path.join(tmp, "summary.md"), encoding="utf-8").read()
+    steps = [line for line in summary.splitlines() if line.startswith("| ") and "(s)" not in line
+             and "---" not in line][:3]
+    print(f"== cavityrom modes --harmonics 0,1 --count {count}: {wall:.2f} s wall, whole command "
+          f"(target <= 5 s; load average {os.getloadavg()[0]:.1f})")
+    for line in steps:
+        print("    " + line)
 
 
 def convergence(cfg, size_mm: float, keep: int = 10) -> None:
@@ -112,6 +210,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size-mm", type=float, default=None)
     parser.add_argument("--count", type=int, default=12)
+    parser.add_argument("--repeat", type=int, default=3, help="runs of the Table 2 set (median)")
+    parser.add_argument("--no-peer", action="store_true", help="skip the plain scikit-fem peer")
     parser.add_argument("--quick", action="store_true", help="skip the convergence study")
     parser.add_argument("--no-ccx", action="store_true", help="skip CalculiX")
     parser.add_argument("--ccx-all", action="store_true",
@@ -120,7 +220,8 @@ def main() -> None:
     set_quiet(True)
     cfg = default_config()
     size = args.size_mm or cfg.mesh.size_mm
-    timing(cfg, size, args.count)
+    timing(cfg, size, args.count, args.repeat, not args.no_peer)
+    modes_command(args.count)
     if not args.quick:
         convergence(cfg, size)
     if not args.no_ccx:

@@ -40,8 +40,9 @@ def test_polynomial_assembly_equals_reference_forms(tube, n):
 def test_lanczos_matches_arpack(tube):
     """Oracle: ARPACK (eigsh, the fallback path, taken when a tolerance is given) on the same
     factor: frequencies agree to 1e-9 and every shape lies in the span of ARPACK's shapes of
-    its frequency (M-distance < 1e-7; mid-fixed on a uniform tube has exactly degenerate
-    left/right pairs, where any basis of the pair is right)."""
+    its frequency (M-distance < 1e-6: a shape is determined to about its residual over the gap
+    to the next frequency, 4e-4 relative for the nearly degenerate mid-fixed pairs; exactly
+    degenerate left/right pairs, where any basis of the pair is right, are compared as spans)."""
     _, _, ops = tube
     for n in (0, 1):
         M = ops.system(n).M
@@ -56,7 +57,7 @@ def test_lanczos_matches_arpack(tube):
                 B = arpack.shapes[:, same]
                 x = ours.shapes[:, i]
                 off = x - B @ (B.T @ (M @ x))
-                assert np.sqrt(off @ (M @ off)) < 1e-7
+                assert np.sqrt(off @ (M @ off)) < 1e-6
 
 
 def test_factorise_solves_both_paths(tube):

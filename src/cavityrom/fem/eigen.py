@@ -54,6 +54,41 @@ class EigenSolution(NamedTuple):
     relative_residuals: np.ndarray  # (k,) ‖Kφ − λMφ‖ / ‖Kφ‖ (NaN for rigid modes), information
 
 
+def _bandwidth(A: sp.csr_matrix, order: np.ndarray) -> int:
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+    return int(np.max(np.abs(position[rows] - position[A.indices]))) if A.nnz else 0
+
+
+def band_ordering(A: sp.csr_matrix) -> np.ndarray:
+    """A fill-reducing ordering for a banded factor: the narrower of SciPy's reverse
+    Cuthill–McKee and a breadth-first ordering from a pseudo-peripheral node.
+
+    SciPy's RCM starts at a node of least degree, which on a thin wall may lie anywhere
+    (measured bandwidths 79..98 on the free TESLA wall, 37..56 once an end is clamped); two
+    breadth-first sweeps find a node at one end of the wall, and the levels from there follow
+    the wall (each connected component separately).
+    """
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    A = sp.csr_matrix(A)
+    best = reverse_cuthill_mckee(A, symmetric_mode=True)
+    width = _bandwidth(A, best)
+    ncomp, labels = connected_components(A, directed=False)
+    parts = []
+    for c in range(ncomp):
+        start = int(np.flatnonzero(labels == c)[0])
+        for _ in range(2):   # go to the far end twice: a pseudo-peripheral start
+            start = int(breadth_first_order(A, start, directed=False,
+                                            return_predecessors=False)[-1])
+        parts.append(breadth_first_order(A, start, directed=False, return_predecessors=False))
+    bfs = np.concatenate(parts)
+    if _bandwidth(A, bfs) < width:
+        best = bfs
+    return best
+
+
 class BandedPattern:
     """Reverse Cuthill–McKee ordering of a sparsity pattern and the map of its entries into
     LAPACK lower band storage, computed once and reused by every matrix on that pattern.
@@ -68,7 +103,7 @@ class BandedPattern:
         self.shape = A.shape
         rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
         if reorder:
-            self.perm = reverse_cuthill_mckee(A, symmetric_mode=True).astype(np.int64)
+            self.perm = band_ordering(A).astype(np.int64)
             inverse = np.empty_like(self.perm)
             inverse[self.perm] = np.arange(self.perm.size)
             pr, pc = inverse[rows], inverse[A.indices]      # permuted row and column of each entry
@@ -226,14 +261,11 @@ class _SupportPlan:
     reverse Cuthill–McKee order (so K − σM is banded as it stands), the K and M slices in that
     order, where M's entries sit in K's pattern, and the band map of K − σM.
 
-    RCM is run on the free dofs' own graph: SciPy starts it at a node of least degree, which
-    next to a clamped face follows the wall from there (bandwidth 56 at 54 k unknowns, against
-    98 for the whole, unclamped wall).
+    The ordering (:func:`band_ordering`) is computed on the free dofs' own graph.
     """
 
     def __init__(self, K: sp.csr_matrix, M: sp.csr_matrix, free: np.ndarray):
-        graph = K[free][:, free]
-        self.free = free[reverse_cuthill_mckee(graph, symmetric_mode=True)]
+        self.free = free[band_ordering(K[free][:, free])]
         self.k_slice, self.m_slice = _Slice(K, self.free), _Slice(M, self.free)
         kk = self.k_slice.indptr, self.k_slice.indices
         mk = self.m_slice.indptr, self.m_slice.indices

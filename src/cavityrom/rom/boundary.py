@@ -167,10 +167,14 @@ def harmonic_response(
     frequencies_hz: np.ndarray,
     mass_damping_per_s: float = 0.0,
     stiffness_damping_s: float = 0.0,
+    method: str = "krylov",
 ) -> np.ndarray:
     """Full FE frequency response y/u = s x, (K - w^2 M + i w D) x = f, D = alpha M + beta K.
 
-    A direct sparse solve per frequency on the whole n = 0 mesh (the check of the ROM, eq. 33).
+    The check of the ROM (eq. 33) on the whole n = 0 mesh. ``method="krylov"`` (default): one
+    banded factorisation and one shifted Lanczos space for all frequencies, each solution
+    verified on the FE equations by its backward error (:func:`_shifted_lanczos_response`);
+    a frequency that fails is solved directly. ``method="direct"``: one sparse LU per frequency.
     Rayleigh damping D = alpha M + beta K is diagonal in the modes, with modal damping ratio
     zeta_i = alpha / (2 w_i) + beta w_i / 2, so a modal ROM can carry exactly the same damping.
     At n = 0 the torsional unknowns U_θ are uncoupled from (U_r, U_z) and carry no tuner load, so
@@ -192,23 +196,127 @@ def harmonic_response(
     dofs = free[rz]
     K = sp.csr_matrix(system.K[dofs][:, dofs])
     M = sp.csr_matrix(system.M[dofs][:, dofs])
-    f, s = load[dofs].astype(complex), output[dofs]
+    f, s = load[dofs], output[dofs]
+    freqs = np.asarray(frequencies_hz, dtype=float)
+    w = 2 * np.pi * freqs
+    # (1 + i w beta) K - (w^2 - i w alpha) M = (1 + i w beta) (K - z M)
+    scale = 1 + 1j * w * stiffness_damping_s
+    z = (w**2 - 1j * w * mass_damping_per_s) / scale
+    values = np.full(freqs.size, np.nan + 0j)
+    todo = np.arange(freqs.size)
+    if method == "krylov" and freqs.size:
+        y, ok = _shifted_lanczos_response(K, M, f, s, z)
+        values[ok] = y[ok] / scale[ok]
+        todo = np.flatnonzero(~ok)
+    elif method != "direct":
+        raise InputError("method", f"must be 'krylov' or 'direct', got {method!r}")
+    if todo.size:
+        values[todo] = _direct_response(K, M, f, s, z[todo], freqs[todo], bc) / scale[todo]
+    return values
+
+
+#: accepted normwise backward error ‖f − (K − zM)x‖ / ((‖K‖ + |z|‖M‖)‖x‖ + ‖f‖) of a Krylov
+#: solution: x is then the exact response of K, M perturbed by at most this relative amount,
+#: which moves resonances and anti-resonances by ~1e-10 relative, far inside the ±3 % bands of
+#: the 2 % check (measured: 1e-13..4e-12 on the TESLA cavity; |y_krylov/y_direct − 1| <= 3e-7).
+#: A direct LU reaches about 1e-16; frequencies above the bound are solved directly.
+KRYLOV_BACKWARD_ERROR = 1e-10
+
+
+def _shifted_lanczos_response(K, M, f, s, z, max_dim: int = 400, tol: float = 1e-12):
+    """y(z) = sᵀ(K − zM)⁻¹f for every z from one factorisation and one Krylov space.
+
+    With σ < 0 below the spectrum, K − zM = (K − σM)(I − (z − σ)OP), OP = (K − σM)⁻¹M, so
+    x(z) = (I − (z − σ)OP)⁻¹ b, b = (K − σM)⁻¹f: one Krylov space of OP started from b serves
+    every z (shift invariance). Lanczos in the M inner product (OP is M-self-adjoint, full
+    re-orthogonalisation) gives OP Q = Q T + β q eᵀ and x_m(z) = Q (I − (z − σ)T)⁻¹ e₁‖b‖_M,
+    whose residual in the OP system is |z − σ| β |u_m(z)|. The basis grows until that is below
+    ``tol``·‖u‖ at every z. Then every x(z) is *checked on the FE equations themselves*: the
+    normwise backward error of f − (K − zM)x must be below :data:`KRYLOV_BACKWARD_ERROR`,
+    else that frequency is reported not done (and is solved directly by the caller).
+
+    Returns
+    -------
+    y : complex array
+    ok : bool array, the frequencies whose x(z) passed the check.
+    """
+    from ..fem.eigen import factorise, single_threaded_blas
+
+    n = f.size
+    sigma = -(2 * np.pi * 1.0) ** 2
+    lu = factorise(K - sigma * M)
+    m_max = min(max_dim, n - 1)
+    Q = np.empty((n, m_max + 1), order="F")
+    MQ = np.empty((n, m_max + 1), order="F")
+    alpha, beta = np.zeros(m_max), np.zeros(m_max)
+    shifts = z - sigma
+    with single_threaded_blas():
+        b = lu.solve(f)
+        Mb = M @ b
+        beta0 = np.sqrt(b @ Mb)
+        Q[:, 0], MQ[:, 0] = b / beta0, Mb / beta0
+        m = 0
+        for j in range(m_max):
+            v = lu.solve(MQ[:, j])
+            for _ in range(2):
+                h = MQ[:, :j + 1].T @ v
+                v -= Q[:, :j + 1] @ h
+                alpha[j] += h[j]
+            Mv = M @ v
+            beta[j] = np.sqrt(max(v @ Mv, 0.0))
+            m = j + 1
+            if m % 10 == 0 or m == m_max or beta[j] == 0.0:
+                U = _tridiagonal_solves(alpha[:m], beta[:m - 1], shifts, beta0)
+                res = np.abs(shifts) * beta[j] * np.abs(U[-1]) / np.linalg.norm(U, axis=0)
+                if np.all(res <= tol) or beta[j] == 0.0:
+                    break
+            Q[:, j + 1], MQ[:, j + 1] = v / beta[j], Mv / beta[j]
+    Qm = Q[:, :m]
+
+    def times_u(A):   # A @ U for real A and complex U as two real products
+        return A @ U.real + 1j * (A @ U.imag)
+
+    X = times_u(Qm)                                        # (n, frequencies), complex
+    # residual f − (K − zM)X, with K X = (K Q) U: m real sparse products, not one per z
+    R = f[:, None] - (times_u(K @ Qm) - times_u(MQ[:, :m]) * z[None, :])
+    K_norm = float(abs(K).sum(axis=1).max())
+    M_norm = float(abs(M).sum(axis=1).max())
+    eta = np.linalg.norm(R, axis=0) / ((K_norm + np.abs(z) * M_norm) * np.linalg.norm(X, axis=0)
+                                       + np.linalg.norm(f))
+    return s @ X, eta <= KRYLOV_BACKWARD_ERROR
+
+
+def _tridiagonal_solves(alpha, beta, shifts, beta0):
+    """u(z) = (I − (z − σ)T)⁻¹ e₁ β₀ for every shift, T = tridiag(β, α, β); (m, shifts)."""
+    from scipy.linalg import solve_banded
+
+    m = alpha.size
+    U = np.empty((m, shifts.size), dtype=complex)
+    rhs = np.zeros(m, dtype=complex)
+    rhs[0] = beta0
+    for i, c in enumerate(shifts):
+        ab = np.zeros((3, m), dtype=complex)
+        ab[1] = 1 - c * alpha
+        ab[0, 1:] = -c * beta
+        ab[2, :-1] = -c * beta
+        U[:, i] = solve_banded((1, 1), ab, rhs, check_finite=False)
+    return U
+
+
+def _direct_response(K, M, f, s, z, freqs, bc) -> np.ndarray:
+    """s (K − zM)⁻¹ f by one sparse LU per frequency (in threads: SuperLU releases the GIL)."""
     # the thin wall makes K, M narrow-banded after reverse Cuthill-McKee; SuperLU without further
     # column permutation then fills in only inside the band (measured fastest here)
     perm = reverse_cuthill_mckee(sp.csr_matrix(abs(K) + abs(M)), symmetric_mode=True)
     K, M = sp.csc_matrix(K[perm][:, perm]), sp.csc_matrix(M[perm][:, perm])
-    f, s = f[perm], s[perm]
+    f, s = f[perm].astype(complex), s[perm]
 
-    def response(fr: float) -> complex:
-        w = 2 * np.pi * fr
-        A = (1 + 1j * w * stiffness_damping_s) * K + (1j * w * mass_damping_per_s - w**2) * M
+    def response(i: int) -> complex:
         try:
-            x = splu(sp.csc_matrix(A), permc_spec="NATURAL").solve(f)
+            x = splu(sp.csc_matrix(K - z[i] * M), permc_spec="NATURAL").solve(f)
         except RuntimeError as exc:
-            raise SolverError(f"harmonic response ({bc}) singular at {fr:g} Hz: {exc}") from None
+            raise SolverError(f"harmonic response ({bc}) singular at {freqs[i]:g} Hz: {exc}") from None
         return complex(s @ x)
 
-    # SuperLU releases the GIL: one frequency per core (measured 1.4x on 2 cores)
     with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
-        values = list(pool.map(response, np.asarray(frequencies_hz, dtype=float)))
-    return np.array(values, dtype=complex)
+        return np.array(list(pool.map(response, range(z.size))), dtype=complex)

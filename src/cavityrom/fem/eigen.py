@@ -366,9 +366,10 @@ def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
     """Shift-invert Lanczos for the k largest θ of OP = (K − σM)⁻¹M in the M inner product.
 
     OP is self-adjoint in ⟨x, y⟩ = xᵀMy, so Lanczos builds an M-orthonormal basis Q with
-    QᵀM OP Q = T tridiagonal. Full re-orthogonalisation (two passes of classical Gram–Schmidt;
-    measured: a conditional second pass is needed at almost every step) keeps Q orthonormal to
-    round-off, so no restart is needed: the basis grows, one solve with the factor and one
+    QᵀM OP Q = T tridiagonal. Full re-orthogonalisation keeps Q orthonormal to round-off: the
+    three-term part (α_j q_j + β_{j−1} q_{j−1}) is removed first, then one classical Gram–Schmidt
+    pass against all of Q, repeated only when it cancels more than 1/√2 of the norm
+    (Daniel–Gragg–Kaufman–Stewart; measured: never on the TESLA Table 2 set), so no restart is needed: the basis grows, one solve with the factor and one
     product with M per step, until the k largest Ritz values θ of T have residual estimates
     β_m |s_m| ≤ tol·θ (the last row of T's eigenvectors). Storing MQ makes every M-inner
     product a plain dot product.
@@ -397,13 +398,22 @@ def _lanczos(solve, M: sp.spmatrix, v0: np.ndarray, k: int, max_dim: int,
     check = max(k, 8)                      # first convergence test
     for j in range(m):
         w = solve(MQ[:, j])
-        h = MQ[:, :j + 1].T @ w
-        w -= Q[:, :j + 1] @ h
-        h2 = MQ[:, :j + 1].T @ w           # second pass: "twice is enough" (Kahan–Parlett)
+        h = np.zeros(j + 1)
+        lo = max(j - 1, 0)                 # the three-term part first: α_j q_j + β_{j-1} q_{j-1}
+        h_local = MQ[:, lo:j + 1].T @ w
+        w -= Q[:, lo:j + 1] @ h_local
+        h[lo:] = h_local
+        h2 = MQ[:, :j + 1].T @ w           # full pass on what the recurrence leaves
         w -= Q[:, :j + 1] @ h2
         h += h2
         Mw = M @ w
         b2 = max(w @ Mw, 0.0)
+        if b2 < 0.5 * (h2 @ h2 + b2):      # it cancelled more than 1/√2: once more (DGKS)
+            h3 = MQ[:, :j + 1].T @ w
+            w -= Q[:, :j + 1] @ h3
+            h += h3
+            Mw = M @ w
+            b2 = max(w @ Mw, 0.0)
         H[:j + 1, j] = h
         H[j + 1, j] = beta = np.sqrt(b2)
         if j + 1 >= check or beta == 0.0:

@@ -1,7 +1,8 @@
 """cavityrom: mechanical modes, reduced-order model and vibration control of SRF cavities.
 
 Stages (one subpackage each, one artifact each, data flows one way):
-``geometry`` -> ``fem`` -> ``rom`` -> ``control``, with ``compare`` beside ``fem``.
+``geometry`` -> ``fem`` -> ``rom`` -> ``control``, with ``compare`` beside ``fem`` and ``rf``
+(the accelerating mode of the same contour) beside ``geometry``.
 The stage subpackages and their main entry points are imported on first use, so that
 ``import cavityrom`` (and ``cavityrom --help``) stays fast.
 
@@ -21,8 +22,13 @@ from typing import Any
 
 __version__ = "0.1.0"
 
+import logging as _logging  # noqa: E402
+
 from .config import Config, default_config, load_config  # noqa: E402
 from .errors import InputError, SolverError  # noqa: E402
+
+# the library is silent unless the application configures logging (the CLI does)
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())
 
 #: public name -> (module, attribute or None for the module itself), imported on first use
 _LAZY = {
@@ -31,17 +37,19 @@ _LAZY = {
     "compare": ("cavityrom.compare", None),
     "rom": ("cavityrom.rom", None),
     "control": ("cavityrom.control", None),
+    "rf": ("cavityrom.rf", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),
     "mesh_geometry": ("cavityrom.geometry", "mesh_geometry"),
     "assemble": ("cavityrom.fem", "assemble"),
     "compute_modes": ("cavityrom.fem", "compute_modes"),
     "ModalResult": ("cavityrom.fem", "ModalResult"),
-    "make_table2": ("cavityrom.compare", "make_table2"),
+    "table2": ("cavityrom.compare", "table2"),
     "ModalROM": ("cavityrom.rom", "ModalROM"),
     "build_rom": ("cavityrom.rom", "build_rom"),
     "design_controller": ("cavityrom.control", "design_controller"),
     "run_control_study": ("cavityrom.control", "run_control_study"),
     "run_pipeline": ("cavityrom.pipeline", "run_pipeline"),
+    "STAGES": ("cavityrom.registry", "STAGES"),
 }
 
 __all__ = ["__version__", "Config", "default_config", "load_config", "InputError", "SolverError",

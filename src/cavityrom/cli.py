@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from pathlib import Path
 
@@ -21,9 +22,10 @@ COMMANDS = {
     "geometry": ("cavityrom.geometry.command", "build the cavity profile and its Gmsh mesh"),
     "modes": ("cavityrom.fem.command", "Fourier-harmonic axisymmetric modal analysis"),
     "table2": ("cavityrom.compare.command", "compare the modes with the paper's Table 2 and the measured lines"),
+    "rf": ("cavityrom.rf.command", "accelerating pi mode of the same contour and its RF figures of merit"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
-    "run": ("cavityrom.pipeline", "the whole job: geometry -> modes -> table2 -> rom -> control -> report"),
+    "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> rom -> control -> report"),
 }
 
 
@@ -54,16 +56,20 @@ def _parser(command: str | None) -> tuple[argparse.ArgumentParser, object]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cavityrom`` console script; returns the exit code."""
-    from ._progress import set_quiet
+    from ._progress import install_cli_handler
     from .config import load_config
 
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith("-")), None)
     parser, module = _parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)
-    set_quiet(args.quiet)
+    handler = install_cli_handler(args.quiet)
     try:
         config = load_config(args.config, args.set)
+        # issue 11: every check that can fail (output folder, input files, resource budget,
+        # geometry) before the command's first progress line or file
+        from .preflight import preflight
+        preflight(args.command, config, vars(args))
         module.run(args, config, Path(args.out))
     except InputError as exc:
         print(f"cavityrom {args.command}: error: {exc}", file=sys.stderr)
@@ -74,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # e.g. --out on a read-only disk: one line, no traceback
         print(f"cavityrom {args.command}: cannot write or read a file: {exc}", file=sys.stderr)
         return 1
+    finally:
+        logging.getLogger("cavityrom").removeHandler(handler)
     return 0
 
 

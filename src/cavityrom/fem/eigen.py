@@ -228,8 +228,9 @@ def factorise(A: sp.spmatrix, pattern: BandedPattern | None = None):
                 options={"SymmetricMode": True})
 
 
-#: the name another module imported before :func:`factorise` was public
+#: the names other modules imported before :func:`factorise` was public (rf/solve.py)
 _factorise = factorise
+_BandedCholesky = BandedCholesky
 
 
 class _Slice:

@@ -16,7 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import skfem
 
-from .._progress import progress, step
+from .._progress import timed
 from ..config import MaterialConfig
 from ..errors import InputError
 from .classify import classify, effective_axial_mass, energy_shares, multiplicity
@@ -114,12 +114,12 @@ def compute_modes(
         raise InputError("bc", "must list at least one support")
     count = check_count(count)
     if operators is None:
-        with step("assembling K0, K1, K2 and M (every harmonic)"):
+        with timed(logger, "assembling K0, K1, K2 and M (every harmonic)"):
             operators = FourierOperators(mesh, facets, material)
     harmonics = list(dict.fromkeys(harmonics))
     systems = {n: operators.system(n) for n in harmonics}
     ndof = operators.ndof
-    progress(f"harmonics {', '.join(map(str, harmonics))}: {ndof} unknowns each")
+    logger.info("harmonics %s: %d unknowns each", ", ".join(map(str, harmonics)), ndof)
     first = systems[harmonics[0]]
     first.component_dofs  # noqa: B018 - fill the shared caches before the threads read them
     for bc in supports:
@@ -132,8 +132,8 @@ def compute_modes(
         return rows, X, time.perf_counter() - t
 
     workers = min(len(tasks), available_cores()) if workers is None else max(1, int(workers))
-    with step(f"eigen solves: {len(tasks)} (harmonic, support) pairs, {count} elastic modes, "
-              f"{workers} threads"), single_threaded_blas():
+    with timed(logger, f"eigen solves: {len(tasks)} (harmonic, support) pairs, {count} elastic "
+               f"modes, {workers} threads"), single_threaded_blas():
         if workers == 1:
             results = [solve(t) for t in tasks]
         else:
@@ -150,4 +150,4 @@ def compute_modes(
         modes.extend(by_support[bc])
     info = dict(config or {})
     info["fe_mesh"] = {"triangles": int(mesh.t.shape[1]), "unknowns_per_harmonic": ndof}
-    return ModalResult(modes=modes, config=info, shapes=shapes)
+    return ModalResult(modes=modes, config=info, shapes=shapes, systems=systems)

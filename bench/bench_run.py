@@ -1,34 +1,74 @@
-"""Time `cavityrom run` on the built-in TESLA cavity, stage by stage, cold and warm.
+"""Time the whole ``cavityrom run`` command on the built-in TESLA cavity, now and before a change.
 
-Usage: ``python bench/bench_run.py [--set KEY=VALUE ...]``. Prints the wall time of each stage of
-a cold run (nothing reusable), then of a warm rerun (every stage reused from its files).
+Usage::
+
+    python bench/bench_run.py                      # this tree, cold then warm
+    python bench/bench_run.py --before d352ad2     # ... and the same command at a git revision
+    python bench/bench_run.py --set mesh.size_mm=2.8
+
+Each run is the real command in a fresh process (interpreter, imports, every stage, figures and
+report), timed by wall clock; the warm rerun reuses every stage from its files. With
+``--before REV`` the revision is checked out into a temporary git worktree and run the same way,
+so the two figures come from one machine in one session; the ratio is printed. ``d352ad2`` is the
+last commit before the stage-protocol redesign (issue 10). The stage breakdown comes from the
+command's own timing summary.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import subprocess
+import sys
 import tempfile
 import time
+from pathlib import Path
 
-from cavityrom import load_config
-from cavityrom.pipeline import run_pipeline
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _time_run(src: Path, out: Path, sets: list[str]) -> tuple[float, str]:
+    cmd = [sys.executable, "-m", "cavityrom.cli", "run", "--out", str(out)]
+    for item in sets:
+        cmd += ["--set", item]
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"run failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+    table = proc.stderr[proc.stderr.rfind("timings:"):] if "timings:" in proc.stderr else ""
+    return elapsed, re.sub(r"^timings:\n", "", table).rstrip()
+
+
+def _report(label: str, src: Path, sets: list[str]) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        cold, stages = _time_run(src, Path(tmp) / "out", sets)
+        warm, _ = _time_run(src, Path(tmp) / "out", sets)
+    print(f"\n{label}: cold {cold:.1f} s, warm rerun {warm:.1f} s (whole command, wall)")
+    print(stages)
+    return cold
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--before", metavar="REV", help="also time this git revision")
     args = parser.parse_args()
-    config = load_config(overrides=args.set)
-    print(f"cores: {os.cpu_count()}, config hash {config.digest()}")
-    with tempfile.TemporaryDirectory() as tmp:
-        for label in ("cold", "warm"):
-            t0 = time.perf_counter()
-            result = run_pipeline(config, tmp)
-            total = time.perf_counter() - t0
-            print(f"\n{label} run: {total:.1f} s")
-            for r in result.records:
-                print(f"  {r.name:<9} {'reused' if r.reused else 'computed':<9} {r.elapsed_s:7.1f} s")
+    print(f"cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
+    now = _report("this tree", ROOT / "src", args.set)
+    if args.before:
+        with tempfile.TemporaryDirectory() as tmp:
+            wt = Path(tmp) / "before"
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
+                            args.before], check=True, capture_output=True)
+            try:
+                then = _report(f"revision {args.before}", wt / "src", args.set)
+            finally:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)],
+                               capture_output=True)
+        print(f"\nthis tree / {args.before}: {now / then:.2f} (below 1 = faster now)")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import logging
 import numbers
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -38,10 +39,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._io import atomic_path
-from .._progress import progress, step
+from .._progress import timed
 from ..errors import InputError, SolverError
 from .cavity import CavityGeometry
 from .contour import EllipseArc, Line
+
+logger = logging.getLogger(__name__)
 
 if TYPE_CHECKING:  # pragma: no cover
     import meshio
@@ -294,6 +297,7 @@ MAX_MESH_BYTES = 500_000_000
 def _read_gmsh(path: Path) -> "meshio.Mesh":
     """meshio's Gmsh reader, with its printed messages and ``sys.exit`` turned into InputError."""
     import io
+
     import meshio
 
     sink = io.StringIO()
@@ -521,10 +525,10 @@ def mesh_geometry(geom: CavityGeometry, size_mm: float) -> CavityMesh:
             f"{size_mm:g} mm would give about {estimate:.2g} elements (limit 5e6); use a larger size",
         )
     if size_mm > t / 2:
-        progress(f"mesh: size {size_mm:g} mm gives fewer than 2 elements through the {t:g} mm wall")
+        logger.info(f"mesh: size {size_mm:g} mm gives fewer than 2 elements through the {t:g} mm wall")
     with gmsh_session() as gmsh:
         try:
-            with step(f"gmsh: OCC wall model ({len(geom.segments_mm)} contour segments, "
+            with timed(logger, f"gmsh: OCC wall model ({len(geom.segments_mm)} contour segments, "
                       f"{len(geom.rings)} rings)"):
                 _build_occ(gmsh, geom, size_mm)
                 groups = _classify_curves(gmsh, geom)
@@ -542,14 +546,14 @@ def mesh_geometry(geom: CavityGeometry, size_mm: float) -> CavityMesh:
             opt("Mesh.ElementOrder", 2)
             opt("Mesh.SecondOrderLinear", 0)  # mid-side nodes on the exact curves
             opt("Mesh.SecondOrderIncomplete", 0)
-            with step(f"gmsh: meshing, size {size_mm:g} mm, second order"):
+            with timed(logger, f"gmsh: meshing, size {size_mm:g} mm, second order"):
                 gmsh.model.mesh.generate(2)
             mesh = mesh_from_gmsh(gmsh, groups, size_mm)
         except (InputError, SolverError):
             raise
         except Exception as exc:  # gmsh raises bare Exception with its last error message
             raise SolverError(f"gmsh failed: {exc}") from exc
-    progress(f"mesh: {mesh.n_nodes} nodes, {mesh.n_elements} triangle6 elements")
+    logger.info(f"mesh: {mesh.n_nodes} nodes, {mesh.n_elements} triangle6 elements")
     return mesh
 
 

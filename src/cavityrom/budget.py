@@ -71,6 +71,10 @@ COMMAND_PLANS = {
     "control": {"harmonics": (0,), "supports": 1, "count": 40, "extra": ()},
     "run": {"harmonics": "config", "extra": ("table2 n = 2", "rom", "response check",
                                              "sensitivity")},
+    # the vacuum mesh of the RF stage is bounded by its own keys; the wall is not meshed
+    "rf": {"harmonics": (), "extra": ()},
+    # each sample is a `modes`-sized job at most; its points are checked by the sweep itself
+    "sweep": {"harmonics": "config", "extra": ()},
 }
 
 
@@ -364,5 +368,5 @@ def check_budget(config: Config, command: str, modes: ModesConfig | None = None,
         raise InputError("modes.count", f"{modes.count} modes per harmonic and support asks for "
                                         f"more than the about {est.unknowns:.2g} unknowns of the "
                                         "mesh can give; ask fewer or use a smaller mesh.size_mm")
-    logger.info("budget: %s", est.describe())
+    logger.debug("budget: %s", est.describe())  # silent: checks run before any progress
     return est

@@ -137,11 +137,14 @@ def solve_config_modes(
         mesh, facets = mesh_geometry(build_geometry(config.geometry), size).to_skfem()
         if mesh_cache is not None:
             mesh_cache[key] = (mesh, facets)
+    end_mass = tuple(config.geometry.end_mass_kg)
     if not isinstance(count, dict):
-        return compute_modes(mesh, facets, config.material, list(harmonics), list(supports), count)
+        return compute_modes(mesh, facets, config.material, list(harmonics), list(supports), count,
+                             end_mass_kg=end_mass)
     modes = []
     for n in harmonics:
-        modes += compute_modes(mesh, facets, config.material, [n], list(supports), count[n]).modes
+        modes += compute_modes(mesh, facets, config.material, [n], list(supports), count[n],
+                               end_mass_kg=end_mass).modes
     return SimpleNamespace(modes=modes)
 
 

@@ -61,6 +61,7 @@ def _lowest(modes, bc, n) -> float:
 def probe_harmonic_modes(
     mesh, facets: dict[str, np.ndarray], material: MaterialConfig, supports: Sequence[str],
     count: int, fmax_hz: float, harmonic: int = 2,
+    end_mass_kg: tuple[float, float] = (0.0, 0.0),
 ) -> tuple["Table2Spectrum | None", float]:
     """The modes of ``harmonic`` up to ``fmax_hz`` if it has any there, else ``None``.
 
@@ -71,14 +72,16 @@ def probe_harmonic_modes(
     """
     from ..fem import compute_modes
 
-    probe = compute_modes(mesh, facets, material, [harmonic], ["free-free"], 1).modes
+    probe = compute_modes(mesh, facets, material, [harmonic], ["free-free"], 1,
+                          end_mass_kg=end_mass_kg).modes
     low = _lowest(probe, "free-free", harmonic)
     if low > fmax_hz:
         logger.info(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz > {fmax_hz:.1f} Hz "
                  "(a lower bound for every support), not listed")
         return None, low
     logger.info(f"n = {harmonic}: lowest free-free mode {low:.1f} Hz is inside the range, kept")
-    return table2_modes(mesh, facets, material, supports, count, fmax_hz, [harmonic], None), low
+    return table2_modes(mesh, facets, material, supports, count, fmax_hz, [harmonic], None,
+                        end_mass_kg), low
 
 
 def table2_modes(
@@ -90,6 +93,7 @@ def table2_modes(
     fmax_hz: float,
     harmonics: Sequence[int] = (0, 1),
     probe_harmonic: int | None = 2,
+    end_mass_kg: tuple[float, float] = (0.0, 0.0),
 ) -> Table2Spectrum:
     """Modes of every support up to ``fmax_hz`` for the given harmonics (plus a probed one).
 
@@ -108,11 +112,14 @@ def table2_modes(
     probe_harmonic : int or None
         Also solve this harmonic (n = 2, the lowest shell harmonic) and keep it if a mode lies
         below ``fmax_hz``.
+    end_mass_kg : (float, float)
+        Lumped end masses (``geometry.end_mass_kg``) of the model, kg.
     """
     from ..fem import compute_modes
 
     harmonics = sorted(set(harmonics))
-    modes = list(compute_modes(mesh, facets, material, harmonics, list(supports), count).modes)
+    modes = list(compute_modes(mesh, facets, material, harmonics, list(supports), count,
+                               end_mass_kg=end_mass_kg).modes)
     counts = {(bc, n): count for bc in supports for n in harmonics}
     for bc in supports:
         for n in harmonics:
@@ -124,14 +131,15 @@ def table2_modes(
                         f"(is the body tied down? limit {MAX_COUNT})")
                 k = min(2 * k, MAX_COUNT)
                 logger.info(f"{bc}, n = {n}: extending to {k} modes to reach {fmax_hz:.1f} Hz")
-                extra = compute_modes(mesh, facets, material, [n], [bc], k).modes
+                extra = compute_modes(mesh, facets, material, [n], [bc], k,
+                                      end_mass_kg=end_mass_kg).modes
                 modes = [m for m in modes if not (m.bc == bc and m.harmonic == n)] + extra
             counts[bc, n] = k
     used = list(harmonics)
     lowest_probe: dict[tuple[str, int], float] = {}
     if probe_harmonic is not None and probe_harmonic not in harmonics:
         sub, low = probe_harmonic_modes(mesh, facets, material, supports, count, fmax_hz,
-                                        probe_harmonic)
+                                        probe_harmonic, end_mass_kg)
         lowest_probe[("free-free", probe_harmonic)] = low
         if sub is not None:
             used.append(probe_harmonic)

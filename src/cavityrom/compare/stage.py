@@ -103,6 +103,7 @@ def table2(modes, fmax_hz: float | None = None, sensitivity: bool = True,
     if cavity is None:
         raise InputError("modes", "no cavity attached to the modal result")
     mesh, facets = cavity.to_skfem()
+    end_mass = tuple(config.geometry.end_mass_kg)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     extra: dict[str, Any] = {"total_length_mm": round(float(cavity.geometry.total_length_mm), 3),
@@ -114,13 +115,14 @@ def table2(modes, fmax_hz: float | None = None, sensitivity: bool = True,
         if 2 not in harmonics:  # the listing is complete only if n = 2 lies above fmax
             with timed(logger, "probing n = 2 (shell modes)"):
                 sub, low2 = probe_harmonic_modes(mesh, facets, config.material, supports,
-                                                 config.modes.count, fmax)
+                                                 config.modes.count, fmax, end_mass_kg=end_mass)
             if sub is not None:
                 listed, harmonics = listed + sub.modes, harmonics + [2]
     else:
         logger.info("the computed modes stop below %.1f Hz; solving the listing anew", fmax)
         with timed(logger, f"modes of {len(supports)} supports up to {fmax:.1f} Hz"):
-            spec = table2_modes(mesh, facets, config.material, supports, config.modes.count, fmax)
+            spec = table2_modes(mesh, facets, config.material, supports, config.modes.count, fmax,
+                                end_mass_kg=end_mass)
         listed, base, harmonics = spec.modes, spec, spec.harmonics
         low2 = spec.lowest_hz.get(("free-free", 2))
     if low2 is not None and 2 not in harmonics:

@@ -38,10 +38,22 @@ from skfem import BilinearForm, Functional, FacetBasis, asm
 from ..errors import InputError
 from .forms import harmonic_weight
 
-__all__ = ["END_FACES", "end_mass_matrix", "face_area"]
+__all__ = ["END_FACES", "check_end_mass", "end_mass_matrix", "face_area"]
 
 #: the named boundaries that carry ``end_mass_kg[0]`` and ``end_mass_kg[1]``
 END_FACES = ("end_left", "end_right")
+
+
+def check_end_mass(end_mass_kg, parameter: str = "geometry.end_mass_kg") -> tuple[float, float]:
+    """``(left, right)`` as floats if both are finite and >= 0 kg, else :class:`InputError`."""
+    try:
+        left, right = (float(m) for m in end_mass_kg)
+    except (TypeError, ValueError):
+        raise InputError(parameter, f"must be [left, right] in kg, got {end_mass_kg!r}") from None
+    for m in (left, right):
+        if not (np.isfinite(m) and m >= 0):
+            raise InputError(parameter, f"must be finite masses >= 0 kg, got {end_mass_kg!r}")
+    return left, right
 
 
 @Functional

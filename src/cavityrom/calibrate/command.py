@@ -10,8 +10,9 @@ Examples
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -36,8 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a real-valued config key to fit (repeatable; KEY[i] for one list "
                              "item); default bounds ±20 %% of the start within the key's range")
     parser.add_argument("--workers", default="0", metavar="N",
-                        help="0 (default): FE solves in this process; N: a Dask LocalCluster of N "
-                             "workers for the Jacobian's solves")
+                        help="0 (default): every FE solve in this process (its (harmonic, support) "
+                             "solves as threads); N: the Jacobian's solves on a Dask LocalCluster "
+                             "of N workers (pays off for several geometric parameters or a large "
+                             "mesh, see bench/bench_calibrate.py)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run the Jacobian's solves on a running Dask scheduler")
     parser.add_argument("--step", default="0.01", metavar="H",
@@ -75,11 +78,11 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
                 scheduler: str | None = None, step: Any = 0.01, max_iterations: Any = 30
                 ) -> CalibrationJob:
     """Every check of the command, before any work (raises :class:`InputError` naming it)."""
-    from .parameters import config_with, parse_vary
+    from .parameters import check_box, parse_vary
     from .targets import check_targets, read_targets
 
     ts = read_targets(targets)
-    check_targets(ts, config.modes.supports, config.modes.harmonics)
+    check_targets(ts, config.modes.supports, config.modes.harmonics, config.modes.count)
     if not vary:
         raise InputError("--vary", "name at least one config key to fit")
     params = [parse_vary(v, config) for v in vary]
@@ -88,8 +91,7 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
         if labels.count(p.label) > 1 or (p.item is None and p.is_list and any(
                 q.key == p.key and q is not p for q in params)):
             raise InputError("--vary", f"{p.label} is varied twice")
-    for corner in ("lo", "hi"):  # both corners of the box must be valid configs (cross checks)
-        config_with(config, params, [getattr(p, corner) for p in params])
+    check_box(config, params)
     used = tuple(bc for bc in config.modes.supports if any(t.support == bc for t in ts))
     cfg = config.replace(modes=replace(config.modes, supports=used))
     if scheduler is not None:
@@ -101,6 +103,25 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
                           int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True)),
                           int(_number(workers, "--workers", 0, 256, True)), scheduler,
                           "targets: " + targets)
+
+
+#: loggers whose per-solve messages (meshing, assembly, eigen solves) the command keeps quiet;
+#: its progress is one line per iteration
+_PER_SOLVE_LOGGERS = ("cavityrom.geometry", "cavityrom.fem", "cavityrom.compare")
+
+
+@contextlib.contextmanager
+def _quiet_solves() -> Iterator[None]:
+    saved = {}
+    for name in _PER_SOLVE_LOGGERS:
+        log = logging.getLogger(name)
+        saved[name] = log.level
+        log.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        for name, level in saved.items():
+            logging.getLogger(name).setLevel(level)
 
 
 def run_job(job: CalibrationJob):
@@ -123,8 +144,13 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     out = check_out_dir(out)
     job = prepare_job(config, args.targets, args.vary, args.workers, args.scheduler, args.step,
                       args.max_iterations)
+    logger.info("calibrate: %d targets, %d parameters (%s)%s", len(job.targets),
+                len(job.parameters), ", ".join(p.label for p in job.parameters),
+                f", Jacobian on {job.workers or 'the scheduler'} Dask workers"
+                if job.workers or job.scheduler else "")
     with output_lock(out):
-        result = run_job(job)
+        with _quiet_solves():
+            result = run_job(job)
         # calibrated.toml keeps the user's supports: the fit only computed the targets' ones
         result.config = config
         save_outputs(result, out, source=job.source)

@@ -31,7 +31,7 @@ from .parameters import Parameter, apply_values, config_with
 from .residuals import ModeRef, assign, frequencies_of, residuals
 from .targets import Target
 
-__all__ = ["CalibrationResult", "calibrate", "DEFAULT_STEP", "DEFAULT_MAX_ITERATIONS"]
+__all__ = ["CalibrationResult", "Problem", "calibrate", "DEFAULT_STEP", "DEFAULT_MAX_ITERATIONS"]
 
 logger = logging.getLogger(__name__)
 
@@ -59,7 +59,7 @@ class CalibrationResult:
     iterations: list[dict]
     nfev: int
     njev: int
-    solves: int
+    work: dict
     status: int
     message: str
     elapsed_s: float
@@ -80,6 +80,73 @@ def _analytic_slope(p: Parameter, data: dict) -> float | None:
     return None
 
 
+class Problem:
+    """The residuals and the Jacobian of a calibration in the scaled parameters x ∈ [0, 1].
+
+    ``residual(x)`` solves the model at x, assigns the targets to its modes and returns the
+    weighted log residuals; ``jacobian(x)`` differentiates them with the assignment of x frozen
+    (module docstring). The last centre is cached, so ``jacobian(x)`` after ``residual(x)``
+    costs only the perturbed solves, all handed to the evaluator at once.
+    """
+
+    def __init__(self, config: Config, targets: Sequence[Target], parameters: Sequence[Parameter],
+                 evaluator: Any = None, step: float = DEFAULT_STEP):
+        self.config = config
+        self.targets = list(targets)
+        self.parameters = list(parameters)
+        self.evaluator = SerialEvaluator() if evaluator is None else evaluator
+        self.step = float(step)
+        self.supports = list(dict.fromkeys(t.support for t in self.targets))
+        self.weights = np.sqrt([t.weight for t in self.targets])
+        self._cache: dict[bytes, tuple] = {}
+
+    def values(self, x) -> list[float]:
+        """Physical values of the scaled x."""
+        return [p.value(float(xi)) for p, xi in zip(self.parameters, x)]
+
+    def _listings(self, xs) -> tuple[list[dict], list[dict]]:
+        datas = [apply_values(self.config, self.parameters, self.values(x)) for x in xs]
+        return datas, self.evaluator.map(datas, self.supports)
+
+    def centre(self, x) -> tuple[dict, dict, list[ModeRef], np.ndarray, np.ndarray]:
+        """(config dict, listing, assignment, model frequencies, residuals) at x."""
+        key = np.asarray(x, float).tobytes()
+        if key not in self._cache:
+            (data,), (listing,) = self._listings([x])
+            refs = assign(self.targets, listing)
+            f = np.array([r.frequency_hz for r in refs])
+            self._cache.clear()
+            self._cache[key] = (data, listing, refs, f, residuals(self.targets, f))
+        return self._cache[key]
+
+    def residual(self, x) -> np.ndarray:
+        """r_i = sqrt(w_i) ln(f_model,i / f_target,i) at x."""
+        return self.centre(x)[4]
+
+    def jacobian(self, x) -> np.ndarray:
+        """d r / d x (m targets x p parameters): exact columns for E (and ρ), else central
+        differences of step ``step`` (one-sided at a bound) on the modes assigned at x."""
+        data, _, refs, _, _ = self.centre(x)
+        J = np.zeros((len(self.targets), len(self.parameters)))
+        points, cols = [], []
+        for j, p in enumerate(self.parameters):
+            slope = _analytic_slope(p, data)
+            if slope is not None:
+                J[:, j] = self.weights * slope * p.span
+                continue
+            xp, xm = np.array(x, float), np.array(x, float)
+            xp[j], xm[j] = min(x[j] + self.step, 1.0), max(x[j] - self.step, 0.0)
+            points += [xp, xm]
+            cols.append((j, xp[j] - xm[j]))
+        if points:
+            _, lists = self._listings(points)
+            for k, (j, dx) in enumerate(cols):
+                fp = frequencies_of(refs, lists[2 * k])
+                fm = frequencies_of(refs, lists[2 * k + 1])
+                J[:, j] = self.weights * (np.log(fp) - np.log(fm)) / dx
+        return J
+
+
 def calibrate(config: Config, targets: Sequence[Target], parameters: Sequence[Parameter],
               evaluator: Any = None, step: float = DEFAULT_STEP,
               max_iterations: int = DEFAULT_MAX_ITERATIONS, tol: float = 1e-8) -> CalibrationResult:
@@ -97,7 +164,8 @@ def calibrate(config: Config, targets: Sequence[Target], parameters: Sequence[Pa
     step : float
         Central-difference step, as a fraction of each range.
     max_iterations : int
-        At most this many Jacobian evaluations (Gauss-Newton iterations).
+        At most this many trust-region steps (residual evaluations after the start; each
+        accepted step is followed by one Jacobian evaluation).
     tol : float
         ``ftol`` = ``xtol`` = ``gtol`` of :func:`scipy.optimize.least_squares`.
 
@@ -106,78 +174,40 @@ def calibrate(config: Config, targets: Sequence[Target], parameters: Sequence[Pa
     CalibrationResult
     """
     t0 = time.perf_counter()
-    ev = SerialEvaluator() if evaluator is None else evaluator
-    targets, parameters = list(targets), list(parameters)
-    supports = list(dict.fromkeys(t.support for t in targets))
-    counter = {"solves": 0}
-    cache: dict[bytes, tuple] = {}
-
-    def values(x):
-        return [p.value(float(xi)) for p, xi in zip(parameters, x)]
-
-    def listings(xs):
-        datas = [apply_values(config, parameters, values(x)) for x in xs]
-        counter["solves"] += len(datas)
-        return datas, ev.map(datas, supports)
-
-    def centre(x):
-        key = np.asarray(x, float).tobytes()
-        if key not in cache:
-            (data,), (listing,) = listings([x])
-            refs = assign(targets, listing)
-            f = np.array([r.frequency_hz for r in refs])
-            cache.clear()
-            cache[key] = (data, listing, refs, f, residuals(targets, f))
-        return cache[key]
-
+    problem = Problem(config, targets, parameters, evaluator, step)
+    ev, targets, parameters = problem.evaluator, problem.targets, problem.parameters
+    work0 = dict(getattr(ev, "work", {}))
     iterations: list[dict] = []
 
-    def fun(x):
-        return centre(x)[4]
-
     def jac(x):
-        data, listing, refs, f0, r0 = centre(x)
-        w = np.sqrt([t.weight for t in targets])
-        J = np.zeros((len(targets), len(parameters)))
-        points, cols = [], []
-        for j, p in enumerate(parameters):
-            slope = _analytic_slope(p, data)
-            if slope is not None:
-                J[:, j] = w * slope * p.span
-                continue
-            xp, xm = np.array(x, float), np.array(x, float)
-            xp[j], xm[j] = min(x[j] + step, 1.0), max(x[j] - step, 0.0)
-            points += [xp, xm]
-            cols.append((j, xp[j] - xm[j]))
-        if points:
-            _, lists = listings(points)
-            for k, (j, dx) in enumerate(cols):
-                fp = frequencies_of(refs, lists[2 * k])
-                fm = frequencies_of(refs, lists[2 * k + 1])
-                J[:, j] = w * (np.log(fp) - np.log(fm)) / dx
-        iterations.append({"iteration": len(iterations) + 1, "values": values(x),
+        J = problem.jacobian(x)
+        r0 = problem.residual(x)
+        vals = problem.values(x)
+        iterations.append({"iteration": len(iterations) + 1, "values": vals,
                            "cost": float(0.5 * r0 @ r0),
-                           "rms_log_residual": float(np.sqrt(np.mean(r0 ** 2)))})
+                           "rms_log_residual": float(np.sqrt(np.mean(r0 ** 2))),
+                           "elapsed_s": time.perf_counter() - t0})
         logger.info("calibrate: iteration %d, rms log residual %.4g, %s", len(iterations),
                     iterations[-1]["rms_log_residual"],
-                    ", ".join(f"{p.label} = {v:.6g}" for p, v in zip(parameters, values(x))))
+                    ", ".join(f"{p.label} = {v:.6g}" for p, v in zip(parameters, vals)))
         return J
 
     x0 = np.array([p.scaled(p.start) for p in parameters])
-    _, _, refs0, f_before, r_before = centre(x0)
-    res = least_squares(fun, x0, jac=jac, bounds=(0.0, 1.0), method="trf", x_scale=1.0,
-                        ftol=tol, xtol=tol, gtol=tol, max_nfev=4 * max_iterations)
+    _, _, refs0, f_before, r_before = problem.centre(x0)
+    res = least_squares(problem.residual, x0, jac=jac, bounds=(0.0, 1.0), method="trf",
+                        x_scale=1.0, ftol=tol, xtol=tol, gtol=tol, max_nfev=max_iterations + 1)
     x = res.x
-    _, _, refs, f_after, r_after = centre(x)
+    _, _, refs, f_after, r_after = problem.centre(x)
     J = np.asarray(res.jac)  # at res.x: TRF evaluates the Jacobian at every accepted point
-    vals = values(x)
-    ident = analyse_identifiability(np.asarray(J), r_after, parameters, vals)
+    vals = problem.values(x)
+    ident = analyse_identifiability(J, r_after, parameters, vals)
     return CalibrationResult(
         parameters=parameters, targets=targets, start=[p.start for p in parameters], values=vals,
         model_before_hz=[float(v) for v in f_before], model_after_hz=[float(v) for v in f_after],
         residuals_before=[float(v) for v in r_before], residuals_after=[float(v) for v in r_after],
-        assignment_before=refs0, assignment_after=refs, jacobian=np.asarray(J),
+        assignment_before=refs0, assignment_after=refs, jacobian=J,
         identifiability=ident, iterations=iterations, nfev=int(res.nfev),
-        njev=int(res.njev or 0), solves=counter["solves"], status=int(res.status),
-        message=str(res.message), elapsed_s=time.perf_counter() - t0, config=config,
-        at_bound=[bool(xi <= 1e-9 or xi >= 1 - 1e-9) for xi in x])
+        njev=int(res.njev or 0),
+        work={k: v - work0.get(k, 0) for k, v in getattr(ev, "work", {}).items()},
+        status=int(res.status), message=str(res.message), elapsed_s=time.perf_counter() - t0,
+        config=config, at_bound=[bool(xi <= 1e-9 or xi >= 1 - 1e-9) for xi in x])

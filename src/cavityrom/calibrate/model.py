@@ -1,7 +1,8 @@
 """The model side of a calibration: a config -> the 3-D mode listing of the target supports.
 
-:func:`model_listing` is a pure function of a config dict (so it runs on a Dask worker as well
-as here). It uses two exact shortcuts:
+:func:`evaluate` is a pure function of a config dict (so it runs on a Dask worker as well as
+here). It takes three exact shortcuts, each checked against the modes stage
+(:func:`cavityrom.fem.solve`) by the tests:
 
 - The stiffness is linear in Young's modulus at a fixed Poisson ratio and the volume mass is
   linear in the density, so λ = ω² scales exactly with E/ρ: the FE solve is done at a canonical
@@ -9,8 +10,11 @@ as here). It uses two exact shortcuts:
   scaled by sqrt(E/E_ref · ρ_ref/ρ). An E (or ρ) change therefore costs no solve at all, and
   d ln f / d ln E = 1/2, d ln f / d ln ρ = −1/2 exactly (the eigenvalue derivative
   dλ = φᵀ(dK − λ dM)φ with dK = K/E dE, dM = M/ρ dρ).
-- Meshes (the geometry stage's artifact) and solves are cached per process, keyed by the
-  geometry + mesh and by the canonical config.
+- The mesh (Gmsh) depends on ``[geometry]`` without the end masses and on ``[mesh]``; the
+  operators K0, K1, K2, M (:class:`cavityrom.fem.FourierOperators`) on the mesh and the canonical
+  material. Both are cached per process; another end mass reuses K and the volume mass
+  (:meth:`~cavityrom.fem.FourierOperators.with_end_mass`).
+- Solves are cached per process, keyed by the canonical model.
 
 :class:`SerialEvaluator` runs the configs in this process; :class:`DaskEvaluator` maps them on
 the sweep engine's Dask client (:func:`cavityrom.sweep.engine.connect`: a LocalCluster or an
@@ -20,6 +24,7 @@ existing scheduler).
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import logging
 import math
@@ -27,33 +32,41 @@ from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-__all__ = ["Entry", "model_listing", "SerialEvaluator", "DaskEvaluator", "E_REF_GPA",
-           "RHO_REF_KG_M3", "scales_with_density", "clear_caches"]
+__all__ = ["Entry", "evaluate", "model_listing", "SerialEvaluator", "DaskEvaluator", "E_REF_GPA",
+           "RHO_REF_KG_M3", "scales_with_density", "clear_caches", "MODEL_SECTIONS"]
 
 logger = logging.getLogger(__name__)
 
 #: canonical Young's modulus and density of the cached solves
 E_REF_GPA = 100.0
 RHO_REF_KG_M3 = 8000.0
+#: the config sections the model reads (the geometry and modes stages' declared reads)
+MODEL_SECTIONS = ("geometry", "mesh", "material", "modes")
 _CACHE_SIZE = 32
 _MESHES: "OrderedDict[str, Any]" = OrderedDict()
+_OPERATORS: "OrderedDict[str, Any]" = OrderedDict()
 _SOLVES: "OrderedDict[str, Any]" = OrderedDict()
 
-#: one listed mode: (frequency_hz, family, harmonic, index, copy)
+#: one listed elastic mode: (frequency_hz, family, harmonic, index, copy)
 Entry = tuple
 
 
 def clear_caches() -> None:
-    """Forget the meshes and solves cached in this process."""
+    """Forget the meshes, operators and solves cached in this process."""
     _MESHES.clear()
+    _OPERATORS.clear()
     _SOLVES.clear()
 
 
-def _remember(cache: OrderedDict, key: str, value: Any) -> Any:
-    cache[key] = value
+def _cached(cache: OrderedDict, key: str, make) -> tuple[Any, bool]:
+    """(value, made): the cached value of ``key``, or ``make()`` remembered (LRU)."""
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key], False
+    cache[key] = value = make()
     while len(cache) > _CACHE_SIZE:
         cache.popitem(last=False)
-    return value
+    return value, True
 
 
 def scales_with_density(config: dict) -> bool:
@@ -61,7 +74,12 @@ def scales_with_density(config: dict) -> bool:
     return not any(config["geometry"].get("end_mass_kg", (0.0, 0.0)))
 
 
-def model_listing(config: dict, supports: Sequence[str]) -> dict[str, list[Entry]]:
+def _key(data: Any) -> str:
+    return json.dumps(data, sort_keys=True)
+
+
+def evaluate(config: dict, supports: Sequence[str], threads: int | None = None
+             ) -> tuple[dict[str, list[Entry]], dict[str, int]]:
     """The 3-D listing (:func:`cavityrom.compare.listing.listing_3d`) of every support.
 
     Parameters
@@ -70,67 +88,100 @@ def model_listing(config: dict, supports: Sequence[str]) -> dict[str, list[Entry
         A whole config (``Config.to_dict()``), validated here.
     supports : sequence of str
         Supports to solve (``modes.harmonics`` and ``modes.count`` of the config apply).
+    threads : int, optional
+        Threads of the (harmonic, support) solves (:func:`cavityrom.fem.compute_modes`).
 
     Returns
     -------
-    dict
+    listing : dict
         support -> elastic entries ``(frequency_hz, family, harmonic, index, copy)``, sorted by
         frequency; f = f_ref · sqrt((E/E_ref)(ρ_ref/ρ)) (module docstring).
+    work : dict
+        ``meshes``, ``assemblies``, ``solves``: 1 where this call did that work (0: cached).
     """
     from ..compare.listing import listing_3d
     from ..config import config_from_dict
-    from ..fem import solve
+    from ..fem import FourierOperators, compute_modes
     from ..geometry import build
 
     cfg = config_from_dict(config)
-    canon = json.loads(json.dumps(config))
-    canon.pop("limits", None)
+    canon = {s: copy.deepcopy(config[s]) for s in MODEL_SECTIONS}
     canon["material"]["youngs_modulus_gpa"] = E_REF_GPA
     factor = cfg.material.youngs_modulus_gpa / E_REF_GPA
     if scales_with_density(config):
         canon["material"]["density_kg_m3"] = RHO_REF_KG_M3
         factor *= RHO_REF_KG_M3 / cfg.material.density_kg_m3
     canon["modes"]["supports"] = list(supports)
-    key = json.dumps(canon, sort_keys=True)
-    if key in _SOLVES:
-        _SOLVES.move_to_end(key)
-        listing = _SOLVES[key]
-    else:
-        ccfg = config_from_dict(canon)
-        gkey = json.dumps([canon["geometry"], canon["mesh"]], sort_keys=True)
-        if gkey in _MESHES:
-            cavity = _MESHES[gkey]
-        else:
-            cavity = _remember(_MESHES, gkey, build(ccfg))
-        result = solve(cavity, ccfg)
-        listing = {bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
-                        for e in listing_3d(result.modes, bc) if not e.is_rigid]
-                   for bc in supports}
-        _remember(_SOLVES, key, listing)
+    end_mass = tuple(float(m) for m in cfg.geometry.end_mass_kg)
+    work = {"meshes": 0, "assemblies": 0, "solves": 0}
+
+    def solve():
+        ccfg = config_from_dict({**config, **canon})
+        geometry = {k: v for k, v in canon["geometry"].items() if k != "end_mass_kg"}
+        gkey = _key([geometry, canon["mesh"]])
+        cavity, work["meshes"] = _cached(_MESHES, gkey, lambda: build(ccfg))
+        mesh, facets = cavity.to_skfem()
+        ops, work["assemblies"] = _cached(
+            _OPERATORS, _key([gkey, canon["material"]]),
+            lambda: FourierOperators(mesh, facets, ccfg.material))
+        if any(end_mass):
+            ops = ops.with_end_mass(end_mass)
+        m = ccfg.modes
+        result = compute_modes(mesh, facets, ccfg.material, m.harmonics, list(supports), m.count,
+                               operators=ops, workers=threads)
+        work["solves"] = 1
+        return {bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
+                     for e in listing_3d(result.modes, bc) if not e.is_rigid]
+                for bc in supports}
+
+    listing, _ = _cached(_SOLVES, _key(canon), solve)
     s = math.sqrt(factor)
-    return {bc: [(f * s, *rest) for f, *rest in rows] for bc, rows in listing.items()}
+    return {bc: [(f * s, *rest) for f, *rest in rows] for bc, rows in listing.items()}, work
 
 
-def _pinned(config: dict, supports: Sequence[str]) -> dict:
+def model_listing(config: dict, supports: Sequence[str]) -> dict[str, list[Entry]]:
+    """The listing of :func:`evaluate` alone."""
+    return evaluate(config, supports)[0]
+
+
+def _pinned(config: dict, supports: Sequence[str]):
+    """:func:`evaluate` on a Dask worker: one thread, BLAS single-threaded."""
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(1):
-        return model_listing(config, supports)
+        return evaluate(config, supports, threads=1)
 
 
-class SerialEvaluator:
-    """Evaluate configs one after the other in this process."""
+class _Counting:
+    """The work counters of an evaluator (summed over its evaluations)."""
+
+    def __init__(self) -> None:
+        self.work = {"evaluations": 0, "meshes": 0, "assemblies": 0, "solves": 0}
+
+    def _count(self, results: list) -> list[dict]:
+        for _, w in results:
+            self.work["evaluations"] += 1
+            for k, v in w.items():
+                self.work[k] += v
+        return [listing for listing, _ in results]
+
+
+class SerialEvaluator(_Counting):
+    """Evaluate configs one after the other in this process (the solves of one config share
+    the cores as threads, :func:`cavityrom.fem.compute_modes`)."""
 
     workers = 1
 
     def map(self, configs: Sequence[dict], supports: Sequence[str]) -> list[dict]:
-        return [model_listing(c, supports) for c in configs]
+        return self._count([evaluate(c, supports) for c in configs])
 
 
-class DaskEvaluator:
-    """Evaluate configs in parallel on a Dask client (the sweep engine's cluster)."""
+class DaskEvaluator(_Counting):
+    """Evaluate configs in parallel on a Dask client (the sweep engine's cluster), one config
+    per task; a single config runs here (no transfer; this process's caches serve it)."""
 
     def __init__(self, client: Any):
+        super().__init__()
         self.client = client
         self.workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
 
@@ -144,11 +195,11 @@ class DaskEvaluator:
             yield cls(client)
 
     def map(self, configs: Sequence[dict], supports: Sequence[str]) -> list[dict]:
-        if len(configs) == 1:  # one solve: no transfer; the local caches serve the next ones
-            return [model_listing(configs[0], supports)]
+        if len(configs) == 1:
+            return self._count([evaluate(configs[0], supports)])
         futures = [self.client.submit(_pinned, c, list(supports), pure=False) for c in configs]
         try:
-            return self.client.gather(futures)
+            return self._count(self.client.gather(futures))
         finally:
             for f in futures:
                 f.release()

@@ -11,7 +11,7 @@ Examples
 --------
 >>> from cavityrom.config import default_config
 >>> p = parse_vary("material.youngs_modulus_gpa", default_config())
->>> p.key, p.lo, p.hi, p.start
+>>> p.key, round(p.lo, 9), round(p.hi, 9), p.start
 ('material.youngs_modulus_gpa', 83.92, 125.88, 104.9)
 >>> parse_vary("geometry.end_mass_kg[1]=0:5", default_config()).label
 'geometry.end_mass_kg[1]'
@@ -19,6 +19,9 @@ Examples
 
 from __future__ import annotations
 
+import itertools
+import logging
+import math
 import re
 import typing
 from collections.abc import Sequence
@@ -28,7 +31,13 @@ from typing import Any
 from ..config import Config, config_from_dict, key_spec, validate_value
 from ..errors import InputError
 
-__all__ = ["Parameter", "parse_vary", "apply_values", "config_with", "DEFAULT_RELATIVE_RANGE"]
+__all__ = ["Parameter", "parse_vary", "apply_values", "config_with", "check_box",
+           "DEFAULT_RELATIVE_RANGE", "MODEL_STAGES"]
+
+logger = logging.getLogger(__name__)
+
+#: the stages whose config reads decide the frequencies (a key outside them changes none)
+MODEL_STAGES = ("geometry", "modes")
 
 #: default half-range of a parameter, relative to its starting value
 DEFAULT_RELATIVE_RANGE = 0.2
@@ -85,14 +94,24 @@ def parse_vary(text: str, config: Config) -> Parameter:
     ------
     InputError
         Naming ``--vary`` and the key: unknown key, a key that is not a real number (integer,
-        string, true/false), a list index out of range, unreadable or reversed bounds
-        (lo >= hi), bounds outside the key's declared range, a start of 0 without bounds.
+        string, true/false), a key that no stage behind the frequencies reads, a list index out
+        of range, unreadable, non-finite or reversed bounds (lo >= hi), bounds outside the key's
+        declared range, a start of 0 without bounds.
     """
+    from ..registry import stage_named
+
     m = _VARY.match(text.strip())
     if not m:
         raise InputError("--vary", f"expects KEY, KEY[i], KEY=lo:hi or KEY[i]=lo:hi, got {text!r}")
     key = m["key"]
-    s = key_spec(key)  # unknown key -> InputError naming it
+    try:
+        s = key_spec(key)
+    except InputError as exc:
+        raise InputError("--vary", f"{key}: {exc.message}") from None
+    reads = [r for name in MODEL_STAGES for r in stage_named(name).reads]
+    if not any(key == r or key.startswith(r + ".") for r in reads):
+        raise InputError("--vary", f"{key} is not read by the {' or '.join(MODEL_STAGES)} stage: "
+                                   "it changes no frequency and cannot be calibrated")
     tp = s.type
     is_list = typing.get_origin(tp) is tuple
     item_tp = typing.get_args(tp)[0] if is_list else tp
@@ -117,6 +136,8 @@ def parse_vary(text: str, config: Config) -> Parameter:
         except ValueError:
             raise InputError("--vary", f"{label}: bounds must be numbers lo:hi, got "
                                        f"{m['lo']}:{m['hi']}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise InputError("--vary", f"{label}: bounds must be finite, got {m['lo']}:{m['hi']}")
         if not lo < hi:
             raise InputError("--vary", f"{label}: lower bound {lo:g} must be < upper bound {hi:g}")
     else:
@@ -135,6 +156,9 @@ def parse_vary(text: str, config: Config) -> Parameter:
         except InputError as exc:
             raise InputError("--vary", f"{label}: bound {bound:g} is outside the key's range "
                                        f"({exc.message})") from None
+    if not lo <= start <= hi:
+        logger.info("calibrate: %s starts at %g, outside [%g, %g]; starting at the nearer bound",
+                    label, start, lo, hi)
     start = min(max(start, lo), hi)
     return Parameter(key, item, lo, hi, start, s.bound.unit, is_list)
 
@@ -158,3 +182,39 @@ def apply_values(config: Config, parameters: Sequence[Parameter], values: Sequen
 def config_with(config: Config, parameters: Sequence[Parameter], values: Sequence[float]) -> Config:
     """A validated :class:`Config` with the parameters set (cross-key checks included)."""
     return config_from_dict(apply_values(config, parameters, values))
+
+
+#: at most this many parameters get every corner of their box checked (2^p configs)
+MAX_CORNER_PARAMETERS = 10
+
+
+def check_box(config: Config, parameters: Sequence[Parameter]) -> None:
+    """Every corner of the parameter box must be a valid config with a feasible geometry.
+
+    The config loader's checks (types, ranges, cross-key checks) and the geometry stage's input
+    check (:func:`cavityrom.geometry.build_geometry`, e.g. a wall too thick for the iris
+    curvature) run at every corner (for more than :data:`MAX_CORNER_PARAMETERS` parameters at
+    the two corners all-low and all-high), before any work.
+
+    Raises
+    ------
+    InputError
+        Naming ``--vary`` and the corner.
+    """
+    from ..geometry import build_geometry
+
+    corners = (itertools.product((0, 1), repeat=len(parameters))
+               if len(parameters) <= MAX_CORNER_PARAMETERS else [(0,) * len(parameters),
+                                                                 (1,) * len(parameters)])
+    seen = set()
+    for corner in corners:
+        values = [p.hi if c else p.lo for p, c in zip(parameters, corner)]
+        where = ", ".join(f"{p.label}={v:g}" for p, v in zip(parameters, values))
+        try:
+            cfg = config_with(config, parameters, values)
+            if repr(cfg.geometry) not in seen:
+                seen.add(repr(cfg.geometry))
+                build_geometry(cfg.geometry)
+        except InputError as exc:
+            raise InputError("--vary", f"the corner ({where}) of the bounds is not a valid model: "
+                                       f"{exc.parameter}: {exc.message}") from None

@@ -8,19 +8,55 @@ of a pair involving one, the error when there are no more targets than identifia
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._io import save_figure, write_json, write_text
+from .._io import save_figure, to_jsonable, write_text
 from .driver import CalibrationResult
+from .residuals import mean_errors_by_support
 
 __all__ = ["CALIBRATION_SCHEMA", "calibration_dict", "toml_text", "summary_markdown",
-           "targets_figure", "save_outputs", "format_value"]
+           "targets_figure", "save_outputs", "format_value", "strict_json", "verdict",
+           "CONSISTENT_RMS"]
 
 CALIBRATION_SCHEMA = "cavityrom.calibration/1"
+#: an RMS relative error after the fit above this means no parameter values within the bounds
+#: reproduce the targets with this model (mesh error ~1e-4, measured frequencies ~1 %, the
+#: scatter of wall thickness and E at 2 K a few % are what a consistent model leaves)
+CONSISTENT_RMS = 0.05
+
+
+def _finite(obj: Any) -> Any:
+    """JSON types with every non-finite float replaced by ``None``."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def strict_json(data: Any) -> str:
+    """Indented strict JSON (no NaN/Infinity: non-finite numbers become ``null``)."""
+    return json.dumps(_finite(to_jsonable(data)), indent=2, allow_nan=False) + "\n"
+
+
+def verdict(result: CalibrationResult) -> str:
+    """One sentence: does the fitted model reproduce the targets (:data:`CONSISTENT_RMS`)?"""
+    ratio = np.array(result.model_after_hz) / np.array([t.frequency_hz for t in result.targets])
+    rms = float(np.sqrt(np.mean(np.log(ratio) ** 2)))
+    names = ", ".join(p.label for p in result.parameters)
+    if rms <= CONSISTENT_RMS:
+        return (f"The fitted model reproduces the targets to an RMS of {100 * rms:.2g} % "
+                f"(at most {100 * CONSISTENT_RMS:g} %: consistent with this model).")
+    return (f"No values of {names} within their bounds reproduce the targets with this model: "
+            f"the best fit leaves an RMS error of {100 * rms:.3g} % (more than "
+            f"{100 * CONSISTENT_RMS:g} %, what mesh, measurement and material scatter explain).")
 
 
 def format_value(value: float, error: float | None) -> str:
@@ -56,6 +92,11 @@ def calibration_dict(result: CalibrationResult) -> dict[str, Any]:
     rb, ra = np.array(result.residuals_before), np.array(result.residuals_after)
     return {
         "schema": CALIBRATION_SCHEMA,
+        "verdict": verdict(result),
+        "mean_relative_error_by_support_before": mean_errors_by_support(result.targets,
+                                                                        result.model_before_hz),
+        "mean_relative_error_by_support_after": mean_errors_by_support(result.targets,
+                                                                       result.model_after_hz),
         "residual_definition": "sqrt(weight) * ln(f_model / f_target)",
         "parameters": params,
         "correlation": ident.correlation,
@@ -68,7 +109,7 @@ def calibration_dict(result: CalibrationResult) -> dict[str, Any]:
         "rms_log_residual_before": float(np.sqrt(np.mean(rb ** 2))),
         "rms_log_residual_after": float(np.sqrt(np.mean(ra ** 2))),
         "iterations": result.iterations, "jacobian_evaluations": result.njev,
-        "function_evaluations": result.nfev, "fe_solves_requested": result.solves,
+        "function_evaluations": result.nfev, "work": result.work,
         "status": result.status, "message": result.message, "elapsed_s": result.elapsed_s,
     }
 
@@ -111,12 +152,21 @@ def summary_markdown(result: CalibrationResult, heading: bool = True) -> str:
     out = (["# cavityrom calibrate", ""] if heading else []) + [
         f"{len(result.targets)} targets, {len(result.parameters)} parameters; "
         f"{result.njev} iterations (Jacobian evaluations), {result.nfev} residual evaluations, "
-        f"{result.solves} FE model evaluations requested, {result.elapsed_s:.1f} s. "
+        f"{result.work.get('evaluations', 0)} model evaluations with "
+        f"{result.work.get('solves', 0)} FE solves and {result.work.get('meshes', 0)} meshes (the "
+        "other evaluations reused a cached solve: E, and ρ without end masses, scale the "
+        f"frequencies exactly), {result.elapsed_s:.1f} s. "
         f"Optimiser: {result.message}", "",
         f"RMS of the weighted log residuals: {np.sqrt(np.mean(rb ** 2)):.4g} before, "
-        f"{np.sqrt(np.mean(ra ** 2)):.4g} after (≈ the RMS relative frequency error).", "",
-        "| parameter | start | fitted (± standard error) | 95 % interval ± | bounds |",
-        "|---|---|---|---|---|"]
+        f"{np.sqrt(np.mean(ra ** 2)):.4g} after (≈ the RMS relative frequency error). "
+        + verdict(result), "",
+        "| support | targets | mean abs. relative error before | after |", "|---|---|---|---|"]
+    eb = mean_errors_by_support(result.targets, result.model_before_hz)
+    ea = mean_errors_by_support(result.targets, result.model_after_hz)
+    out += [f"| {bc} | {sum(t.support == bc for t in result.targets)} | {100 * eb[bc]:.2f} % | "
+            f"{100 * ea[bc]:.2f} % |" for bc in eb]
+    out += ["", "| parameter | start | fitted (± standard error) | 95 % interval ± | bounds |",
+            "|---|---|---|---|---|"]
     for i, p in enumerate(result.parameters):
         se = ident.standard_errors[i]
         if ident.identifiable[i]:
@@ -168,6 +218,7 @@ def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     f_t = np.array([t.frequency_hz for t in result.targets])
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.6))
@@ -178,13 +229,15 @@ def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
         ax.scatter(f_t[sel], np.array(result.model_before_hz)[sel], marker=mk, facecolors="none",
                    edgecolors="0.5", label=f"{bc}, before")
         ax.scatter(f_t[sel], np.array(result.model_after_hz)[sel], marker=mk, label=f"{bc}, after")
-        idx = np.flatnonzero(sel)
+        idx = np.flatnonzero(sel) + 1
         ax2.plot(idx, 100 * np.array(result.residuals_before)[sel], mk, mfc="none", color="0.5")
         ax2.plot(idx, 100 * np.array(result.residuals_after)[sel], mk, label=bc)
     lo, hi = f_t.min() * 0.8, f_t.max() * 1.25
     ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="model = target")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("target frequency (Hz)")
     ax.set_ylabel("model frequency (Hz)")
     ax.set_title("Targets against the model (open: before, filled: after)")
@@ -206,7 +259,7 @@ def save_outputs(result: CalibrationResult, folder: str | Path, source: str = ""
     header = ("cavityrom calibrate: the input config with the fitted values"
               + (f"\n{source}" if source else "") + "\nfitted: "
               + ", ".join(f"{p.label} = {v:.9g}" for p, v in zip(result.parameters, result.values)))
-    paths = [write_json(folder / "calibration.json", calibration_dict(result)),
+    paths = [write_text(folder / "calibration.json", strict_json(calibration_dict(result))),
              write_text(folder / "calibrated.toml", toml_text(result.fitted_config.to_dict(), header)),
              targets_figure(result, folder / "targets.png")]
     text = summary_markdown(result) + extra_markdown

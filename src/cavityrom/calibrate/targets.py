@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from ..errors import InputError
 from ..fem.classify import FAMILIES
 from ..paper import PAPER_TABLE2_HZ
+from ..supports import SUPPORTS
 
 __all__ = ["Target", "parse_targets", "read_targets", "table2_targets", "check_targets",
            "TARGET_COLUMNS", "MAX_TARGETS"]
@@ -36,6 +37,15 @@ __all__ = ["Target", "parse_targets", "read_targets", "table2_targets", "check_t
 TARGET_COLUMNS = ("support", "frequency_hz", "family", "harmonic", "weight")
 #: more targets than this is not a list of measured frequencies
 MAX_TARGETS = 1000
+
+
+def _harmonic_fits(family: str, n: int) -> bool:
+    """Families live in fixed harmonics (:func:`cavityrom.fem.classify.classify`)."""
+    if family in ("longitudinal", "torsional"):
+        return n == 0
+    if family == "bending":
+        return n == 1
+    return n == 0 or n >= 2  # shell: the n = 0 breathing modes and every n >= 2
 
 
 @dataclass(frozen=True)
@@ -65,7 +75,7 @@ def _number(text: str, where: str, what: str) -> float:
 
 def parse_targets(text: str, where: str) -> list[Target]:
     """Targets from the text of a CSV file; ``where`` (the file) names every refusal."""
-    rows = list(csv.reader(io.StringIO(text)))
+    rows = list(csv.reader(io.StringIO(text.removeprefix("\ufeff"))))  # a BOM (spreadsheets)
     rows = [r for r in rows if any(c.strip() for c in r)]
     if not rows:
         raise InputError(where, "is empty; expected a header row with the columns "
@@ -87,6 +97,9 @@ def parse_targets(text: str, where: str) -> list[Target]:
         at = f"{where} line {i}"
         if len(raw) != len(header):
             raise InputError(at, f"has {len(raw)} fields, the header {len(header)}")
+        if cell["support"] not in SUPPORTS:
+            raise InputError(at, f"unknown support {cell['support']!r}; allowed: "
+                                 f"{', '.join(SUPPORTS)}")
         f = _number(cell["frequency_hz"], at, "frequency_hz")
         if f <= 0:
             raise InputError(at, f"frequency_hz must be > 0 Hz (log residuals), got {f:g}")
@@ -103,6 +116,9 @@ def parse_targets(text: str, where: str) -> list[Target]:
             if h != int(h) or h < 0:
                 raise InputError(at, f"harmonic must be an integer >= 0, got {harmonic_text!r}")
             harmonic = int(h)
+            if not _harmonic_fits(family, harmonic):
+                raise InputError(at, f"a {family} mode never has harmonic {harmonic} "
+                                     "(longitudinal and torsional: 0, bending: 1, shell: 0 or >= 2)")
         w = _number(cell["weight"], at, "weight") if cell.get("weight") else 1.0
         if w <= 0:
             raise InputError(at, f"weight must be > 0, got {w:g}")
@@ -126,13 +142,15 @@ def table2_targets(supports: Sequence[str] | None = None) -> list[Target]:
 
 
 def check_targets(targets: Sequence[Target], supports: Sequence[str], harmonics: Sequence[int],
-                  where: str = "--targets") -> None:
-    """Refuse targets of a support or a harmonic that the config does not compute.
+                  count: int | None = None, where: str = "--targets") -> None:
+    """Refuse targets of a support or a harmonic that the config does not compute, or more
+    targets than computed modes.
 
     Parameters
     ----------
-    supports, harmonics
-        ``modes.supports`` and ``modes.harmonics`` of the configuration.
+    supports, harmonics, count
+        ``modes.supports``, ``modes.harmonics`` and ``modes.count`` of the configuration: a
+        support lists ``count`` elastic modes per harmonic, an n >= 1 mode twice (3-D pair).
     """
     if not targets:
         raise InputError(where, "holds no targets")
@@ -143,3 +161,21 @@ def check_targets(targets: Sequence[Target], supports: Sequence[str], harmonics:
         if t.harmonic is not None and t.harmonic not in harmonics:
             raise InputError(where, f"harmonic {t.harmonic} is not computed (modes.harmonics = "
                                     f"{', '.join(map(str, harmonics))})")
+    if count is None:
+        return
+    listed = sum(count * (1 if n == 0 else 2) for n in set(harmonics))
+    for bc in dict.fromkeys(t.support for t in targets):
+        k = sum(t.support == bc for t in targets)
+        if k > listed:
+            raise InputError("modes.count", f"{k} targets of {bc} but only {listed} elastic modes "
+                                            f"listed (modes.count = {count} per harmonic); raise "
+                                            "modes.count")
+    tied: dict[tuple, int] = {}
+    for t in targets:
+        if t.tied:
+            tied[(t.support, t.family, t.harmonic)] = tied.get((t.support, t.family, t.harmonic), 0) + 1
+    for (bc, family, n), k in tied.items():
+        if k > count * (1 if n == 0 else 2):
+            raise InputError("modes.count", f"{k} tied {family} n = {n} targets of {bc} but at "
+                                            f"most {count * (1 if n == 0 else 2)} such modes listed "
+                                            f"(modes.count = {count}); raise modes.count")

@@ -20,7 +20,8 @@ from .eigen import EigenSolution, solve_modes
 from .modal import compute_modes, modes_of
 from .result import MODES_SCHEMA, ModalResult, Mode
 from .supports import CLAMPED_BOUNDARIES, SUPPORTS, rigid_body_fields, rigid_mode_count
-from .system import COMPONENTS, HarmonicSystem, assemble, harmonic_basis
+from .endmass import end_mass_matrix
+from .system import COMPONENTS, FourierOperators, HarmonicSystem, assemble, harmonic_basis
 from .tube import tube_mesh
 
 from .stage import load_modes, operators, save_outputs, solve
@@ -29,6 +30,8 @@ __all__ = [
     "solve", "operators", "load_modes", "save_outputs",
     "assemble",
     "HarmonicSystem",
+    "FourierOperators",
+    "end_mass_matrix",
     "solve_modes",
     "EigenSolution",
     "compute_modes",

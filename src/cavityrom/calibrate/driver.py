@@ -9,8 +9,12 @@ x = (p − lo)/(hi − lo) ∈ [0, 1]. The Jacobian column of a parameter is
   is no end mass, −sqrt(w_i) · span / (2ρ) (:mod:`cavityrom.calibrate.model`);
 - otherwise a central difference [r(x + h e_j) − r(x − h e_j)] / (2h) (one-sided at a bound) of
   FE re-solves of the *same* modes (assignment frozen at the centre), all columns' solves at once
-  on the evaluator (serial, or parallel on Dask). The untied targets are re-assigned one-to-one at
-  every new centre.
+  on the evaluator (serial, or parallel on Dask). A geometric parameter moves the centre's mesh
+  (:func:`cavityrom.geometry.morph.morph_mesh`) instead of remeshing, so the quotient is the
+  derivative of one discrete model (a fresh mesh of x ± h may change its topology and jump).
+
+Every residual itself is the plain model at x (a fresh mesh, what ``cavityrom modes`` computes
+for the same config). The untied targets are re-assigned one-to-one at every new centre.
 """
 
 from __future__ import annotations
@@ -104,9 +108,9 @@ class Problem:
         """Physical values of the scaled x."""
         return [p.value(float(xi)) for p, xi in zip(self.parameters, x)]
 
-    def _listings(self, xs) -> tuple[list[dict], list[dict]]:
+    def _listings(self, xs, reference: dict | None = None) -> tuple[list[dict], list[dict]]:
         datas = [apply_values(self.config, self.parameters, self.values(x)) for x in xs]
-        return datas, self.evaluator.map(datas, self.supports)
+        return datas, self.evaluator.map(datas, self.supports, reference=reference)
 
     def centre(self, x) -> tuple[dict, dict, list[ModeRef], np.ndarray, np.ndarray]:
         """(config dict, listing, assignment, model frequencies, residuals) at x."""
@@ -139,7 +143,7 @@ class Problem:
             points += [xp, xm]
             cols.append((j, xp[j] - xm[j]))
         if points:
-            _, lists = self._listings(points)
+            _, lists = self._listings(points, reference=data)
             for k, (j, dx) in enumerate(cols):
                 fp = frequencies_of(refs, lists[2 * k])
                 fm = frequencies_of(refs, lists[2 * k + 1])

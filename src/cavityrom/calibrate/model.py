@@ -15,6 +15,11 @@ here). It takes three exact shortcuts, each checked against the modes stage
   material. Both are cached per process; another end mass reuses K and the volume mass
   (:meth:`~cavityrom.fem.FourierOperators.with_end_mass`).
 - Solves are cached per process, keyed by the canonical model.
+- The perturbed solves of a finite-difference Jacobian (``reference`` = the centre's config) do
+  not remesh: the centre's mesh is moved onto the perturbed geometry
+  (:func:`cavityrom.geometry.morph.morph_mesh`, same topology), so the difference quotient is the
+  derivative of one discrete model, free of the jumps of a fresh mesh (its topology may change
+  with a geometric parameter). Without stiffening rings; with rings, fresh meshes.
 
 :class:`SerialEvaluator` runs the configs in this process; :class:`DaskEvaluator` maps them on
 the sweep engine's Dask client (:func:`cavityrom.sweep.engine.connect`: a LocalCluster or an
@@ -78,8 +83,25 @@ def _key(data: Any) -> str:
     return json.dumps(data, sort_keys=True)
 
 
-def evaluate(config: dict, supports: Sequence[str], threads: int | None = None
-             ) -> tuple[dict[str, list[Entry]], dict[str, int]]:
+def _geometry_key(canon: dict) -> str:
+    """What the mesh depends on: ``[geometry]`` without the end masses, and ``[mesh]``."""
+    geometry = {k: v for k, v in canon["geometry"].items() if k != "end_mass_kg"}
+    return _key([geometry, canon["mesh"]])
+
+
+def _cavity(config: dict, work: dict):
+    """The geometry stage's Cavity of ``config`` (cached by :func:`_geometry_key`)."""
+    from ..config import config_from_dict
+    from ..geometry import build
+
+    canon = {s: copy.deepcopy(config[s]) for s in MODEL_SECTIONS}
+    cavity, made = _cached(_MESHES, _geometry_key(canon), lambda: build(config_from_dict(config)))
+    work["meshes"] += made
+    return cavity
+
+
+def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
+             reference: dict | None = None) -> tuple[dict[str, list[Entry]], dict[str, int]]:
     """The 3-D listing (:func:`cavityrom.compare.listing.listing_3d`) of every support.
 
     Parameters
@@ -90,6 +112,9 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None
         Supports to solve (``modes.harmonics`` and ``modes.count`` of the config apply).
     threads : int, optional
         Threads of the (harmonic, support) solves (:func:`cavityrom.fem.compute_modes`).
+    reference : dict, optional
+        A config whose mesh is moved onto this config's geometry instead of a fresh mesh
+        (the centre of a finite-difference Jacobian; module docstring).
 
     Returns
     -------
@@ -97,12 +122,13 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None
         support -> elastic entries ``(frequency_hz, family, harmonic, index, copy)``, sorted by
         frequency; f = f_ref · sqrt((E/E_ref)(ρ_ref/ρ)) (module docstring).
     work : dict
-        ``meshes``, ``assemblies``, ``solves``: 1 where this call did that work (0: cached).
+        ``meshes``, ``morphs``, ``assemblies``, ``solves``: what this call did (0: cached).
     """
     from ..compare.listing import listing_3d
     from ..config import config_from_dict
     from ..fem import FourierOperators, compute_modes
-    from ..geometry import build
+    from ..geometry import build_geometry
+    from ..geometry.morph import can_morph, morph_mesh
 
     cfg = config_from_dict(config)
     canon = {s: copy.deepcopy(config[s]) for s in MODEL_SECTIONS}
@@ -113,16 +139,30 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None
         factor *= RHO_REF_KG_M3 / cfg.material.density_kg_m3
     canon["modes"]["supports"] = list(supports)
     end_mass = tuple(float(m) for m in cfg.geometry.end_mass_kg)
-    work = {"meshes": 0, "assemblies": 0, "solves": 0}
+    work = {"meshes": 0, "morphs": 0, "assemblies": 0, "solves": 0}
+    gkey = _geometry_key(canon)
+    source = gkey
+    if reference is not None:
+        ref = {s: copy.deepcopy(reference[s]) for s in MODEL_SECTIONS}
+        if _geometry_key(ref) != gkey and ref["mesh"] == canon["mesh"]:
+            source = _geometry_key(ref)
+    if source != gkey:
+        ref_cavity = _cavity(reference, work)
+        new_geometry = build_geometry(cfg.geometry)
+        if not can_morph(ref_cavity.geometry, new_geometry):
+            source = gkey
+    canon["mesh_source"] = source
 
     def solve():
-        ccfg = config_from_dict({**config, **canon})
-        geometry = {k: v for k, v in canon["geometry"].items() if k != "end_mass_kg"}
-        gkey = _key([geometry, canon["mesh"]])
-        cavity, work["meshes"] = _cached(_MESHES, gkey, lambda: build(ccfg))
-        mesh, facets = cavity.to_skfem()
+        ccfg = config_from_dict({**config, **{s: canon[s] for s in MODEL_SECTIONS}})
+        if source == gkey:
+            mesh, facets = _cavity(config, work).to_skfem()
+        else:
+            moved = morph_mesh(ref_cavity.mesh, ref_cavity.geometry, new_geometry)
+            work["morphs"] += 1
+            mesh, facets = moved.to_skfem()
         ops, work["assemblies"] = _cached(
-            _OPERATORS, _key([gkey, canon["material"]]),
+            _OPERATORS, _key([gkey, source, canon["material"]]),
             lambda: FourierOperators(mesh, facets, ccfg.material))
         if any(end_mass):
             ops = ops.with_end_mass(end_mass)
@@ -144,19 +184,19 @@ def model_listing(config: dict, supports: Sequence[str]) -> dict[str, list[Entry
     return evaluate(config, supports)[0]
 
 
-def _pinned(config: dict, supports: Sequence[str]):
+def _pinned(config: dict, supports: Sequence[str], reference: dict | None = None):
     """:func:`evaluate` on a Dask worker: one thread, BLAS single-threaded."""
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(1):
-        return evaluate(config, supports, threads=1)
+        return evaluate(config, supports, threads=1, reference=reference)
 
 
 class _Counting:
     """The work counters of an evaluator (summed over its evaluations)."""
 
     def __init__(self) -> None:
-        self.work = {"evaluations": 0, "meshes": 0, "assemblies": 0, "solves": 0}
+        self.work = {"evaluations": 0, "meshes": 0, "morphs": 0, "assemblies": 0, "solves": 0}
 
     def _count(self, results: list) -> list[dict]:
         for _, w in results:
@@ -172,8 +212,9 @@ class SerialEvaluator(_Counting):
 
     workers = 1
 
-    def map(self, configs: Sequence[dict], supports: Sequence[str]) -> list[dict]:
-        return self._count([evaluate(c, supports) for c in configs])
+    def map(self, configs: Sequence[dict], supports: Sequence[str],
+            reference: dict | None = None) -> list[dict]:
+        return self._count([evaluate(c, supports, reference=reference) for c in configs])
 
 
 class DaskEvaluator(_Counting):
@@ -194,10 +235,12 @@ class DaskEvaluator(_Counting):
         with connect(workers, scheduler) as client:
             yield cls(client)
 
-    def map(self, configs: Sequence[dict], supports: Sequence[str]) -> list[dict]:
+    def map(self, configs: Sequence[dict], supports: Sequence[str],
+            reference: dict | None = None) -> list[dict]:
         if len(configs) == 1:
-            return self._count([evaluate(configs[0], supports)])
-        futures = [self.client.submit(_pinned, c, list(supports), pure=False) for c in configs]
+            return self._count([evaluate(configs[0], supports, reference=reference)])
+        futures = [self.client.submit(_pinned, c, list(supports), reference, pure=False)
+                   for c in configs]
         try:
             return self._count(self.client.gather(futures))
         finally:

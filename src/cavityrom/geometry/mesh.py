@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import numbers
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,9 +85,23 @@ def _triangle_nodes_only(
             {k: new[v] for k, v in boundaries.items()})
 
 
+#: Gmsh keeps one global state per process: sessions of several threads (a Dask worker with
+#: more than one thread, an in-process cluster) take turns
+_GMSH_LOCK = threading.RLock()
+
+
 @contextlib.contextmanager
 def gmsh_session() -> Iterator[object]:
-    """Initialise gmsh if needed (quiet), start a fresh model, finalise afterwards if we started it."""
+    """Initialise gmsh if needed (quiet), start a fresh model, finalise afterwards if we started it.
+
+    One session at a time per process (:data:`_GMSH_LOCK`): Gmsh is not thread-safe.
+    """
+    with _GMSH_LOCK, _gmsh_session() as gmsh:
+        yield gmsh
+
+
+@contextlib.contextmanager
+def _gmsh_session() -> Iterator[object]:
     import gmsh
 
     started = not gmsh.isInitialized()

@@ -35,13 +35,17 @@ from .parameters import Parameter, apply_values, config_with
 from .residuals import ModeRef, assign, frequencies_of, residuals
 from .targets import Target
 
-__all__ = ["CalibrationResult", "Problem", "calibrate", "DEFAULT_STEP", "DEFAULT_MAX_ITERATIONS"]
+__all__ = ["CalibrationResult", "Problem", "calibrate", "DEFAULT_STEP", "DEFAULT_MAX_ITERATIONS",
+           "DEFAULT_TOL"]
 
 logger = logging.getLogger(__name__)
 
 #: central-difference step in scaled units (a fraction of each parameter's range)
 DEFAULT_STEP = 0.01
 DEFAULT_MAX_ITERATIONS = 30
+#: ftol = xtol = gtol of least_squares: a relative cost change of 1e-6 is far below any
+#: measurement error, and 1e-6 of a range far below any standard error
+DEFAULT_TOL = 1e-6
 
 
 @dataclass
@@ -153,7 +157,7 @@ class Problem:
 
 def calibrate(config: Config, targets: Sequence[Target], parameters: Sequence[Parameter],
               evaluator: Any = None, step: float = DEFAULT_STEP,
-              max_iterations: int = DEFAULT_MAX_ITERATIONS, tol: float = 1e-8) -> CalibrationResult:
+              max_iterations: int = DEFAULT_MAX_ITERATIONS, tol: float = DEFAULT_TOL) -> CalibrationResult:
     """Fit ``parameters`` of ``config`` to ``targets`` (module docstring).
 
     Parameters

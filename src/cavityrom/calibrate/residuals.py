@@ -2,8 +2,8 @@
 
 r_i = sqrt(w_i) · ln(f_model,i / f_target,i)  (so that Σ r_i² = Σ w_i ln²(f_model/f_target)).
 
-Tied targets (family and harmonic given) take, rank by rank, the elastic modes of their
-(support, family, harmonic) in the 3-D listing; the untied targets of a support are assigned
+Tied targets (family and harmonic given) take, rank by rank, the distinct elastic modes (first
+3-D copy) of their (support, family, harmonic); the untied targets of a support are assigned
 one-to-one to the remaining elastic modes with the compare stage's Hungarian assignment
 (:func:`cavityrom.compare.matching.assign_one_to_one`, minimum Σ |ln f_t − ln f_m|).
 
@@ -93,7 +93,7 @@ def assign(targets: Sequence[Target], listing: Mapping[str, list]) -> list[ModeR
             groups.setdefault((t.support, t.family, t.harmonic), []).append(i)
     ranked = {bc: _ranked(bc, rows) for bc, rows in listing.items()}
     for (bc, family, n), idx in groups.items():
-        cand = [e for e in ranked[bc] if e[1] == family and e[2] == n]
+        cand = [e for e in ranked[bc] if e[1] == family and e[2] == n and int(e[4]) == 0]
         if len(cand) < len(idx):
             raise SolverError(f"{bc}: {len(idx)} tied {family} n = {n} targets but only "
                               f"{len(cand)} such modes computed; raise modes.count")

@@ -2,8 +2,10 @@
 
 CSV columns (header row required): ``support``, ``frequency_hz`` and optionally ``family``,
 ``harmonic``, ``weight``. A target with both ``family`` and ``harmonic`` is *tied*: the k-th
-lowest tied target of a (support, family, harmonic) group is the k-th lowest computed elastic
-mode of that family and harmonic (3-D listing: an n >= 1 pair counts twice). A target without
+lowest tied target of a (support, family, harmonic) group is the k-th lowest distinct elastic
+mode of that family and harmonic of the axisymmetric model (an n >= 1 pair once: its two 3-D
+copies share one frequency; for a measured split pair give the mean, or leave both untied,
+where the 3-D listing offers the two copies). A target without
 them is *untied*: it is assigned to a computed mode by the compare stage's one-to-one assignment
 (:func:`cavityrom.compare.matching.assign_one_to_one`), redone at every iteration. ``weight``
 (default 1) multiplies the squared log residual of the target.
@@ -175,7 +177,7 @@ def check_targets(targets: Sequence[Target], supports: Sequence[str], harmonics:
         if t.tied:
             tied[(t.support, t.family, t.harmonic)] = tied.get((t.support, t.family, t.harmonic), 0) + 1
     for (bc, family, n), k in tied.items():
-        if k > count * (1 if n == 0 else 2):
+        if k > count:
             raise InputError("modes.count", f"{k} tied {family} n = {n} targets of {bc} but at "
-                                            f"most {count * (1 if n == 0 else 2)} such modes listed "
+                                            f"most {count} such modes computed "
                                             f"(modes.count = {count}); raise modes.count")

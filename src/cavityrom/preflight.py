@@ -117,7 +117,7 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
     Parameters
     ----------
     command : str
-        ``geometry``, ``modes``, ``table2``, ``rom``, ``control`` or ``run``.
+        ``geometry``, ``modes``, ``table2``, ``rom``, ``control``, ``calibrate`` or ``run``.
     config : Config
         The loaded (validated) configuration.
     options : mapping
@@ -150,6 +150,12 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
         _check_table2(config, options)
     elif command == "rom":
         _check_rom_options(options)
+    elif command == "calibrate":  # targets, --vary and the box of the bounds, before the budget
+        from .calibrate.command import prepare_job
+
+        prepare_job(config, options.get("targets"), options.get("vary") or [],
+                    options.get("workers", 0), options.get("scheduler"), options.get("step", 0.01),
+                    options.get("max_iterations", 30))
     if budget_command is None:
         return
     check_budget(config, budget_command, modes=modes, unknowns=unknowns)

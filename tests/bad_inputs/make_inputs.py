@@ -102,5 +102,23 @@ def main() -> None:
     (folder / "modes.json").write_text(json.dumps({"schema": "cavityrom.modes/1", "modes": []}))
 
 
+def calibration_targets() -> None:
+    """The target files of `cavityrom calibrate` (issue 16)."""
+    ok = "support,frequency_hz\nfixed-free,56.9\n"
+    write("targets_ok.csv", ok)
+    write("targets_empty.csv", "")
+    write("targets_header_only.csv", "support,frequency_hz\n")
+    write("targets_no_frequency.csv", "support,freq_hz\nfixed-free,56.9\n")
+    write("targets_unknown_support.csv", "support,frequency_hz\nfixed-fre,56.9\n")
+    write("targets_mid_fixed.csv", "support,frequency_hz\nmid-fixed,56.9\n")
+    write("targets_negative.csv", "support,frequency_hz\nfixed-free,-56.9\n")
+    write("targets_nan.csv", "support,frequency_hz\nfixed-free,nan\n")
+    write("targets_text.csv", "support,frequency_hz\nfixed-free,high\n")
+    write("targets_latin1.csv", "support,frequency_hz\n# Müller\nfixed-free,56.9\n".encode("latin-1"))
+    write("targets_bending_n0.csv", "support,frequency_hz,family,harmonic\nfixed-free,56.9,bending,0\n")
+    write("targets_weight_zero.csv", "support,frequency_hz,weight\nfixed-free,56.9,0\n")
+
+
 if __name__ == "__main__":
     main()
+    calibration_targets()

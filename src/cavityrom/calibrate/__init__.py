@@ -9,16 +9,37 @@ Problem                                                  residuals and Jacobian 
 analyse_identifiability(J, r, parameters, values)        errors, correlation, null directions
 SerialEvaluator, DaskEvaluator                           where the FE solves run
 save_outputs(result, folder)                             calibration.json, calibrated.toml, figure, summary
+
+The names are imported on first use, so that ``cavityrom calibrate`` can refuse bad input
+before SciPy, Matplotlib and the FE code are loaded.
 """
 
-from .driver import CalibrationResult, Problem, calibrate
-from .identifiability import Identifiability, analyse_identifiability
-from .model import DaskEvaluator, SerialEvaluator, evaluate, model_listing
-from .parameters import Parameter, check_box, parse_vary
-from .report import save_outputs
-from .targets import Target, check_targets, parse_targets, read_targets, table2_targets
+from __future__ import annotations
 
-__all__ = ["calibrate", "CalibrationResult", "Problem", "Identifiability",
-           "analyse_identifiability", "DaskEvaluator", "SerialEvaluator", "evaluate",
-           "model_listing", "Parameter", "check_box", "parse_vary", "save_outputs", "Target",
-           "check_targets", "parse_targets", "read_targets", "table2_targets"]
+import importlib
+from typing import Any
+
+#: public name -> module that defines it
+_LAZY = {
+    "calibrate": "driver", "CalibrationResult": "driver", "Problem": "driver",
+    "Identifiability": "identifiability", "analyse_identifiability": "identifiability",
+    "DaskEvaluator": "model", "SerialEvaluator": "model", "evaluate": "model",
+    "model_listing": "model", "Parameter": "parameters", "check_box": "parameters",
+    "parse_vary": "parameters", "save_outputs": "report", "Target": "targets",
+    "check_targets": "targets", "parse_targets": "targets", "read_targets": "targets",
+    "table2_targets": "targets",
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _LAZY:
+        raise AttributeError(f"module 'cavityrom.calibrate' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

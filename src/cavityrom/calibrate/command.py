@@ -81,6 +81,9 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
     from .parameters import check_box, parse_vary
     from .targets import check_targets, read_targets
 
+    step_ = _number(step, "--step", 1e-6, 0.5)
+    iterations = int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True))
+    workers_ = int(_number(workers, "--workers", 0, 256, True))
     ts = read_targets(targets)
     check_targets(ts, config.modes.supports, config.modes.harmonics, config.modes.count)
     if not vary:
@@ -98,10 +101,7 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
         from ..sweep.engine import check_scheduler
 
         check_scheduler(scheduler)
-    return CalibrationJob(cfg, tuple(ts), tuple(params),
-                          _number(step, "--step", 1e-6, 0.5),
-                          int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True)),
-                          int(_number(workers, "--workers", 0, 256, True)), scheduler,
+    return CalibrationJob(cfg, tuple(ts), tuple(params), step_, iterations, workers_, scheduler,
                           "targets: " + targets)
 
 

@@ -38,7 +38,8 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 __all__ = ["Entry", "evaluate", "model_listing", "SerialEvaluator", "DaskEvaluator", "E_REF_GPA",
-           "RHO_REF_KG_M3", "scales_with_density", "clear_caches", "MODEL_SECTIONS"]
+           "RHO_REF_KG_M3", "scales_with_density", "clear_caches", "reference_cavity",
+           "MODEL_SECTIONS"]
 
 logger = logging.getLogger(__name__)
 
@@ -89,19 +90,27 @@ def _geometry_key(canon: dict) -> str:
     return _key([geometry, canon["mesh"]])
 
 
-def _cavity(config: dict, work: dict):
-    """The geometry stage's Cavity of ``config`` (cached by :func:`_geometry_key`)."""
+def _cavity(config: dict, work: dict, given: Any = None):
+    """The geometry stage's Cavity of ``config`` (cached by :func:`_geometry_key`; ``given``: the
+    Cavity of this config made elsewhere, e.g. shipped to a Dask worker with its task)."""
     from ..config import config_from_dict
     from ..geometry import build
 
     canon = {s: copy.deepcopy(config[s]) for s in MODEL_SECTIONS}
-    cavity, made = _cached(_MESHES, _geometry_key(canon), lambda: build(config_from_dict(config)))
-    work["meshes"] += made
+    make = (lambda: given) if given is not None else (lambda: build(config_from_dict(config)))
+    cavity, made = _cached(_MESHES, _geometry_key(canon), make)
+    work["meshes"] += int(made and given is None)
     return cavity
 
 
+def reference_cavity(reference: dict) -> Any:
+    """The Cavity of ``reference`` from this process's cache (meshed if absent), to ship."""
+    return _cavity(reference, {"meshes": 0})
+
+
 def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
-             reference: dict | None = None) -> tuple[dict[str, list[Entry]], dict[str, int]]:
+             reference: dict | None = None, reference_mesh: Any = None
+             ) -> tuple[dict[str, list[Entry]], dict[str, int]]:
     """The 3-D listing (:func:`cavityrom.compare.listing.listing_3d`) of every support.
 
     Parameters
@@ -115,6 +124,8 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
     reference : dict, optional
         A config whose mesh is moved onto this config's geometry instead of a fresh mesh
         (the centre of a finite-difference Jacobian; module docstring).
+    reference_mesh : Cavity, optional
+        The geometry stage's artifact of ``reference``, when it was made elsewhere.
 
     Returns
     -------
@@ -147,7 +158,7 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
         if _geometry_key(ref) != gkey and ref["mesh"] == canon["mesh"]:
             source = _geometry_key(ref)
     if source != gkey:
-        ref_cavity = _cavity(reference, work)
+        ref_cavity = _cavity(reference, work, reference_mesh)
         new_geometry = build_geometry(cfg.geometry)
         if not can_morph(ref_cavity.geometry, new_geometry):
             source = gkey
@@ -184,12 +195,14 @@ def model_listing(config: dict, supports: Sequence[str]) -> dict[str, list[Entry
     return evaluate(config, supports)[0]
 
 
-def _pinned(config: dict, supports: Sequence[str], reference: dict | None = None):
+def _pinned(config: dict, supports: Sequence[str], reference: dict | None = None,
+            reference_mesh: Any = None):
     """:func:`evaluate` on a Dask worker: one thread, BLAS single-threaded."""
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(1):
-        return evaluate(config, supports, threads=1, reference=reference)
+        return evaluate(config, supports, threads=1, reference=reference,
+                        reference_mesh=reference_mesh)
 
 
 class _Counting:
@@ -239,7 +252,10 @@ class DaskEvaluator(_Counting):
             reference: dict | None = None) -> list[dict]:
         if len(configs) == 1:
             return self._count([evaluate(configs[0], supports, reference=reference)])
-        futures = [self.client.submit(_pinned, c, list(supports), reference, pure=False)
+        mesh = None
+        if reference is not None:  # the centre's mesh goes with the tasks: no Gmsh on the workers
+            mesh = self.client.scatter(reference_cavity(reference), broadcast=True)
+        futures = [self.client.submit(_pinned, c, list(supports), reference, mesh, pure=False)
                    for c in configs]
         try:
             return self._count(self.client.gather(futures))

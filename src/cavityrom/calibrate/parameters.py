@@ -87,6 +87,18 @@ def _set(data: dict, key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
+def _check_read(key: str) -> None:
+    """A key that neither the geometry nor the modes stage reads changes no frequency."""
+    from ..fem.stage import STAGE as MODES
+    from ..geometry.stage import STAGE as GEOMETRY
+
+    stages = {s.name: s for s in (GEOMETRY, MODES)}
+    reads = [r for name in MODEL_STAGES for r in stages[name].reads]
+    if not any(key == r or key.startswith(r + ".") for r in reads):
+        raise InputError("--vary", f"{key} is not read by the {' or '.join(MODEL_STAGES)} stage: "
+                                   "it changes no frequency and cannot be calibrated")
+
+
 def parse_vary(text: str, config: Config) -> Parameter:
     """A :class:`Parameter` from ``KEY``, ``KEY[i]``, ``KEY=lo:hi`` or ``KEY[i]=lo:hi``.
 
@@ -98,8 +110,6 @@ def parse_vary(text: str, config: Config) -> Parameter:
         of range, unreadable, non-finite or reversed bounds (lo >= hi), bounds outside the key's
         declared range, a start of 0 without bounds.
     """
-    from ..registry import stage_named
-
     m = _VARY.match(text.strip())
     if not m:
         raise InputError("--vary", f"expects KEY, KEY[i], KEY=lo:hi or KEY[i]=lo:hi, got {text!r}")
@@ -108,10 +118,9 @@ def parse_vary(text: str, config: Config) -> Parameter:
         s = key_spec(key)
     except InputError as exc:
         raise InputError("--vary", f"{key}: {exc.message}") from None
-    reads = [r for name in MODEL_STAGES for r in stage_named(name).reads]
-    if not any(key == r or key.startswith(r + ".") for r in reads):
-        raise InputError("--vary", f"{key} is not read by the {' or '.join(MODEL_STAGES)} stage: "
-                                   "it changes no frequency and cannot be calibrated")
+    if key.startswith("mesh."):
+        raise InputError("--vary", f"{key} sets the discretisation, not a model parameter: the "
+                                   "fit would tune the mesh error; choose it by a convergence study")
     tp = s.type
     is_list = typing.get_origin(tp) is tuple
     item_tp = typing.get_args(tp)[0] if is_list else tp
@@ -150,6 +159,7 @@ def parse_vary(text: str, config: Config) -> Parameter:
             lo = b.lo if not b.lo_open else b.lo + 1e-9 * max(abs(b.lo), d)
         if b.hi is not None and hi > b.hi:
             hi = b.hi if not b.hi_open else b.hi - 1e-9 * max(abs(b.hi), d)
+    _check_read(key)
     for bound in (lo, hi):
         try:
             validate_value(key, [bound] * len(current) if is_list else bound)

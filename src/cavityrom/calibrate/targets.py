@@ -28,7 +28,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..errors import InputError
-from ..fem.classify import FAMILIES
 from ..paper import PAPER_TABLE2_HZ
 from ..supports import SUPPORTS
 
@@ -111,6 +110,8 @@ def parse_targets(text: str, where: str) -> list[Target]:
             raise InputError(at, "give both family and harmonic (a tied target) or neither")
         harmonic = None
         if family is not None:
+            from ..fem.classify import FAMILIES
+
             if family not in FAMILIES[1:]:
                 raise InputError(at, f"family must be one of {', '.join(FAMILIES[1:])}, "
                                      f"got {family!r}")

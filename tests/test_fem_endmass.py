@@ -35,6 +35,21 @@ def test_face_area_is_the_annulus():
     assert face_area(sys0.basis, facets, "end_left") == pytest.approx(area, rel=1e-12)
 
 
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_end_mass_on_the_operator_pattern_equals_direct_assembly(n):
+    """Cross-check of two assemblies: M(n) of FourierOperators (the face matrix scattered onto the
+    volume mass pattern) = the volume mass without end masses + scikit-fem's own assembly of
+    the face form with the θ-weight of harmonic n (2π at n = 0, π else), to round-off."""
+    from cavityrom.fem import FourierOperators, end_mass_matrix
+
+    mesh, facets = tube_mesh(A_IN, T, 0.3, n_radial=2, n_axial=10)
+    bare = FourierOperators(mesh, facets, NIOBIUM).system(n).M
+    loaded = FourierOperators(mesh, facets, NIOBIUM, end_mass_kg=(0.7, 1.9)).system(n)
+    direct = bare + end_mass_matrix(loaded.basis, facets, (0.7, 1.9), harmonic=n)
+    assert abs(loaded.M - direct).max() < 1e-12 * abs(direct).max()
+    assert loaded.M.nnz == bare.nnz          # on the same pattern: the support plans still fit
+
+
 def test_rigid_free_free_mass_is_tube_plus_end_masses():
     """Oracle: momentum conservation; the axial and lateral rigid mass = tube + m_left + m_right."""
     L, m1, m2 = 0.3, 0.7, 1.9

@@ -5,8 +5,9 @@ minimise ½ Σ_i w_i ln²(f_model,i(p) / f_target,i) over lo <= p <= hi
 with :func:`scipy.optimize.least_squares` (``method="trf"``) in the scaled parameters
 x = (p − lo)/(hi − lo) ∈ [0, 1]. The Jacobian column of a parameter is
 
-- exact for Young's modulus, d r_i/d x = sqrt(w_i) · span / (2E), and for the density when there
-  is no end mass, −sqrt(w_i) · span / (2ρ) (:mod:`cavityrom.calibrate.model`);
+- exact for Young's modulus, d r_i/d x = sqrt(w_i) · span / (2E) (without an elastic end
+  support), and for the density, −sqrt(w_i) · span / (2ρ) (without end masses)
+  (:mod:`cavityrom.calibrate.model`);
 - otherwise a central difference [r(x + h e_j) − r(x − h e_j)] / (2h) (one-sided at a bound) of
   FE re-solves of the *same* modes (assignment frozen at the centre), all columns' solves at once
   on the evaluator (serial, or parallel on Dask). A geometric parameter moves the centre's mesh
@@ -30,7 +31,7 @@ from scipy.optimize import least_squares
 
 from ..config import Config
 from .identifiability import E_KEY, RHO_KEY, Identifiability, analyse_identifiability
-from .model import SerialEvaluator, scales_with_density
+from .model import SerialEvaluator, scales_with_density, scales_with_modulus
 from .parameters import Parameter, apply_values, config_with
 from .residuals import ModeRef, assign, frequencies_of, residuals
 from .targets import Target
@@ -80,8 +81,9 @@ class CalibrationResult:
 
 
 def _analytic_slope(p: Parameter, data: dict) -> float | None:
-    """d ln f / d p when it is exact and the same for every mode (E; ρ without end mass)."""
-    if p.key == E_KEY:
+    """d ln f / d p when it is exact and the same for every mode (E without an elastic end
+    support; ρ without end masses)."""
+    if p.key == E_KEY and scales_with_modulus(data):
         return 0.5 / data["material"]["youngs_modulus_gpa"]
     if p.key == RHO_KEY and scales_with_density(data):
         return -0.5 / data["material"]["density_kg_m3"]

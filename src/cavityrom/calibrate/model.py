@@ -1,19 +1,19 @@
 """The model side of a calibration: a config -> the 3-D mode listing of the target supports.
 
 :func:`evaluate` is a pure function of a config dict (so it runs on a Dask worker as well as
-here). It takes three exact shortcuts, each checked against the modes stage
-(:func:`cavityrom.fem.solve`) by the tests:
+here). Every solve is the modes stage itself (:func:`cavityrom.fem.solve` on the geometry
+stage's artifact, so whatever the stage reads applies), with three exact shortcuts, each checked
+against the plain stage by the tests:
 
 - The stiffness is linear in Young's modulus at a fixed Poisson ratio and the volume mass is
   linear in the density, so λ = ω² scales exactly with E/ρ: the FE solve is done at a canonical
-  E (and ρ, when there is no end mass, which does not scale with ρ) and the frequencies are
-  scaled by sqrt(E/E_ref · ρ_ref/ρ). An E (or ρ) change therefore costs no solve at all, and
+  E (not with an elastic end support, whose stiffness does not scale with E) and ρ (not with
+  end masses, which do not scale with ρ), and the frequencies are scaled by
+  sqrt(E/E_ref · ρ_ref/ρ). An E (or ρ) change therefore costs no solve at all, and
   d ln f / d ln E = 1/2, d ln f / d ln ρ = −1/2 exactly (the eigenvalue derivative
   dλ = φᵀ(dK − λ dM)φ with dK = K/E dE, dM = M/ρ dρ).
-- The mesh (Gmsh) depends on ``[geometry]`` without the end masses and on ``[mesh]``; the
-  operators K0, K1, K2, M (:class:`cavityrom.fem.FourierOperators`) on the mesh and the canonical
-  material. Both are cached per process; another end mass reuses K and the volume mass
-  (:meth:`~cavityrom.fem.FourierOperators.with_end_mass`).
+- The mesh (Gmsh) depends on ``[geometry]`` without the end masses and on ``[mesh]``: it is
+  cached per process and shared by every end mass and material.
 - Solves are cached per process, keyed by the canonical model.
 - The perturbed solves of a finite-difference Jacobian (``reference`` = the centre's config) do
   not remesh: the centre's mesh is moved onto the perturbed geometry
@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import json
 import logging
 import math
@@ -38,8 +39,8 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 __all__ = ["Entry", "evaluate", "model_listing", "SerialEvaluator", "DaskEvaluator", "E_REF_GPA",
-           "RHO_REF_KG_M3", "scales_with_density", "clear_caches", "reference_cavity",
-           "MODEL_SECTIONS"]
+           "RHO_REF_KG_M3", "scales_with_density", "scales_with_modulus", "model_sections",
+           "clear_caches", "reference_cavity", "MODEL_SECTIONS"]
 
 logger = logging.getLogger(__name__)
 
@@ -50,7 +51,6 @@ RHO_REF_KG_M3 = 8000.0
 MODEL_SECTIONS = ("geometry", "mesh", "material", "modes")
 _CACHE_SIZE = 32
 _MESHES: "OrderedDict[str, Any]" = OrderedDict()
-_OPERATORS: "OrderedDict[str, Any]" = OrderedDict()
 _SOLVES: "OrderedDict[str, Any]" = OrderedDict()
 
 #: one listed elastic mode: (frequency_hz, family, harmonic, index, copy)
@@ -58,9 +58,8 @@ Entry = tuple
 
 
 def clear_caches() -> None:
-    """Forget the meshes, operators and solves cached in this process."""
+    """Forget the meshes and solves cached in this process."""
     _MESHES.clear()
-    _OPERATORS.clear()
     _SOLVES.clear()
 
 
@@ -84,10 +83,21 @@ def _key(data: Any) -> str:
     return json.dumps(data, sort_keys=True)
 
 
-def _geometry_key(canon: dict) -> str:
+def _geometry_key(config: dict) -> str:
     """What the mesh depends on: ``[geometry]`` without the end masses, and ``[mesh]``."""
-    geometry = {k: v for k, v in canon["geometry"].items() if k != "end_mass_kg"}
-    return _key([geometry, canon["mesh"]])
+    geometry = {k: v for k, v in config["geometry"].items() if k != "end_mass_kg"}
+    return _key([geometry, config["mesh"]])
+
+
+def model_sections(config: dict) -> list[str]:
+    """The sections behind the frequencies: :data:`MODEL_SECTIONS`, and ``[supports]`` where the
+    config has it (elastic end supports)."""
+    return [s for s in (*MODEL_SECTIONS, "supports") if s in config]
+
+
+def scales_with_modulus(config: dict) -> bool:
+    """True when every stiffness is the material's (no elastic end support), so f ∝ sqrt(E)."""
+    return not config.get("supports", {}).get("end_spring", False)
 
 
 def _cavity(config: dict, work: dict, given: Any = None):
@@ -96,9 +106,8 @@ def _cavity(config: dict, work: dict, given: Any = None):
     from ..config import config_from_dict
     from ..geometry import build
 
-    canon = {s: copy.deepcopy(config[s]) for s in MODEL_SECTIONS}
     make = (lambda: given) if given is not None else (lambda: build(config_from_dict(config)))
-    cavity, made = _cached(_MESHES, _geometry_key(canon), make)
+    cavity, made = _cached(_MESHES, _geometry_key(config), make)
     work["meshes"] += int(made and given is None)
     return cavity
 
@@ -120,7 +129,7 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
     supports : sequence of str
         Supports to solve (``modes.harmonics`` and ``modes.count`` of the config apply).
     threads : int, optional
-        Threads of the (harmonic, support) solves (:func:`cavityrom.fem.compute_modes`).
+        Threads of the (harmonic, support) solves (:func:`cavityrom.fem.solve`).
     reference : dict, optional
         A config whose mesh is moved onto this config's geometry instead of a fresh mesh
         (the centre of a finite-difference Jacobian; module docstring).
@@ -133,30 +142,31 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
         support -> elastic entries ``(frequency_hz, family, harmonic, index, copy)``, sorted by
         frequency; f = f_ref · sqrt((E/E_ref)(ρ_ref/ρ)) (module docstring).
     work : dict
-        ``meshes``, ``morphs``, ``assemblies``, ``solves``: what this call did (0: cached).
+        ``meshes``, ``morphs``, ``solves``: what this call did (0: cached).
     """
     from ..compare.listing import listing_3d
     from ..config import config_from_dict
-    from ..fem import FourierOperators, compute_modes
+    from ..fem import solve as solve_modes
     from ..geometry import build_geometry
     from ..geometry.morph import can_morph, morph_mesh
 
     cfg = config_from_dict(config)
-    canon = {s: copy.deepcopy(config[s]) for s in MODEL_SECTIONS}
-    canon["material"]["youngs_modulus_gpa"] = E_REF_GPA
-    factor = cfg.material.youngs_modulus_gpa / E_REF_GPA
+    sections = model_sections(config)
+    canon = {s: copy.deepcopy(config[s]) for s in sections}
+    factor = 1.0
+    if scales_with_modulus(config):
+        canon["material"]["youngs_modulus_gpa"] = E_REF_GPA
+        factor = cfg.material.youngs_modulus_gpa / E_REF_GPA
     if scales_with_density(config):
         canon["material"]["density_kg_m3"] = RHO_REF_KG_M3
         factor *= RHO_REF_KG_M3 / cfg.material.density_kg_m3
     canon["modes"]["supports"] = list(supports)
-    end_mass = tuple(float(m) for m in cfg.geometry.end_mass_kg)
-    work = {"meshes": 0, "morphs": 0, "assemblies": 0, "solves": 0}
+    work = {"meshes": 0, "morphs": 0, "solves": 0}
     gkey = _geometry_key(canon)
     source = gkey
     if reference is not None:
-        ref = {s: copy.deepcopy(reference[s]) for s in MODEL_SECTIONS}
-        if _geometry_key(ref) != gkey and ref["mesh"] == canon["mesh"]:
-            source = _geometry_key(ref)
+        if _geometry_key(reference) != gkey and reference["mesh"] == canon["mesh"]:
+            source = _geometry_key(reference)
     if source != gkey:
         ref_cavity = _cavity(reference, work, reference_mesh)
         new_geometry = build_geometry(cfg.geometry)
@@ -165,21 +175,18 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
     canon["mesh_source"] = source
 
     def solve():
-        ccfg = config_from_dict({**config, **{s: canon[s] for s in MODEL_SECTIONS}})
+        ccfg = config_from_dict({**config, **{s: canon[s] for s in sections}})
         if source == gkey:
-            mesh, facets = _cavity(config, work).to_skfem()
-        else:
+            cavity = _cavity(config, work)
+        else:  # the centre's artifact with the moved mesh (its mass fields are not read)
             moved = morph_mesh(ref_cavity.mesh, ref_cavity.geometry, new_geometry)
             work["morphs"] += 1
-            mesh, facets = moved.to_skfem()
-        ops, work["assemblies"] = _cached(
-            _OPERATORS, _key([gkey, source, canon["material"]]),
-            lambda: FourierOperators(mesh, facets, ccfg.material))
-        if any(end_mass):
-            ops = ops.with_end_mass(end_mass)
-        m = ccfg.modes
-        result = compute_modes(mesh, facets, ccfg.material, m.harmonics, list(supports), m.count,
-                               operators=ops, workers=threads)
+            cavity = dataclasses.replace(ref_cavity, geometry=new_geometry, mesh=moved)
+        # the modes stage itself, on a cavity whose geometry section is this config's (the mesh
+        # is shared by every end mass; the stage reads the end masses from the geometry)
+        cavity = dataclasses.replace(cavity, geometry=dataclasses.replace(cavity.geometry,
+                                                                         config=ccfg.geometry))
+        result = solve_modes(cavity, ccfg, workers=threads)
         work["solves"] = 1
         return {bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
                      for e in listing_3d(result.modes, bc) if not e.is_rigid]
@@ -209,7 +216,7 @@ class _Counting:
     """The work counters of an evaluator (summed over its evaluations)."""
 
     def __init__(self) -> None:
-        self.work = {"evaluations": 0, "meshes": 0, "morphs": 0, "assemblies": 0, "solves": 0}
+        self.work = {"evaluations": 0, "meshes": 0, "morphs": 0, "solves": 0}
 
     def _count(self, results: list) -> list[dict]:
         for _, w in results:

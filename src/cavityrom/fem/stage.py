@@ -68,7 +68,7 @@ def load_modes(folder: str | Path) -> ModalResult:
     return result
 
 
-def solve(cavity: Any, config: Any) -> ModalResult:
+def solve(cavity: Any, config: Any, workers: int | None = None) -> ModalResult:
     """Modes of every support and harmonic of ``config.modes`` on the cavity's mesh.
 
     Parameters
@@ -77,6 +77,8 @@ def solve(cavity: Any, config: Any) -> ModalResult:
         From :func:`cavityrom.geometry.build`.
     config : Config or ConfigPart
         Reads ``material`` and ``modes`` (harmonics, count, supports).
+    workers : int, optional
+        Threads of the (harmonic, support) solves (:func:`cavityrom.fem.compute_modes`).
 
     Returns
     -------
@@ -89,7 +91,7 @@ def solve(cavity: Any, config: Any) -> ModalResult:
     t0 = time.perf_counter()
     result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
                            config=provenance(cavity, config),
-                           end_mass_kg=tuple(cavity.geometry.config.end_mass_kg))
+                           end_mass_kg=tuple(cavity.geometry.config.end_mass_kg), workers=workers)
     result.timings["assembly and eigen solves"] = time.perf_counter() - t0
     result.cavity = cavity
     return result

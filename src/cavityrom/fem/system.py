@@ -15,6 +15,7 @@ from skfem import Basis, ElementTriP2, ElementVector
 
 from ..config import MaterialConfig
 from ..errors import InputError
+from .endmass import check_end_mass, end_mass_matrix
 from .forms import local_mass, local_stiffness_parts, scalar_grams
 from .supports import CLAMPED_BOUNDARIES, check_harmonic, check_support
 
@@ -185,8 +186,7 @@ class FourierOperators:
     returns the :class:`HarmonicSystem` of any n from these four matrices, all on one sparsity
     pattern (M on its component-diagonal part), so every harmonic, support and re-solve shares
     the mesh work. End masses (``geometry.end_mass_kg``, :mod:`cavityrom.fem.endmass`) add
-    their face mass matrix (same θ-weight, so the same s_n) to M1, on the same pattern;
-    :meth:`with_end_mass` gives the operators of other end masses without reassembling K.
+    their face mass matrix (same θ-weight, so the same s_n) to M1, on the same pattern.
 
     Parameters
     ----------
@@ -241,28 +241,13 @@ class FourierOperators:
         K0, K1, K2 = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
         self._pattern = _Pattern(nodes, np.array(b.split_indices()))
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
-        self._M_volume = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
-        self._dof_cache: dict = {}   # dofs, slices and band maps: the same for every harmonic
-        self._set_end_mass(end_mass_kg)
-
-    def _set_end_mass(self, end_mass_kg) -> None:
-        from .endmass import check_end_mass, end_mass_matrix
-
+        self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
         self.end_mass_kg = check_end_mass(end_mass_kg)
-        self._M = self._M_volume
         if any(self.end_mass_kg):   # θ-weight π, as M1 (harmonic 1 of the face form)
             face = end_mass_matrix(self.basis, self.facets, self.end_mass_kg, harmonic=1)
-            self._M = self._M_volume + self._pattern.mass_data_of(face)
+            self._M = self._M + self._pattern.mass_data_of(face)
         self._systems: dict[int, HarmonicSystem] = {}
-
-    def with_end_mass(self, end_mass_kg: tuple[float, float]) -> "FourierOperators":
-        """The operators of the same mesh and material with other end masses: K, the volume mass,
-        the pattern and the support plans are shared, only M1 changes."""
-        import copy
-
-        other = copy.copy(self)
-        other._set_end_mass(end_mass_kg)
-        return other
+        self._dof_cache: dict = {}   # dofs, slices and band maps: the same for every harmonic
 
     @property
     def ndof(self) -> int:

@@ -11,7 +11,8 @@ from skfem import asm
 
 from cavityrom.config import default_config
 from cavityrom.fem import compute_modes, solve_modes, tube_mesh
-from cavityrom.fem.eigen import BandedCholesky, _factorise, factorise, support_operators
+from cavityrom.fem.eigen import support_operators
+from cavityrom.linalg import BandedCholesky, factorise
 from cavityrom.fem.forms import mass_form, stiffness_form
 from cavityrom.fem.system import FourierOperators
 
@@ -63,7 +64,7 @@ def test_lanczos_matches_arpack(tube):
 def test_factorise_solves_both_paths(tube):
     """Oracle: the residual ‖A x − b‖ of the solve, for the banded Cholesky (positive shift
     below the spectrum) and for the LU fallback (a shift above the lowest mode makes K − σM
-    indefinite); the old private name still works."""
+    indefinite)."""
     _, _, ops = tube
     so = support_operators(ops.system(1), "fixed-free")
     b = np.random.default_rng(0).standard_normal((so.K.shape[0], 3))
@@ -75,7 +76,6 @@ def test_factorise_solves_both_paths(tube):
         assert np.linalg.norm(A @ x - b) < 1e-10 * np.linalg.norm(b) * max(1, abs(A).sum(1).max())
         x0 = lu.solve(b[:, 0])
         assert np.linalg.norm(A @ x0 - b[:, 0]) < 1e-10 * np.linalg.norm(b[:, 0]) * abs(A).sum(1).max()
-    assert _factorise is factorise
     # a matrix given in any order and format is factorised the same
     A = sp.coo_matrix(so.shifted(-(2 * np.pi) ** 2))
     x = factorise(A).solve(b[:, 0])

@@ -20,7 +20,8 @@ from .._progress import timed
 from ..config import MaterialConfig
 from ..errors import InputError
 from .classify import classify, effective_axial_mass, energy_shares, multiplicity
-from .eigen import plan_support, single_threaded_blas, solve_modes
+from ..linalg import single_threaded_blas
+from .eigen import plan_support, solve_modes
 from .result import ModalResult, Mode
 from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, FourierOperators, HarmonicSystem

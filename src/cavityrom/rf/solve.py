@@ -14,7 +14,7 @@ mass (degree 5) and the curved wall elements to well below the discretisation er
 degree-6 rule the default cavity's π frequency changes by 1e-11 and its R/Q by 1e-7 (measured).
 
 Shift-invert Lanczos (``scipy.sparse.linalg.eigsh``) about σ just below the TM010 band, with the
-fem stage's factorisation of K − σM (banded Cholesky after RCM, else SuperLU). σ starts at the
+shared factorisation (:mod:`cavityrom.linalg`) of K − σM (banded Cholesky after RCM, else SuperLU). σ starts at the
 pillbox estimate of the largest radius and is lowered until the inertia of K − σM (Sylvester's
 law on the symmetric LU factor) shows no eigenvalue below it, so the modes nearest σ are the
 lowest ones.
@@ -43,7 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from ..config import END_CLOSURES
 from ..errors import InputError, SolverError
-from ..fem.eigen import RESIDUAL_TOL, _BandedCholesky, _factorise
+from ..linalg import RESIDUAL_TOL, BandedCholesky, factorise
 from ..geometry.mesh import CavityMesh
 
 __all__ = ["TM0Modes", "TM0System", "tm0_system", "solve_tm0", "assemble_tm0", "C0", "MU0", "EPS0", "ETA0", "X01", "INTORDER"]
@@ -166,7 +166,7 @@ def _eigenvalues_below(lu) -> int:
     permutation (perm_r = perm_c, no pivoting: ``diag_pivot_thresh = 0``) gives A = P L U Pᵀ with
     U = D Lᵀ, so by Sylvester's law the signs of diag(U) are the signs of the eigenvalues.
     """
-    if isinstance(lu, _BandedCholesky):
+    if isinstance(lu, BandedCholesky):
         return 0
     if not np.array_equal(lu.perm_r, lu.perm_c):  # pragma: no cover - SuperLU pivoted
         raise SolverError("rf: the LU factor of K − σM pivoted; its inertia is unknown")
@@ -177,10 +177,10 @@ def _shifted_factor(system: TM0System, Kf, Mf, shift_hz: float | None):
     """Factor of K − σM: σ from ``shift_hz``, else below the lowest mode (checked by inertia)."""
     if shift_hz is not None:
         sigma = (2 * np.pi * shift_hz / C0) ** 2
-        return _factorise(Kf - sigma * Mf), sigma
+        return factorise(Kf - sigma * Mf), sigma
     sigma = _initial_shift(system.mesh)
     for _ in range(20):
-        lu = _factorise(Kf - sigma * Mf)
+        lu = factorise(Kf - sigma * Mf)
         if _eigenvalues_below(lu) == 0:
             return lu, sigma
         sigma *= 0.7

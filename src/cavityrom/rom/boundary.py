@@ -240,7 +240,7 @@ def _shifted_lanczos_response(K, M, f, s, z, max_dim: int = 400, tol: float = 1e
     y : complex array
     ok : bool array, the frequencies whose x(z) passed the check.
     """
-    from ..fem.eigen import factorise, single_threaded_blas
+    from ..linalg import factorise, single_threaded_blas
 
     n = f.size
     sigma = -(2 * np.pi * 1.0) ** 2

@@ -111,7 +111,6 @@ def test_design_file_round_trip(tmp_path, tesla_design):
     back = ControllerDesign.load(p)
     assert np.isclose(back.gamma, tesla_design.gamma, rtol=1e-15)
     assert np.allclose(back.controller.A, tesla_design.controller.A, rtol=1e-12)
-    f = tesla_design.rom.frequencies_hz
     assert np.allclose(back.design_attenuation_db(), tesla_design.design_attenuation_db(), atol=1e-9)
 
 

@@ -21,7 +21,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["timed", "install_cli_handler", "progress", "step"]
+__all__ = ["timed", "install_cli_handler"]
 
 _PACKAGE_LOGGER = logging.getLogger("cavityrom")
 
@@ -33,16 +33,6 @@ def timed(logger: logging.Logger, message: str) -> Iterator[None]:
     logger.info("%s ...", message)
     yield
     logger.info("%s: done in %.2f s", message, time.perf_counter() - t)
-
-
-def progress(message: str) -> None:
-    """Log one progress line to the package logger (prefer a module's own logger)."""
-    _PACKAGE_LOGGER.info(message)
-
-
-def step(message: str) -> Iterator[None]:
-    """:func:`timed` on the package logger (prefer a module's own logger)."""
-    return timed(_PACKAGE_LOGGER, message)
 
 
 class _ElapsedFormatter(logging.Formatter):

@@ -19,13 +19,14 @@ harmonic" of the support, which holds as long as the step does not reorder modes
 
 from __future__ import annotations
 
+import logging
+
 import dataclasses
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .._progress import progress
 from ..config import Config
 from ..errors import InputError
 
@@ -38,6 +39,8 @@ __all__ = [
     "sensitivity_table",
     "solve_config_modes",
 ]
+
+logger = logging.getLogger(__name__)
 
 #: parameter name -> (config key it scales, unit of the value shown)
 SENSITIVITY_PARAMETERS: dict[str, tuple[str, str]] = {
@@ -212,7 +215,7 @@ def sensitivity_table(
     harmonics = sorted({_FAMILY_HARMONIC[f] for f in families})
     cache: dict = {}
     if base is None:
-        progress("sensitivity: base solve")
+        logger.info("sensitivity: base solve")
         base = solve(config, harmonics, list(supports), max(8, config.modes.count), size_mm, cache)
     firsts = first_of_each_family(base.modes, supports, families)
     # per harmonic: enough modes to reach every tracked mode again, with a margin for reordering
@@ -226,14 +229,14 @@ def sensitivity_table(
         value = parameter_value(config, p)
         key, unit = SENSITIVITY_PARAMETERS[p]
         if value == 0:
-            progress(f"sensitivity: {p} is 0, skipped")
+            logger.info(f"sensitivity: {p} is 0, skipped")
             rows += [SensitivityRow(bc, fam, m.harmonic, m.index, m.frequency_hz, p, value, unit, math.nan)
                      for (bc, fam), m in firsts.items()]
             continue
         tracked = []
         for sign in (+1, -1):
             k += 1
-            progress(f"sensitivity: solve {k}/{total}: {key} x exp({sign * step:+.3f})")
+            logger.info(f"sensitivity: solve {k}/{total}: {key} x exp({sign * step:+.3f})")
             res = solve(perturbed_config(config, p, math.exp(sign * step)), harmonics,
                         list(supports), count, size_mm, cache)
             tracked.append(first_of_each_family(res.modes, supports, families))

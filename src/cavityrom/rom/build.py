@@ -15,6 +15,8 @@ full model's exactly.
 
 from __future__ import annotations
 
+import logging
+
 from typing import Any
 
 import numpy as np
@@ -22,7 +24,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from .. import __version__
-from .._progress import progress, step
+from .._progress import timed
 from ..config import ROM_KEEP_CHOICES
 from ..errors import InputError, SolverError
 from .boundary import (actuator_load_vector, face_load_vector, mid_plane_z, sensor_row,
@@ -31,6 +33,8 @@ from .model import ModalROM, check_rom_bc
 from .selection import classify_n0, find_pairs, half_of, rotate_degenerate
 
 __all__ = ["build_rom", "KEEP_CHOICES", "COUPLING_RTOL", "n0_modes", "elastic_modes_below"]
+
+logger = logging.getLogger(__name__)
 
 #: which longitudinal modes a ROM keeps: all, or only those the tuner drives and/or the sensor sees
 KEEP_CHOICES = ROM_KEEP_CHOICES
@@ -142,7 +146,7 @@ def n0_modes(system, bc: str, result=None, need_modes: int | None = None,
         if need_fmax_hz is not None and not counted:
             # a few modes beyond the bound, so that the solve reaches past it
             count, counted = elastic_modes_below(system, bc, need_fmax_hz) + 4, True
-        with step(f"n = 0 modes, {bc}: solving {count}"):
+        with timed(logger, f"n = 0 modes, {bc}: solving {count}"):
             sol = solve_modes(system, bc, count)
         got = sol.frequencies_hz, sol.shapes, sol.rigid
 
@@ -347,7 +351,7 @@ def build_rom(
                          "split_relative": float(abs(f_long[j] - f_long[i]) / f_long[i])}
                         for i, j in pairs if min(f_long[i], f_long[j]) <= f_top]
     src.update(source or {})
-    progress(f"ROM {bc}: {chosen.size} modes, {f_long[chosen].min():.2f}-{f_top:.2f} Hz, "
+    logger.info(f"ROM {bc}: {chosen.size} modes, {f_long[chosen].min():.2f}-{f_top:.2f} Hz, "
              f"static feedthrough {feedthrough:.3e} m/N")
     return ModalROM(bc=bc, normalisation=normalisation, frequencies_hz=f_long[chosen],
                     modal_mass_kg=mass, damping_ratio=np.array(zeta, dtype=float), b=b, c=c,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -52,7 +53,13 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def to_jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays, tuples and Paths to plain JSON types (recursively)."""
+    """Convert numpy scalars/arrays, tuples and Paths to plain JSON types (recursively).
+
+    JSON has no NaN or infinity: a non-finite float becomes ``null`` (strict JSON, readable by
+    any parser; :func:`write_json` refuses anything else that is not JSON).
+    """
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -60,9 +67,9 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return to_jsonable(obj.tolist())
     if isinstance(obj, np.generic):
-        return obj.item()
+        return to_jsonable(obj.item())
     if isinstance(obj, complex):
-        return {"re": obj.real, "im": obj.imag}
+        return {"re": to_jsonable(obj.real), "im": to_jsonable(obj.imag)}
     if isinstance(obj, Path):
         return str(obj)
     return obj
@@ -76,8 +83,9 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def write_json(path: str | Path, data: Any) -> Path:
-    """Write ``data`` as indented JSON, atomically (numpy types converted)."""
-    return write_text(path, json.dumps(to_jsonable(data), indent=2) + "\n")
+    """Write ``data`` as indented strict JSON, atomically (numpy types converted, non-finite
+    numbers as ``null``)."""
+    return write_text(path, json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
 #: Largest JSON file read (bytes): a ROM of the largest allowed size is well below 10 MB.

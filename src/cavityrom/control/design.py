@@ -75,12 +75,12 @@ def make_observer(rom: ModalROM, cfg: ControlConfig,
         return kalman_observer(rom, max(cfg.disturbance_force_n, 1e-12), cfg.sensor_noise_m)
     report = assess(rom) if report is None else report
     if cfg.observer_poles:
-        poles = poles_from_pairs(cfg.observer_poles)
-    else:
-        weak = np.array([m.controllable != "controllable" for m in report.modes])
-        poles = default_observer_poles(rom, cfg.observer_damping_ratio, cfg.observer_frequency_ratio,
-                                       weakly_driven=weak)
-    return place_observer(rom, poles, report)
+        return place_observer(rom, poles_from_pairs(cfg.observer_poles), report)
+    weak = np.array([m.controllable != "controllable" for m in report.modes])
+    poles = default_observer_poles(rom, cfg.observer_damping_ratio, cfg.observer_frequency_ratio,
+                                   weakly_driven=weak)
+    return place_observer(rom, poles, report, parameter="control.observer_frequency_ratio "
+                          "(default observer poles; give control.observer_poles instead)")
 
 
 def choose_gamma(rom: ModalROM, observer: Observer, target_db: float,

@@ -151,11 +151,13 @@ def _match_error(achieved: np.ndarray, requested: np.ndarray) -> float:
 
 
 def place_observer(rom: ModalROM, poles: Sequence[complex] | np.ndarray,
-                   report: ControllabilityReport | None = None) -> Observer:
+                   report: ControllabilityReport | None = None,
+                   parameter: str = "control.observer_poles") -> Observer:
     """Luenberger gain by pole placement on (A, C): ``L = control.place(A.T, C.T, poles).T``.
 
     ``report`` is :func:`~cavityrom.control.controllability.assess` of ``rom`` if already at hand
-    (it decides observability); computed here otherwise.
+    (it decides observability); computed here otherwise. ``parameter`` is the config key an
+    invalid pole set is blamed on (the default poles come from the damping and frequency ratios).
 
     Raises
     ------
@@ -166,7 +168,7 @@ def place_observer(rom: ModalROM, poles: Sequence[complex] | np.ndarray,
     import control
 
     A, _, C, _ = plant_matrices(rom)
-    p = validate_poles(poles, A.shape[0])
+    p = validate_poles(poles, A.shape[0], parameter)
     report = assess(rom) if report is None else report
     if not report.fully_observable:
         raise InputError("rom.c", "the end sensor cannot observe "

@@ -159,7 +159,7 @@ class ControlStudy:
     @property
     def analysis(self) -> dict[str, Any]:
         """:meth:`analysis_dict` as written to ``design.json`` (non-finite numbers as None)."""
-        return _finite(self.analysis_dict())
+        return to_jsonable(self.analysis_dict())
 
     def summary_md(self) -> str:
         return summary_markdown(self)
@@ -182,19 +182,6 @@ class ControlStudy:
         return paths
 
     write = save
-
-
-def _finite(obj: Any) -> Any:
-    """JSON has no infinity: non-finite numbers become None (an undamped open loop's resonance)."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    if isinstance(obj, (float, np.floating)) and not np.isfinite(obj):
-        return None
-    return obj
 
 
 FIGURE_NAMES = tuple(name for _, name in FIGURES)

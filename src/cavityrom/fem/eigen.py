@@ -295,13 +295,13 @@ def solve_modes(
     (2, 5)
     """
     check_support(bc)
-    count = check_count(count)
+    count = check_count(count, "modes.count")
     n_rigid = rigid_mode_count(bc, system.harmonic)
     k = count + n_rigid
     ops = support_operators(system, bc)
     K, M, free = ops.K, ops.M, ops.free   # free dofs in band order
     if k >= free.size - 1:
-        raise InputError("count", f"asks {k} modes of a system with only {free.size} free "
+        raise InputError("modes.count", f"asks {k} modes of a system with only {free.size} free "
                                   "unknowns; refine the mesh or ask fewer")
     sigma = float(np.sign(shift_hz) * (2 * np.pi * shift_hz) ** 2)
     try:

@@ -18,6 +18,13 @@ SKIPPED_KEYS = {"config", "config_digest", "timings_s", "elapsed_s", "finished_u
 #: keys of explanatory text, which may be worded anew (every other string must be equal)
 PROSE_KEYS = {"notes", "warnings", "text", "control_law", "definition", "role", "reason"}
 
+#: keys that measure round-off (backward errors, condition numbers of numerically singular
+#: matrices): any change of the eigen solver's arithmetic moves them, so they are compared by
+#: order of magnitude (errors: both below ROUNDOFF_ERROR; condition numbers: within a decade)
+ROUNDOFF_KEYS = {"placement_error_relative", "gramian_closed_form_rel_error",
+                 "controllability_condition_number", "observability_condition_number"}
+ROUNDOFF_ERROR = 1e-8
+
 #: stored file -> the file of a run folder it is compared with
 FILES = {
     "design.json": "control/design.json",
@@ -54,8 +61,17 @@ def _compare(old, new, where: str, rtol: float, atol: float, out: list[str]) -> 
     elif isinstance(old, (int, float)):
         if not isinstance(new, (int, float)) or isinstance(new, bool):
             out.append(f"{where}: {old!r} -> {new!r}")
+        elif where.rsplit(".", 1)[-1] in ROUNDOFF_KEYS:
+            if not _same_roundoff(where, old, new):
+                out.append(f"{where}: {old!r} -> {new!r} (round-off measure)")
         elif not math.isclose(old, new, rel_tol=rtol, abs_tol=atol):
             out.append(f"{where}: {old!r} -> {new!r}")
+
+
+def _same_roundoff(where: str, old: float, new: float) -> bool:
+    if where.endswith("condition_number"):
+        return old > 0 and new > 0 and abs(math.log10(new / old)) <= 1
+    return abs(old) <= ROUNDOFF_ERROR and abs(new) <= ROUNDOFF_ERROR
 
 
 def _numeric(text: str) -> bool:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import write_text
+from .._io import to_jsonable, write_text
 from .._progress import timed
 from ..config import ControlConfig
 from ..errors import SolverError

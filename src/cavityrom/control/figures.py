@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
+from .._layout import fixed_margins  # noqa: E402
 from .closed_loop import open_loop  # noqa: E402
 from .disturbance import MEASURED_LINES_HZ  # noqa: E402
 
@@ -22,8 +23,9 @@ __all__ = ["write_figures"]
 UM = 1e6
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
+def _save(fig, path: Path, **margins) -> Path:
+    """Fixed margins (inches, :func:`~cavityrom._layout.fixed_margins`), then PNG at 100 dpi."""
+    fixed_margins(fig, **{"left": 0.85, "right": 0.2, "bottom": 0.55, "top": 0.35, **margins})
     return save_figure(fig, path, dpi=100)
 
 
@@ -90,7 +92,7 @@ def write_figures(study, out: Path) -> list[Path]:
     axs[0, 0].legend(fontsize=8, loc="upper right")
     axs[-1, 0].set_xlabel("time (s)")
     fig.suptitle("Fig. 13: end displacement per mode, without (blue) and with (red) control", fontsize=10)
-    paths.append(_save(fig, out / "fig13_modes.png"))
+    paths.append(_save(fig, out / "fig13_modes.png", rows=k, top=0.6, hgap=0.35))
 
     fmax = float(rom.frequencies_hz.max())
     if study.full_rom is not None:
@@ -116,7 +118,7 @@ def write_figures(study, out: Path) -> list[Path]:
     a1.legend(fontsize=7)
     a1.grid(alpha=0.3, which="both")
     a2.grid(alpha=0.3, which="both")
-    paths.append(_save(fig, out / "bode.png"))
+    paths.append(_save(fig, out / "bode.png", rows=2, hgap=0.15, left=0.95))
 
     fk = np.geomspace(max(1.0, 0.2 * MEASURED_LINES_HZ.min()), 1.3 * fmax, 1200)
     hk = study.design.controller.frequency_response(fk)
@@ -129,7 +131,7 @@ def write_figures(study, out: Path) -> list[Path]:
     a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
     a1.grid(alpha=0.3, which="both")
     a2.grid(alpha=0.3, which="both")
-    paths.append(_save(fig, out / "controller.png"))
+    paths.append(_save(fig, out / "controller.png", rows=2, hgap=0.15, left=0.95))
 
     from .study import root_locus
 
@@ -155,7 +157,7 @@ def write_figures(study, out: Path) -> list[Path]:
            title="Root locus over gamma/100 ... 100 gamma (o full-state, · observer-based)")
     ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "root_locus.png"))
+    paths.append(_save(fig, out / "root_locus.png", left=1.05, right=0.1))
 
     fig, (ax, az) = plt.subplots(1, 2, figsize=(11, 4.5))
     from .closed_loop import damping_ratios, full_state_loop
@@ -188,5 +190,5 @@ def write_figures(study, out: Path) -> list[Path]:
            title="damping of every oscillatory pole", )
     az.title.set_fontsize(10)
     az.grid(alpha=0.3, which="both")
-    paths.append(_save(fig, out / "spillover.png"))
+    paths.append(_save(fig, out / "spillover.png", cols=2, wgap=1.35, top=0.4))
     return paths

@@ -295,7 +295,7 @@ def solve_modes(
     (2, 5)
     """
     check_support(bc)
-    count = check_count(count, "modes.count")
+    count = check_count(count)
     n_rigid = rigid_mode_count(bc, system.harmonic)
     k = count + n_rigid
     ops = support_operators(system, bc)

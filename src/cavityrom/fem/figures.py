@@ -17,21 +17,13 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
+from .._layout import fixed_margins  # noqa: E402
 from .classify import FAMILIES  # noqa: E402
 from .export import P2Nodes  # noqa: E402
 from .result import ModalResult, Mode  # noqa: E402
 
 __all__ = ["frequency_chart", "section_shapes", "bending_3d", "FAMILY_COLOURS"]
 
-
-def _margins(fig, rows: int, left: float, right: float, bottom: float, top: float,
-             gap: float = 0.0) -> None:
-    """Fixed margins in inches (and vertical ``gap`` between ``rows`` rows of axes): the layout
-    of these figures is known, and ``tight_layout`` measured a quarter of their drawing time."""
-    w, h = fig.get_size_inches()
-    axes_h = (h - bottom - top - gap * (rows - 1)) / rows
-    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
-                        hspace=gap / max(axes_h, 1e-3))
 
 FAMILY_COLOURS = {"rigid": "0.5", "longitudinal": "tab:blue", "torsional": "tab:green",
                   "bending": "tab:red", "shell": "tab:purple"}
@@ -65,7 +57,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
                       fontsize=8, frameon=False)
     axes[-1, 0].set_xlabel("frequency (Hz)")
     fig.suptitle("Natural frequencies per support and mode family")
-    _margins(fig, len(supports), left=1.2, right=0.2, bottom=0.5, top=0.75, gap=0.35)
+    fixed_margins(fig, rows=len(supports), left=1.2, right=0.2, bottom=0.5, top=0.75, hgap=0.35)
     return save_figure(fig, path)
 
 
@@ -116,7 +108,7 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
                      fontsize=9, loc="left")
         ax.set_xlabel("z (mm)")
         ax.set_ylabel("r (mm)")
-    _margins(fig, max(len(chosen), 1), left=0.75, right=0.1, bottom=0.5, top=0.3, gap=0.8)
+    fixed_margins(fig, rows=max(len(chosen), 1), left=0.75, right=0.1, bottom=0.5, top=0.3, hgap=0.8)
     return save_figure(fig, path)
 
 
@@ -180,5 +172,5 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
         ax.view_init(elev=18, azim=-80)
         ax.set_title(f"{mode.bc}: first bending mode, {mode.frequency_hz:.2f} Hz (n = 1, pair)\n"
                      f"colour: |u|, deformation x{s:.3g} (φᵀMφ = 1 kg)", fontsize=9)
-    _margins(fig, nrow, left=0.1, right=0.1, bottom=0.05, top=0.45, gap=0.45)
+    fixed_margins(fig, rows=nrow, left=0.1, right=0.1, bottom=0.05, top=0.45, hgap=0.45)
     return save_figure(fig, path)

@@ -113,7 +113,7 @@ def compute_modes(
         raise InputError("harmonics", "must list at least one harmonic n >= 0")
     if not supports:
         raise InputError("bc", "must list at least one support")
-    count = check_count(count, "modes.count")
+    count = check_count(count)
     if operators is None:
         with timed(logger, "assembling K0, K1, K2 and M (every harmonic)"):
             operators = FourierOperators(mesh, facets, material)

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
+from .._layout import fixed_margins  # noqa: E402
 from .model import ModalROM  # noqa: E402
 
 __all__ = ["plot_bode", "plot_couplings"]
@@ -51,7 +52,7 @@ def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> 
         for ax in (ax1, ax2, ax3):
             ax.axvspan(x * (1 - check.band), x * (1 + check.band), color="0.85", lw=0)
     ax1.set_title(title or "tuner force to left-end displacement")
-    fig.tight_layout()
+    fixed_margins(fig, left=0.95, right=0.2, bottom=0.6, top=0.4, rows=3, hgap=0.15)
     return save_figure(fig, path, dpi=120)
 
 
@@ -65,11 +66,13 @@ def plot_couplings(path, rom: ModalROM, title: str = "") -> Path:
     ax.set_xticks(x, [f"{fr:.1f}" for fr in rom.frequencies_hz], rotation=45)
     ax.set_xlabel("mode frequency (Hz)")
     if rom.normalisation == "sensor":
-        ax.set_ylabel("|b_i| (N/N), |c_i| (m/m); sensor-normalised modes")
+        ax.set_ylabel("|b_i| (N/N), |c_i| (m/m)")
+        norm = "sensor-normalised modes"
     else:
-        ax.set_ylabel("|b_i|, |c_i| (kg^-1/2); modes with phi^T M phi = 1")
-    ax.set_title(title or f"ROM couplings, {rom.bc}")
+        ax.set_ylabel("|b_i|, |c_i| (kg^-1/2)")
+        norm = "modes with phi^T M phi = 1"
+    ax.set_title(title or f"ROM couplings, {rom.bc} ({norm})")
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
-    fig.tight_layout()
+    fixed_margins(fig, left=0.95, right=0.2, bottom=1.05, top=0.4)
     return save_figure(fig, path, dpi=120)

@@ -1,0 +1,33 @@
+"""Fixed figure margins, in inches.
+
+The figures of every stage have a known layout, so their margins are set once instead of by
+``tight_layout``, which measured a quarter to a half of their drawing time (every tick label is
+laid out twice).
+"""
+
+from __future__ import annotations
+
+__all__ = ["fixed_margins"]
+
+
+def fixed_margins(fig, left: float = 0.9, right: float = 0.2, bottom: float = 0.6,
+                  top: float = 0.4, rows: int = 1, cols: int = 1, hgap: float = 0.0,
+                  wgap: float = 0.0) -> None:
+    """Place the axes grid of ``fig`` with the given margins and gaps between axes (inches).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    left, right, bottom, top : float
+        Margins from the figure edges to the axes grid, in inches (room for tick labels,
+        axis labels and titles).
+    rows, cols : int
+        Shape of the axes grid (for the gaps).
+    hgap, wgap : float
+        Vertical and horizontal space between neighbouring axes, in inches.
+    """
+    w, h = fig.get_size_inches()
+    axes_h = (h - bottom - top - hgap * (rows - 1)) / rows
+    axes_w = (w - left - right - wgap * (cols - 1)) / cols
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=hgap / max(axes_h, 1e-3), wspace=wgap / max(axes_w, 1e-3))

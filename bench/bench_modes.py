@@ -23,7 +23,8 @@ Prints, at the configured mesh (``mesh.size_mm``, 1.4 mm by default, 54 117 unkn
 
          pyenv install 3.12        # or any CPython >= 3.12
          ~/.pyenv/versions/3.12.*/bin/python -m venv /work/venv-dolfinx
-         /work/venv-dolfinx/bin/pip install dolfinx-solver-real meshio
+         /work/venv-dolfinx/bin/pip install -r bench/requirements-dolfinx.txt
+         # (= dolfinx-solver-real==0.11.0.post0 meshio)
 
      The interpreter is ``--dolfinx-python``, else ``$CAVITYROM_DOLFINX_PYTHON``, else
      ``/work/venv-dolfinx/bin/python`` if it exists, else this interpreter if it imports

@@ -146,7 +146,7 @@ def dolfinx_table2(cmesh, material, count: int, repeat: int, python: str,
 
     The job names the supports' clamped boundaries and rigid-mode counts from cavityrom's own
     tables, so the peer repeats none of them. Returns the peer's JSON result; raises
-    ``RuntimeError`` with the tail of its stderr if it fails.
+    ``RuntimeError`` with the last line of its stderr if it fails.
     """
     with tempfile.TemporaryDirectory() as tmp:
         msh = cmesh.save(os.path.join(tmp, "mesh.msh"))
@@ -169,8 +169,8 @@ def dolfinx_table2(cmesh, material, count: int, repeat: int, python: str,
             cmd = [os.path.join(os.path.dirname(python), "mpiexec"), "-n", str(nproc)] + cmd
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
         if proc.returncode != 0 or not os.path.exists(out_path):
-            tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
-            raise RuntimeError(f"exit code {proc.returncode}: {tail}")
+            last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+            raise RuntimeError(f"exit code {proc.returncode}: {last}")
         with open(out_path, encoding="utf-8") as fh:
             return json.load(fh)
 

@@ -10,12 +10,13 @@ the CPU time is the child's own (os.wait4), so a loaded machine does not fail th
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import re
 import subprocess
 import sys
 import time
 import tomllib
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -37,34 +38,61 @@ def _digest_tree(folder: Path) -> str:
     return h.hexdigest()
 
 
-def _run(case: dict, tmp: Path) -> dict:
-    out = tmp / case["name"]
+def _args(case: dict, out: Path) -> list[str]:
     args = [a.replace("{dir}", str(HERE)).replace("{out}", str(out)) for a in case["args"]]
-    if "--out" not in args:
-        args += ["--out", str(out)]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path), OMP_NUM_THREADS="1",
-               MPLBACKEND="Agg")
+    return args if "--out" in args else [*args, "--out", str(out)]
+
+
+def _env() -> dict:
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path), OMP_NUM_THREADS="1",
+                MPLBACKEND="Agg")
+
+
+def _run(case: dict, tmp: Path) -> dict:
+    """One case as its own ``python -m cavityrom.cli`` process (the real entry point)."""
+    out = tmp / case["name"]
     logs = tmp.parent / f"{tmp.name}-logs"
     logs.mkdir(exist_ok=True)
     t = time.perf_counter()
     with open(logs / f"{case['name']}.out", "w+") as so, open(logs / f"{case['name']}.err", "w+") as se:
-        proc = subprocess.Popen([sys.executable, "-m", "cavityrom.cli", *args], stdout=so,
-                                stderr=se, text=True, env=env, cwd=tmp)
+        proc = subprocess.Popen([sys.executable, "-m", "cavityrom.cli", *_args(case, out)],
+                                stdout=so, stderr=se, text=True, env=_env(), cwd=tmp)
         _, status, usage = os.wait4(proc.pid, 0)  # the child's own CPU time: fair under load
-        proc.returncode = os.waitstatus_to_exitcode(status)
         so.seek(0)
         se.seek(0)
         stdout, stderr = so.read(), se.read()
-    return {"case": case, "out": out, "rc": proc.returncode, "stdout": stdout, "stderr": stderr,
-            "seconds": time.perf_counter() - t, "cpu_seconds": usage.ru_utime + usage.ru_stime}
+    return {"case": case, "out": out, "rc": os.waitstatus_to_exitcode(status), "stdout": stdout,
+            "stderr": stderr, "seconds": time.perf_counter() - t,
+            "cpu_seconds": usage.ru_utime + usage.ru_stime}
+
+
+def _run_forked(cases: list[dict], tmp: Path) -> list[dict]:
+    """Every case through ``cli.main`` in a child forked from one interpreter that imported
+    the commands once (``bad_inputs/fork_runner.py``): the same contract at a fraction of the
+    cost; the CPU time is the child's own, i.e. the work done before the refusal."""
+    logs = tmp.parent / f"{tmp.name}-logs"
+    logs.mkdir(exist_ok=True)
+    jobs = [{"name": c["name"], "args": _args(c, tmp / c["name"]), "cwd": str(tmp),
+             "stdout": str(logs / f"{c['name']}.out"), "stderr": str(logs / f"{c['name']}.err")}
+            for c in cases]
+    (logs / "jobs.json").write_text(json.dumps(jobs), encoding="utf-8")
+    subprocess.run([sys.executable, str(HERE / "fork_runner.py"), str(logs / "jobs.json"),
+                    str(logs / "results.json")], env=_env(), check=True, timeout=600)
+    results = json.loads((logs / "results.json").read_text(encoding="utf-8"))
+    return [{"case": c, "out": tmp / c["name"], **results[c["name"]],
+             "stdout": (logs / f"{c['name']}.out").read_text(),
+             "stderr": (logs / f"{c['name']}.err").read_text()} for c in cases]
+
+
+#: cases also run through the real ``python -m cavityrom.cli`` entry point, one per command
+ENTRY_POINT_CASES = sorted({c["args"][0]: c["name"] for c in CASES}.values())
 
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("bad_inputs")
     before = _digest_tree(HERE)
-    with ThreadPoolExecutor(max_workers=max(2, min(4, os.cpu_count() or 2))) as pool:
-        done = list(pool.map(lambda c: _run(c, tmp), CASES))
+    done = _run_forked(CASES, tmp)
     assert _digest_tree(HERE) == before, "a case wrote into tests/bad_inputs/"
     assert sorted(p.name for p in tmp.iterdir()) == [], "a case wrote its --out folder"
     return {r["case"]["name"]: r for r in done}
@@ -94,3 +122,17 @@ def test_case_is_refused_in_one_line(results, name):
     # CPU time of the process (wall time depends on what else the machine runs), and a hang guard
     assert r["cpu_seconds"] < case.get("max_seconds", MAX_SECONDS), f"{r['cpu_seconds']:.2f} s"
     assert r["seconds"] < 60
+
+
+@pytest.mark.parametrize("name", ENTRY_POINT_CASES)
+def test_real_entry_point_refuses_like_the_forked_run(results, tmp_path, name):
+    """Cross-check of the two ways of running: the real ``python -m cavityrom.cli`` process
+    gives the same exit code and the same line (output folders and numbers aside) as the forked
+    ``cli.main``, one case per command."""
+    case = next(c for c in CASES if c["name"] == name)
+    real, forked = _run(case, tmp_path), results[name]
+    assert real["rc"] == forked["rc"] == 2
+    assert real["stdout"] == "" and not real["out"].exists()
+    def line(r):  # the folders differ, and so may the memory available at the moment
+        return re.sub(r"\d+(\.\d+)?", "#", r["stderr"].replace(str(r["out"].parent), "{tmp}"))
+    assert line(real) == line(forked)

@@ -13,7 +13,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import skfem  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
@@ -88,7 +87,9 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
     r_mm, z_mm = nodes.points[:nv, 0] * 1e3, nodes.points[:nv, 1] * 1e3
     extent = max(np.ptp(z_mm), np.ptp(r_mm))
     edges = mesh.facets[:, mesh.boundary_facets()]
-    outline = np.stack([mesh.p[::-1, edges[0]].T, mesh.p[::-1, edges[1]].T], axis=1) * 1e3
+    # the undeformed boundary as one polyline with NaN breaks (one artist, not one per edge)
+    seg = np.stack([mesh.p[::-1, edges[0]].T, mesh.p[::-1, edges[1]].T,
+                    np.full((edges.shape[1], 2), np.nan)], axis=1).reshape(-1, 2) * 1e3
     fig, axes = plt.subplots(max(len(chosen), 1), 1, figsize=(11, 0.6 + 1.9 * max(len(chosen), 1)),
                              squeeze=False)
     for ax, mode in zip(axes[:, 0], chosen):
@@ -97,9 +98,11 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
         torsion = mode.family == "torsional"
         scale = 0.0 if torsion else 0.04 * extent / max(inplane.max(), 1e-300)
         colour = U[:, 2] if torsion else np.linalg.norm(U, axis=1)
-        ax.add_collection(LineCollection(outline, colors="0.6", linewidths=0.5))
+        ax.plot(seg[:, 0], seg[:, 1], color="0.6", lw=0.5)
+        # Gouraud shading between the corner values: one Agg call for the whole mesh (flat
+        # shading draws one path per triangle, 7556 on the default mesh)
         pc = ax.tripcolor(Triangulation(z_mm + scale * U[:, 1], r_mm + scale * U[:, 0], tris),
-                          facecolors=colour[tris].mean(axis=1), shading="flat",
+                          colour, shading="gouraud",
                           cmap="coolwarm" if torsion else "viridis", rasterized=True)
         fig.colorbar(pc, ax=ax, pad=0.01,
                      label=("U_θ" if torsion else "|U|") + " (mm, φᵀMφ = 1 kg)")

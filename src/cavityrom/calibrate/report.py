@@ -8,19 +8,19 @@ of a pair involving one, the error when there are no more targets than identifia
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._io import save_figure, to_jsonable, write_text
+from .._io import save_figure, write_json, write_text
+from .._layout import fixed_margins
 from .driver import CalibrationResult
 from .residuals import mean_errors_by_support
 
 __all__ = ["CALIBRATION_SCHEMA", "calibration_dict", "toml_text", "summary_markdown",
-           "targets_figure", "save_outputs", "format_value", "strict_json", "verdict",
+           "targets_figure", "save_outputs", "format_value", "verdict",
            "CONSISTENT_RMS"]
 
 CALIBRATION_SCHEMA = "cavityrom.calibration/1"
@@ -28,22 +28,6 @@ CALIBRATION_SCHEMA = "cavityrom.calibration/1"
 #: reproduce the targets with this model (mesh error ~1e-4, measured frequencies ~1 %, the
 #: scatter of wall thickness and E at 2 K a few % are what a consistent model leaves)
 CONSISTENT_RMS = 0.05
-
-
-def _finite(obj: Any) -> Any:
-    """JSON types with every non-finite float replaced by ``None``."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
-def strict_json(data: Any) -> str:
-    """Indented strict JSON (no NaN/Infinity: non-finite numbers become ``null``)."""
-    return json.dumps(_finite(to_jsonable(data)), indent=2, allow_nan=False) + "\n"
 
 
 def verdict(result: CalibrationResult) -> str:
@@ -247,7 +231,7 @@ def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
     ax2.set_ylabel("weighted log residual × 100 (≈ %)")
     ax2.set_title("Residuals (open: before, filled: after)")
     ax2.legend(fontsize=7)
-    fig.tight_layout()
+    fixed_margins(fig, left=0.8, right=0.2, bottom=0.6, top=0.4, cols=2, wgap=0.9)
     return save_figure(fig, path)
 
 
@@ -259,7 +243,7 @@ def save_outputs(result: CalibrationResult, folder: str | Path, source: str = ""
     header = ("cavityrom calibrate: the input config with the fitted values"
               + (f"\n{source}" if source else "") + "\nfitted: "
               + ", ".join(f"{p.label} = {v:.9g}" for p, v in zip(result.parameters, result.values)))
-    paths = [write_text(folder / "calibration.json", strict_json(calibration_dict(result))),
+    paths = [write_json(folder / "calibration.json", calibration_dict(result)),
              write_text(folder / "calibrated.toml", toml_text(result.fitted_config.to_dict(), header)),
              targets_figure(result, folder / "targets.png")]
     text = summary_markdown(result) + extra_markdown

@@ -202,7 +202,7 @@ def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     f_t = np.array([t.frequency_hz for t in result.targets])
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.6))
@@ -220,7 +220,9 @@ def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
     ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="model = target")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    for axis in (ax.xaxis, ax.yaxis):
+    for axis in (ax.xaxis, ax.yaxis):  # plain numbers at 1, 2, 5 x 10^k Hz
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         axis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("target frequency (Hz)")
     ax.set_ylabel("model frequency (Hz)")

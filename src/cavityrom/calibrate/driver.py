@@ -44,6 +44,9 @@ logger = logging.getLogger(__name__)
 #: central-difference step in scaled units (a fraction of each parameter's range)
 DEFAULT_STEP = 0.01
 DEFAULT_MAX_ITERATIONS = 30
+#: a fitted value within this fraction of its range from a bound is reported as at the bound
+#: (the trust-region iterates stay strictly inside)
+AT_BOUND = 1e-3
 #: ftol = xtol = gtol of least_squares: a relative cost change of 1e-6 is far below any
 #: measurement error, and 1e-6 of a range far below any standard error
 DEFAULT_TOL = 1e-6
@@ -220,4 +223,4 @@ def calibrate(config: Config, targets: Sequence[Target], parameters: Sequence[Pa
         njev=int(res.njev or 0),
         work={k: v - work0.get(k, 0) for k, v in getattr(ev, "work", {}).items()},
         status=int(res.status), message=str(res.message), elapsed_s=time.perf_counter() - t0,
-        config=config, at_bound=[bool(xi <= 1e-9 or xi >= 1 - 1e-9) for xi in x])
+        config=config, at_bound=[bool(xi <= AT_BOUND or xi >= 1 - AT_BOUND) for xi in x])

@@ -40,7 +40,8 @@ def verdict(result: CalibrationResult) -> str:
                 f"(at most {100 * CONSISTENT_RMS:g} %: consistent with this model).")
     return (f"No values of {names} within their bounds reproduce the targets with this model: "
             f"the best fit leaves an RMS error of {100 * rms:.3g} % (more than "
-            f"{100 * CONSISTENT_RMS:g} %, what mesh, measurement and material scatter explain).")
+            f"{100 * CONSISTENT_RMS:g} %, what mesh, measurement and material scatter explain); "
+            "the standard errors then measure this misfit, not the scatter of the targets.")
 
 
 def format_value(value: float, error: float | None) -> str:

@@ -139,17 +139,20 @@ class ModeField:
         return 2 * np.pi * self.frequency_hz
 
     # ------------------------------------------------------------------ evaluation
-    def locate(self, points: np.ndarray, candidates: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    def locate(self, points: np.ndarray, candidates: int = 12, strict: bool = True):
         """Element holding each point and the point's reference coordinates in it.
 
         Newton's method on the isoparametric map x(ξ, η) = Σ N_k(ξ, η) x_k of the triangle6
         elements nearest (by centroid) to each point; the first one whose (ξ, η) lies inside the
         reference triangle (to 1e-9) is taken.
 
+        With ``strict=False`` a third array says which points lie inside (the others get the
+        first candidate), instead of raising.
+
         Raises
         ------
         ValueError
-            A point outside the mesh.
+            A point outside the mesh (``strict``).
         """
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         tri, X = self.mesh.triangles, self.mesh.nodes
@@ -176,6 +179,10 @@ class ModeField:
                 break
         tol = 1e-9
         inside = (xi >= -tol) & (eta >= -tol) & (xi + eta <= 1 + tol)
+        if not strict:
+            j = np.argmax(inside, axis=1)
+            rows = np.arange(pts.shape[0])
+            return cand[rows, j], np.column_stack([xi[rows, j], eta[rows, j]]), inside.any(axis=1)
         if not inside.any(axis=1).all():
             bad = pts[~inside.any(axis=1)][0]
             raise ValueError(f"point (r, z) = ({bad[0]:.6g}, {bad[1]:.6g}) m lies outside the mesh")

@@ -1,0 +1,79 @@
+"""Elastic end supports: an axial spring between an end face and ground (``[supports]``).
+
+A tuner or a helium vessel holds a cavity end with a finite axial stiffness k (N/m) rather than
+an ideal clamp. The spring acts on the mean axial displacement of the face,
+ū = aᵀx with a the area-weighted mean of U_z over the face
+(:func:`cavityrom.rom.boundary.face_load_vector`, which is also the virtual work of a uniform
+traction of total 1 N). Its force −k ū is spread over the face as a uniform traction, so its
+stiffness operator is the rank-one ``k a aᵀ`` (n = 0 only: a net axial force drives no other
+harmonic). The face's U_r and U_θ stay clamped (a flange stiff in its plane and in torsion); only
+U_z is released to the spring.
+
+Which end gets the spring (:data:`SPRING_FACE`): the clamped end faces of ``fixed-free`` (its
+right end) and the left end of ``fixed-fixed`` (the tuner end; the right end stays clamped).
+``free-free`` and ``mid-fixed`` clamp no end face and are unchanged. Harmonics n >= 1 keep the
+ideal clamp.
+
+Hook into the fem stage: :func:`with_end_spring` returns the harmonic system with ``K + k a aᵀ``
+and the spring face's U_z removed from the clamped dofs of that support; the modal stage solves
+that system instead of the plain one for the supports above (one line in
+:func:`cavityrom.fem.modal.compute_modes`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import InputError
+
+__all__ = ["SPRING_FACE", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring"]
+
+#: support -> end face that carries the axial spring (the others are unchanged)
+SPRING_FACE: dict[str, str] = {"fixed-free": "end_right", "fixed-fixed": "end_left"}
+
+
+def check_spring(k: float, parameter: str = "supports.end_spring_n_per_m") -> float:
+    """Return ``k`` if it is a finite number > 0 N/m, else :class:`InputError`."""
+    if isinstance(k, bool) or not isinstance(k, (int, float, np.floating)) or not np.isfinite(k) \
+            or not k > 0:
+        raise InputError(parameter, f"must be a finite axial stiffness > 0 N/m, got {k!r}")
+    return float(k)
+
+
+def face_axial_dofs(system, name: str) -> np.ndarray:
+    """The U_z dofs on the face ``name`` (sorted)."""
+    dofs = system.basis.get_dofs(facets=np.asarray(system.facets[name])).all()
+    return np.intersect1d(dofs, system.component_dofs["z"])
+
+
+def end_spring_matrix(system, name: str, k: float) -> sp.csr_matrix:
+    """``k a aᵀ`` on the U_z dofs of face ``name`` (N/m), a the face's mean-U_z row."""
+    from ..rom.boundary import face_load_vector
+
+    k = check_spring(k)
+    a = face_load_vector(system, name)
+    idx = np.flatnonzero(a)
+    rows, cols = np.meshgrid(idx, idx, indexing="ij")
+    vals = k * np.outer(a[idx], a[idx])
+    return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(system.ndof,) * 2)
+
+
+def with_end_spring(system, bc: str, k: float):
+    """The system of ``bc`` with the end spring of :data:`SPRING_FACE` (the same object if none).
+
+    Returns a copy of the :class:`~cavityrom.fem.HarmonicSystem` with ``K + k a aᵀ`` whose
+    ``clamped_dofs(bc)`` leaves the spring face's U_z free (n = 0; n >= 1 unchanged).
+    """
+    face = SPRING_FACE.get(bc)
+    if face is None or system.harmonic != 0:
+        return system
+    if face not in system.facets:
+        raise InputError("facets", f"support {bc!r} puts its end spring on {face!r}, which the mesh lacks")
+    clamped = np.setdiff1d(system.clamped_dofs(bc), face_axial_dofs(system, face))
+    new = dataclasses.replace(system, K=sp.csr_matrix(system.K + end_spring_matrix(system, face, k)),
+                              _dof_cache={})
+    new._dof_cache[("clamped", bc)] = clamped
+    return new

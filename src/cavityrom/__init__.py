@@ -38,6 +38,7 @@ _LAZY = {
     "rom": ("cavityrom.rom", None),
     "control": ("cavityrom.control", None),
     "rf": ("cavityrom.rf", None),
+    "detuning": ("cavityrom.detuning", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),
     "mesh_geometry": ("cavityrom.geometry", "mesh_geometry"),
     "assemble": ("cavityrom.fem", "assemble"),

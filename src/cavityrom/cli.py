@@ -23,9 +23,10 @@ COMMANDS = {
     "modes": ("cavityrom.fem.command", "Fourier-harmonic axisymmetric modal analysis"),
     "table2": ("cavityrom.compare.command", "compare the modes with the paper's Table 2 and the measured lines"),
     "rf": ("cavityrom.rf.command", "accelerating pi mode of the same contour and its RF figures of merit"),
+    "detuning": ("cavityrom.detuning.command", "detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
-    "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> rom -> control -> report"),
+    "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> detuning -> rom -> control -> report"),
 }
 
 

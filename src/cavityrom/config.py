@@ -39,6 +39,7 @@ __all__ = [
     "RomConfig",
     "ControlConfig",
     "RFConfig",
+    "SupportsConfig",
     "END_CLOSURES",
     "Config",
     "SUPPORTS",
@@ -329,6 +330,25 @@ class RFConfig:
 
 
 @dataclass(frozen=True)
+class SupportsConfig:
+    """Elastic end support (issue 13): an axial spring between an end face and ground.
+
+    ``end_spring``: on (true) or ideal clamps (false, default). ``end_spring_n_per_m``: its
+    stiffness k_end (N/m, > 0, checked even when off). Which end of which support gets it:
+    :mod:`cavityrom.fem.springs` (fixed-free: the right end; fixed-fixed: the left end).
+    """
+
+    end_spring: bool = False
+    end_spring_n_per_m: float = 1e8
+
+    def validate(self, prefix: str) -> None:
+        k = self.end_spring_n_per_m
+        if not (isinstance(k, (int, float)) and not isinstance(k, bool) and k > 0 and k < float("inf")):
+            raise InputError(f"{prefix}.end_spring_n_per_m",
+                             f"must be a finite axial stiffness > 0 N/m, got {k!r}")
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole configuration, one dataclass per TOML section."""
 
@@ -339,6 +359,7 @@ class Config:
     rom: RomConfig
     control: ControlConfig
     rf: RFConfig = field(default_factory=RFConfig)
+    supports: SupportsConfig = field(default_factory=SupportsConfig)
 
     def validate(self) -> None:
         for f in dataclasses.fields(self):

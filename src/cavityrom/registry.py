@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from .compare.stage import STAGE as TABLE2
 from .control.stage import STAGE as CONTROL
+from .detuning.stage import STAGE as DETUNING
 from .fem.stage import STAGE as MODES
 from .geometry.stage import STAGE as GEOMETRY
 from .rf.stage import STAGE as RF
@@ -16,7 +17,7 @@ from .stage import Stage
 
 __all__ = ["STAGES", "stage_named", "downstream_of"]
 
-STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, RF, ROM, CONTROL)
+STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, RF, DETUNING, ROM, CONTROL)
 
 
 def stage_named(name: str, stages: tuple[Stage, ...] = STAGES) -> Stage:

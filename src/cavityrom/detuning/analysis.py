@@ -272,7 +272,7 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
 
         t0 = time.perf_counter()
         check = slater_vs_resolve(rf, system, ops, {"tuner stretch": x_stretch, "Lorentz load": x_both},
-                                  amplitudes=check_amplitudes)
+                                  cavity_mesh=modal.cavity.mesh, amplitudes=check_amplitudes)
         t["Slater vs re-solve"] = time.perf_counter() - t0
     wall = ops.wall
     order = np.argsort(wall["s"])

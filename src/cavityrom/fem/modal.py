@@ -13,6 +13,7 @@ from ..errors import InputError
 from .classify import classify, effective_axial_mass, energy_shares, multiplicity
 from .eigen import solve_modes
 from .result import ModalResult, Mode
+from .springs import with_end_spring
 from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, HarmonicSystem, assemble
 
@@ -49,6 +50,7 @@ def compute_modes(
     supports: Sequence[str],
     count: int,
     config: dict | None = None,
+    end_spring_n_per_m: float | None = None,
 ) -> ModalResult:
     """Modes of every harmonic and support; K and M assembled once per harmonic.
 
@@ -66,6 +68,9 @@ def compute_modes(
     config : dict, optional
         Stored in the result (the run's configuration, ``Config.to_dict()``); the FE mesh facts
         (``triangles``, ``unknowns_per_harmonic``) are added under ``"fe_mesh"``.
+    end_spring_n_per_m : float, optional
+        Elastic end support: an axial spring instead of the end clamp of ``fixed-free`` (right
+        end) and ``fixed-fixed`` (left end) at n = 0 (:mod:`cavityrom.fem.springs`).
 
     Returns
     -------
@@ -99,7 +104,8 @@ def compute_modes(
         progress(f"harmonic n = {n}: {ndof} unknowns")
         for bc in supports:
             with step(f"eigen solve n = {n}, {bc}, {count} elastic modes"):
-                rows, X = modes_of(system, bc, count)
+                solved = system if end_spring_n_per_m is None else with_end_spring(system, bc, end_spring_n_per_m)
+                rows, X = modes_of(solved, bc, count)
             by_support[bc].extend(rows)
             shapes[(bc, n)] = X
     for bc in supports:

@@ -37,9 +37,23 @@ logger = logging.getLogger(__name__)
 
 def provenance(cavity: Any, config: Any) -> dict[str, Any]:
     """The config sections behind a modal result of ``cavity``: geometry, mesh, material, modes."""
-    return {"geometry": section_dict(cavity.geometry.config),
-            "mesh": {"size_mm": cavity.mesh.size_mm},
-            "material": section_dict(config.material), "modes": section_dict(config.modes)}
+    out = {"geometry": section_dict(cavity.geometry.config),
+           "mesh": {"size_mm": cavity.mesh.size_mm},
+           "material": section_dict(config.material), "modes": section_dict(config.modes)}
+    spring = _end_spring(config)
+    if spring is not None:
+        out["end_spring_n_per_m"] = spring
+    return out
+
+
+def _end_spring(config: Any) -> float | None:
+    """``supports.end_spring_n_per_m`` when the elastic end support is on (None otherwise)."""
+    try:
+        sup = config.supports
+    except AttributeError:  # a config part without [supports]: ideal clamps
+        return None
+    sup.validate("supports")
+    return sup.end_spring_n_per_m if sup.end_spring else None
 
 
 def operators(cavity: Any, config: Any) -> ModalResult:
@@ -88,7 +102,7 @@ def solve(cavity: Any, config: Any) -> ModalResult:
     mesh, facets = cavity.to_skfem()
     t0 = time.perf_counter()
     result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
-                           config=provenance(cavity, config))
+                           config=provenance(cavity, config), end_spring_n_per_m=_end_spring(config))
     result.timings["assembly and eigen solves"] = time.perf_counter() - t0
     result.cavity = cavity
     return result
@@ -111,6 +125,10 @@ def summary_markdown(result: ModalResult, heading: bool = True) -> str:
         f"Mesh: {mesh_info.get('triangles')} P2 triangles, "
         f"{mesh_info.get('unknowns_per_harmonic')} unknowns per harmonic; material "
         + ", ".join(f"{k} = {v:g}" for k, v in result.config.get("material", {}).items()) + ".",
+        *([] if "end_spring_n_per_m" not in result.config else [
+            "", f"Elastic end support: an axial spring of {result.config['end_spring_n_per_m']:g} N/m "
+            "between the end face and ground replaces the axial clamp of the right end (fixed-free) "
+            "and of the left end (fixed-fixed) at n = 0; the face's U_r, U_theta stay clamped."]),
         "", "| step | time (s) |", "|---|---|"]
     lines += [f"| {k} | {v:.2f} |" for k, v in result.timings.items()]
     lines += ["", "Lowest elastic modes (n >= 1 modes are pairs in 3-D; m_eff = effective axial "
@@ -180,6 +198,6 @@ def _report(result: ModalResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in figure_captions(result)])]
 
 
-STAGE = Stage(name="modes", title="Mode spectra", reads=("material", "modes"),
+STAGE = Stage(name="modes", title="Mode spectra", reads=("material", "modes", "supports"),
               upstream=("geometry",), compute=_compute, save=save_outputs, load=_load,
               report=_report)

@@ -146,8 +146,8 @@ class ModeField:
         elements nearest (by centroid) to each point; the first one whose (ξ, η) lies inside the
         reference triangle (to 1e-9) is taken.
 
-        With ``strict=False`` a third array says which points lie inside (the others get the
-        first candidate), instead of raising.
+        With ``strict=False`` a third array says which points lie inside, instead of raising;
+        a point outside gets the element it lies least outside of (its map extrapolated).
 
         Raises
         ------
@@ -179,10 +179,11 @@ class ModeField:
                 break
         tol = 1e-9
         inside = (xi >= -tol) & (eta >= -tol) & (xi + eta <= 1 + tol)
-        if not strict:
-            j = np.argmax(inside, axis=1)
+        if not strict:  # the candidate the point lies least outside of (extrapolated there)
+            out = np.maximum.reduce([-xi, -eta, xi + eta - 1, np.zeros_like(xi)])
+            j = np.argmin(out, axis=1)
             rows = np.arange(pts.shape[0])
-            return cand[rows, j], np.column_stack([xi[rows, j], eta[rows, j]]), inside.any(axis=1)
+            return cand[rows, j], np.column_stack([xi[rows, j], eta[rows, j]]), out[rows, j] <= tol
         if not inside.any(axis=1).all():
             bad = pts[~inside.any(axis=1)][0]
             raise ValueError(f"point (r, z) = ({bad[0]:.6g}, {bad[1]:.6g}) m lies outside the mesh")
@@ -190,14 +191,15 @@ class ModeField:
         rows = np.arange(pts.shape[0])
         return cand[rows, j], np.column_stack([xi[rows, j], eta[rows, j]])
 
-    def probes(self, points: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    def probes(self, points: np.ndarray, strict: bool = True) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
         """Matrices giving H, ∂H/∂r, ∂H/∂z at ``points`` (K, 2) [r, z] in m from nodal values.
 
         Exact evaluation of the P2 isoparametric field: shape functions and their gradients
         through the inverse Jacobian of the element that holds the point. A point on a curved
-        wall may fall just outside the discrete boundary: move it inwards by a micrometre.
+        wall may fall just outside the discrete boundary: move it inwards by a micrometre, or
+        pass ``strict=False`` to extrapolate the nearest element's polynomial to it.
         """
-        elem, ref = self.locate(points)
+        elem, ref = self.locate(points, strict=strict)[:2]
         N, dNx, dNy = triangle6_shape_functions(ref[:, 0], ref[:, 1])   # (6, n)
         P = self.mesh.nodes[self.mesh.triangles[elem]]                    # (n, 6, 2)
         a = np.einsum("jn,nj->n", dNx, P[..., 0])

@@ -1,0 +1,150 @@
+"""Direct check of Slater's theorem: re-solve the π mode on the vacuum mesh moved by u.
+
+The wall displacement u (from the FE solution, or an analytic field) is taken at the vacuum
+mesh's wall nodes and extended smoothly into the vacuum by a Laplace solve per component
+(P2 on the vacuum mesh; Dirichlet on the wall, u_r = 0 on the axis, natural on the beam-pipe
+cuts). The mesh nodes (corners and mid-side nodes, so the curved P2 wall moves as the wall does)
+are moved by ±a·u/‖u‖_wall,max for each amplitude a and the π mode is solved again about its
+old frequency. The central difference
+
+    Δf/Δa = (f(+a) − f(−a)) / (2a)
+
+removes the quadratic term, so its agreement with Slater (gᵀu per unit amplitude) shows the
+first-order theorem; the one-sided ratio (f(+a) − f0)/(a · Slater) shows the amplitudes over
+which the linear estimate holds. The same mesh topology is kept, so the discretisation error
+moves smoothly with a and cancels in the differences.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from ..geometry.mesh import CavityMesh
+from ..rf.fields import ModeField
+from ..rf.solve import solve_tm0
+
+__all__ = ["extend_into_vacuum", "resolved_frequency", "fe_wall_displacement", "slater_vs_resolve",
+           "DEFAULT_AMPLITUDES_M"]
+
+logger = logging.getLogger(__name__)
+
+#: peak wall displacements of the check (m)
+DEFAULT_AMPLITUDES_M = (1e-6, 1e-5, 1e-4, 1e-3)
+#: shift of the re-solve above the old π frequency (relative): the π mode is the nearest mode
+SHIFT_REL = 1e-4
+
+
+def extend_into_vacuum(field: ModeField, wall_u: np.ndarray) -> np.ndarray:
+    """Node displacements (n_nodes, 2) of the vacuum mesh: ``wall_u`` (n_wall_nodes, 2) on the
+    wall nodes (``field.mesh.boundary_nodes('wall')`` order), harmonic inside."""
+    from skfem import BilinearForm, asm, condense
+
+    @BilinearForm
+    def laplace(u, v, w):
+        return u.grad[0] * v.grad[0] + u.grad[1] * v.grad[1]
+
+    basis = field.basis
+    L = sp.csr_matrix(asm(laplace, basis))
+    nd = field._node_dof
+    mesh = field.mesh
+    wall = mesh.boundary_nodes("wall")
+    axis = np.setdiff1d(mesh.boundary_nodes("axis"), wall)
+    out = np.zeros((mesh.n_nodes, 2))
+    for c in range(2):
+        fixed_nodes = np.concatenate([wall, axis]) if c == 0 else wall
+        x = np.zeros(basis.N)
+        x[nd[wall]] = wall_u[:, c]
+        D = nd[fixed_nodes]
+        if D.size == basis.N:
+            out[:, c] = x[nd]
+            continue
+        A, b, xI, I = condense(L, np.zeros(basis.N), x=x, D=D)
+        x[I] = spsolve(sp.csc_matrix(A), b)
+        out[:, c] = x[nd]
+    return out
+
+
+def resolved_frequency(field: ModeField, node_u: np.ndarray, end_closure: str) -> float:
+    """π-mode frequency on the vacuum mesh with nodes moved by ``node_u`` (n_nodes, 2) m."""
+    mesh = field.mesh
+    moved = CavityMesh(mesh.nodes + node_u, mesh.triangles, mesh.boundaries, mesh.size_mm)
+    f0 = field.frequency_hz
+    modes = solve_tm0(moved, 1, end_closure, shift_hz=f0 * (1 + SHIFT_REL))
+    return float(modes.frequencies_hz[0])
+
+
+def fe_wall_displacement(cavity_mesh: CavityMesh, system, x: np.ndarray) -> Callable:
+    """(U_r, U_z) of the n = 0 dof vector ``x`` at any points (K, 2), by the exact evaluation of
+    the P2 field of the mechanical mesh (extrapolated by the nearest element's polynomial for a
+    point just outside it: the two meshes' P2 walls differ by their chord errors)."""
+    from scipy.spatial import cKDTree
+
+    ev = ModeField(cavity_mesh, np.zeros(cavity_mesh.n_nodes), 1.0)
+    comp = system.component_dofs
+    locs = system.basis.doflocs
+    values = []
+    for c in ("r", "z"):
+        d, j = cKDTree(locs[:, comp[c]].T).query(cavity_mesh.nodes)
+        values.append(x[comp[c][j]])
+
+    def at(points: np.ndarray) -> np.ndarray:
+        P = ev.probes(points, strict=False)[0]
+        return np.column_stack([P @ values[0], P @ values[1]])
+
+    return at
+
+
+def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh=None,
+                      amplitudes: tuple[float, ...] | None = None) -> dict:
+    """Slater (gᵀx) against the re-solved π frequency for each displacement in ``cases``.
+
+    Parameters
+    ----------
+    rf : RFResult
+    system : HarmonicSystem
+        n = 0 mechanical system (the dof layout of ``cases``).
+    ops : WallOperators
+        Slater's vector.
+    cases : dict
+        Name -> n = 0 dof vector (m).
+    cavity_mesh : CavityMesh
+        The mechanical mesh (for the point evaluation of the displacement).
+    amplitudes : tuple of float
+        Peak wall displacements (m) of the check.
+
+    Returns
+    -------
+    dict
+        Per case: Slater Hz per m of peak wall displacement, and per amplitude the central
+        difference, the one-sided ratio and the relative difference from Slater.
+    """
+    amplitudes = tuple(amplitudes or DEFAULT_AMPLITUDES_M)
+    field = rf.field
+    wall_nodes = field.mesh.boundary_nodes("wall")
+    pts = field.mesh.nodes[wall_nodes]
+    # the unmoved mesh is the rf stage's own: its solve gives the same f0 (to round-off)
+    f0 = float(field.frequency_hz)
+    out = {"rf_stage_hz": f0, "cases": {}}
+    for name, x in cases.items():
+        wall_u = fe_wall_displacement(cavity_mesh, system, x)(pts)
+        peak = float(np.abs(wall_u).max())
+        node_u = extend_into_vacuum(field, wall_u / peak)
+        slater = float(ops.g @ x) / peak          # Hz per m of peak wall displacement
+        rows = []
+        for a in amplitudes:
+            fp = resolved_frequency(field, a * node_u, rf.end_closure)
+            fm = resolved_frequency(field, -a * node_u, rf.end_closure)
+            central = (fp - fm) / (2 * a)
+            rows.append({"amplitude_m": a, "f_plus_hz": fp, "f_minus_hz": fm,
+                         "central_hz_per_m": central, "one_sided_over_slater": (fp - f0) / (a * slater),
+                         "relative_difference": central / slater - 1})
+        out["cases"][name] = {"slater_hz_per_m": slater, "peak_wall_displacement_m_per_unit": peak,
+                              "amplitudes": rows}
+        logger.info("Slater vs re-solve, %s: %s", name,
+                    ", ".join(f"{r['amplitude_m']:.0e} m: {100 * r['relative_difference']:+.3f} %" for r in rows))
+    return out

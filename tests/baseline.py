@@ -18,6 +18,9 @@ SKIPPED_KEYS = {"config", "config_digest", "timings_s", "elapsed_s", "finished_u
 #: keys of explanatory text, which may be worded anew (every other string must be equal)
 PROSE_KEYS = {"notes", "warnings", "text", "control_law", "definition", "role", "reason"}
 
+#: string changes a later issue made on purpose (old -> new): issue 13 added the ROM's detuning row
+ALLOWED_CHANGES = {("cavityrom.rom/1", "cavityrom.rom/2")}
+
 #: stored file -> the file of a run folder it is compared with
 FILES = {
     "design.json": "control/design.json",
@@ -49,7 +52,7 @@ def _compare(old, new, where: str, rtol: float, atol: float, out: list[str]) -> 
         for i, (a, b) in enumerate(zip(old, new)):
             _compare(a, b, f"{where}[{i}]", rtol, atol, out)
     elif isinstance(old, bool) or old is None or isinstance(old, str):
-        if old != new and where.rsplit(".", 1)[-1] not in PROSE_KEYS:
+        if old != new and where.rsplit(".", 1)[-1] not in PROSE_KEYS and (old, new) not in ALLOWED_CHANGES:
             out.append(f"{where}: {old!r} -> {new!r}")
     elif isinstance(old, (int, float)):
         if not isinstance(new, (int, float)) or isinstance(new, bool):

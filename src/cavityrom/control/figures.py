@@ -190,3 +190,30 @@ def write_figures(study, out: Path) -> list[Path]:
     az.grid(alpha=0.3, which="both")
     paths.append(_save(fig, out / "spillover.png"))
     return paths
+
+
+def plot_detuning_spectrum(study, path: Path) -> Path:
+    """|Δf/d| (Hz/N) open and closed loop, the measured lines' detuning, the half-bandwidth."""
+    from .detuning import detuning_response
+
+    rom, det = study.rom, study.detuning
+    f = np.logspace(np.log10(max(1.0, 0.3 * rom.frequencies_hz.min())), np.log10(3 * rom.frequencies_hz.max()), 800)
+    amp = det["amplitude_n_each"]
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.loglog(f, np.abs(detuning_response(study.open_loop, rom, f)) * amp, color="tab:blue", lw=0.9,
+              label=f"open loop, {amp:g} N disturbance")
+    ax.loglog(f, np.abs(detuning_response(study.closed_loop, rom, f)) * amp, color="tab:red", lw=0.9,
+              label="closed loop (observer-based controller)")
+    lines = det["lines"]
+    ax.plot([r["frequency_hz"] for r in lines], [r["open_peak_hz"] for r in lines], "o", color="tab:blue",
+            ms=4, label="measured lines, open")
+    ax.plot([r["frequency_hz"] for r in lines], [r["closed_peak_hz"] for r in lines], "s", color="tab:red",
+            ms=4, label="measured lines, closed")
+    if det.get("half_bandwidth_hz"):
+        ax.axhline(det["half_bandwidth_hz"], color="k", ls="--", lw=0.8,
+                   label=f"half-bandwidth f/(2 Q_L) = {det['half_bandwidth_hz']:.0f} Hz (Q_L = {det['loaded_q']:g}, assumed)")
+    ax.set(xlabel="frequency (Hz)", ylabel="detuning peak amplitude (Hz)",
+           title="Detuning of the pi mode: open vs closed loop")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -17,7 +17,7 @@ import numpy as np
 from .._io import read_json
 from .design import ControllerDesign
 
-__all__ = ["ControlResult", "summary_markdown", "FIGURES"]
+__all__ = ["ControlResult", "summary_markdown", "FIGURES", "DETUNING_FIGURE", "figures_of"]
 
 #: (caption, file name) of the control stage's figures
 FIGURES = (
@@ -31,6 +31,37 @@ FIGURES = (
     ("Closed-loop poles against gamma", "root_locus.png"),
     ("Spillover: the design closed around the full model", "spillover.png"),
 )
+#: written when the ROM carries the detuning row
+DETUNING_FIGURE = ("Detuning of the pi mode per N of disturbance, open and closed loop, with the "
+                   "half-bandwidth", "detuning_spectrum.png")
+
+
+def figures_of(analysis: dict[str, Any]) -> tuple[tuple[str, str], ...]:
+    """The figures of a control record (the detuning spectrum only when it was computed)."""
+    return FIGURES + ((DETUNING_FIGURE,) if analysis.get("detuning_hz") else ())
+
+
+def _detuning_lines(det: dict[str, Any], h: str) -> list[str]:
+    hbw = det.get("half_bandwidth_hz")
+    out = ["", f"{h} Detuning of the pi mode (Hz), open and closed loop", "",
+           f"Measured lines of {det['amplitude_n_each']:g} N each entering as the tuner force; "
+           f"half-bandwidth f/(2 Q_L) = {hbw:.1f} Hz with the **assumed** Q_L = {det['loaded_q']:g} "
+           "(`rf.loaded_q`). Detuning = Slater's row of the ROM on the modal state plus its static "
+           "correction.", "",
+           "| line (Hz) | open peak (Hz) | open rms (Hz) | closed peak (Hz) | closed rms (Hz) | "
+           "open / half-bw | closed / half-bw |", "|---|---|---|---|---|---|---|"]
+    for r in det["lines"]:
+        out.append(f"| {r['frequency_hz']:.3f} | {r['open_peak_hz']:.4g} | {r['open_rms_hz']:.4g} | "
+                   f"{r['closed_peak_hz']:.4g} | {r['closed_rms_hz']:.4g} | "
+                   f"{r['open_over_half_bandwidth']:.3g} | {r['closed_over_half_bandwidth']:.3g} |")
+    tot = det["lines_rms_total_hz"]
+    out += ["", f"- all lines together (steady state): rms {tot['open']:.4g} Hz open, {tot['closed']:.4g} Hz closed"]
+    sim = det.get("simulated")
+    if sim:
+        out.append(f"- simulated (with the start-up transient): rms {sim['open']['rms_hz']:.4g} / "
+                   f"{sim['closed']['rms_hz']:.4g} Hz, peak {sim['open']['peak_hz']:.4g} / "
+                   f"{sim['closed']['peak_hz']:.4g} Hz (open / closed)")
+    return out
 
 
 @dataclass
@@ -127,6 +158,8 @@ def summary_markdown(result: Any, heading: bool = True) -> str:
         lines.append(f"- {k}: peak force {v['force_peak_n']:.3g} N (rms {v['force_rms_n']:.3g} N), "
                      f"peak stroke {v['stroke_peak_m'] * 1e6:.3g} um, peak stroke rate "
                      f"{v['stroke_rate_peak_m_per_s'] * 1e3:.3g} mm/s, peak power {v['power_peak_w']:.3g} W")
+    if a.get("detuning_hz"):
+        lines += _detuning_lines(a["detuning_hz"], h)
     lines += ["", f"{h} Spillover (design closed around the full model)", ""]
     if sp is None:
         lines.append("Not checked: no full model given (`--full-rom FILE`, or `--bc NAME`).")

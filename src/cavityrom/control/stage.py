@@ -8,7 +8,7 @@ from typing import Any
 from ..report import Figure, Section
 from ..rom.model import ModalROM
 from ..stage import Stage
-from .result import FIGURES, ControlResult, summary_markdown
+from .result import ControlResult, figures_of, summary_markdown
 from .study import ControlStudy, run_control_study
 
 __all__ = ["design", "STAGE"]
@@ -41,7 +41,7 @@ def design(rom: ModalROM, config: Any, full_rom: ModalROM | None = None,
 def _report(result: Any, folder: Path) -> list[Section]:
     return [Section(f"Controller, closed loop and spillover ({result.design.rom.bc})",
                     summary_markdown(result, heading=False),
-                    [Figure(folder / name, caption) for caption, name in FIGURES])]
+                    [Figure(folder / name, caption) for caption, name in figures_of(result.analysis)])]
 
 
 STAGE = Stage(name="control", title="Controller", reads=("control",), upstream=("rom",),

@@ -40,7 +40,8 @@ from .closed_loop import (
 from .compensator import observer_based_controller
 from .design import ControllerDesign, design_controller, kept_modes
 from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
-from .result import FIGURES, ControlResult, summary_markdown
+from .detuning import detuning_summary
+from .result import DETUNING_FIGURE, FIGURES, ControlResult, summary_markdown
 from .simulation import (
     ActuatorDemand,
     Response,
@@ -91,6 +92,7 @@ class ControlStudy:
     full_rom: ModalROM | None
     full_closed_loop: ClosedLoop | None
     notes: list[str] = field(default_factory=list)
+    detuning: dict[str, Any] | None = None
 
     @property
     def rom(self) -> ModalROM:
@@ -128,6 +130,8 @@ class ControlStudy:
             "notes": self.notes,
             "config": {"control": section_dict(self.config)},
         }
+        if self.detuning is not None:
+            out["detuning_hz"] = self.detuning
         if self.full_closed_loop is not None and self.spillover is not None:
             out["closed_loop_poles_full"] = out["spillover"]["closed_loop_poles_full"]
             full_lines = self.spillover.design.attenuation_lines_db
@@ -178,6 +182,10 @@ class ControlStudy:
                  write_text(out / "response.csv", self.response_csv())]
         with timed(logger, "control figures"):
             paths += write_figures(self, out)
+            if self.detuning is not None:
+                from .figures import plot_detuning_spectrum
+
+                paths.append(plot_detuning_spectrum(self, out / DETUNING_FIGURE[1]))
         paths.append(write_text(out / "summary.md", summary_markdown(self)))
         return paths
 
@@ -269,7 +277,8 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
     if weak:
         notes.append("modes left out of the automatic gain target (weakly controllable/observable): "
                      + ", ".join(str(i + 1) for i in weak))
-    return ControlStudy(design=design, config=cfg, open_loop=ol, closed_loop=cl, full_state=fs,
+    det = detuning_summary(rom, ol, cl, MEASURED_LINES_HZ, cfg.disturbance_force_n, dist)
+    return ControlStudy(design=design, config=cfg, open_loop=ol, closed_loop=cl, full_state=fs, detuning=det,
                         attenuation_modes_db=att, attenuation_modes_full_state_db=att_fs,
                         attenuation_modes_simulated_db=att_sim, attenuation_lines_db=att_lines,
                         disturbance=dist, initial=init, demand=demand, spillover=spill,

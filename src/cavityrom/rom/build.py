@@ -158,6 +158,7 @@ def build_rom(
     static_correction: bool = True,
     keep: str = "driven-observed",
     source: dict[str, Any] | None = None,
+    detuning: np.ndarray | None = None,
 ) -> ModalROM:
     """Modal ROM of the longitudinal n = 0 modes of ``bc`` (paper eqs. 18-38, plus damping).
 
@@ -184,6 +185,10 @@ def build_rom(
         ``source["excluded_modes"]`` with the reason (e.g. the right-half mid-fixed modes).
     source : dict, optional
         Extra provenance (config, mesh) stored in the ROM.
+
+    detuning : (ndof,) array, optional
+        Slater's vector g of the detuning stage (Hz per m of each n = 0 dof): adds the detuning
+        row ``c_det_i = gᵀφ_i`` (in the chosen normalisation) and its static correction.
 
     Returns
     -------
@@ -224,6 +229,7 @@ def build_rom(
     sign = np.where(observed, np.sign(c_all), np.where(driven, np.sign(b_all), 1.0))
     sign[sign == 0] = 1.0
     X, b_all, c_all, right_all = X * sign, b_all * sign, c_all * sign, right_all * sign
+    det_all = None if detuning is None else X.T @ np.asarray(detuning, dtype=float)
 
     halves = ["both"] * f_long.size
     pairs: list[tuple[int, int]] = []
@@ -302,6 +308,7 @@ def build_rom(
 
     omega = 2 * np.pi * f_long[chosen]
     b, c = b_all[chosen], c_all[chosen]
+    c_det = None if det_all is None else det_all[chosen]
     mass = np.ones(chosen.size)
     if normalisation == "sensor":
         bad = np.flatnonzero(~observed[chosen])
@@ -311,6 +318,8 @@ def build_rom(
                              f"{f_long[chosen][bad[0]]:.2f} Hz has no sensor displacement "
                              f"(|c| = {abs(c[bad[0]]) / cmax:.1e} of the largest); use "
                              "normalisation = 'mass' or keep = 'observed' / 'driven-observed'")
+        if c_det is not None:
+            c_det = c_det / c
         mass, b, c = 1 / c**2, b / c, np.ones(chosen.size)
     zeta = np.atleast_1d(np.asarray(damping_ratio, dtype=float))
     if zeta.size not in (1, chosen.size):
@@ -322,6 +331,10 @@ def build_rom(
     full_static = float(s_row @ x_static)
     kept_static = float(np.sum(c * b / k_modal))
     feedthrough = full_static - kept_static if static_correction else 0.0
+    det_feedthrough = 0.0
+    if c_det is not None and static_correction:
+        # the omitted modes' static detuning per N of tuner force (the same residual flexibility)
+        det_feedthrough = float(np.asarray(detuning) @ x_static) - float(np.sum(c_det * b / k_modal))
     e_z = system.axial_unit_displacement()
     mass_total = float(e_z @ system.M @ e_z)
     z = system.basis.mesh.p[1]
@@ -351,4 +364,5 @@ def build_rom(
              f"static feedthrough {feedthrough:.3e} m/N")
     return ModalROM(bc=bc, normalisation=normalisation, frequencies_hz=f_long[chosen],
                     modal_mass_kg=mass, damping_ratio=np.array(zeta, dtype=float), b=b, c=c,
-                    feedthrough_m_per_n=feedthrough, source=src, mode_info=mode_info)
+                    feedthrough_m_per_n=feedthrough, source=src, mode_info=mode_info,
+                    c_detuning_hz_per_unit=c_det, detuning_feedthrough_hz_per_n=det_feedthrough)

@@ -7,6 +7,11 @@ The model is the paper's eq. (25) with modal damping,
 M = diag(m_i), K = diag(k_i) = diag(ω_i² m_i), D = diag(2 ζ_i ω_i m_i). ``u`` is the tuner force
 (N) as DESIGN.md defines it per support, ``y`` the mean axial displacement of the left end face
 (m). ``d_static`` is the optional residual flexibility of the omitted modes (m/N).
+
+A second output row (schema ``cavityrom.rom/2``, issue 13): the detuning of the RF π mode,
+``Δf = c_det δ + d_det u`` (Hz), with ``c_det_i = gᵀφ_i`` (Slater's vector g of the detuning
+stage on the mode shape in this ROM's normalisation) and ``d_det`` the omitted modes' static
+detuning per N of tuner force. ``cavityrom.rom/1`` files (no detuning row) are still read.
 """
 
 from __future__ import annotations
@@ -24,7 +29,9 @@ from ..errors import InputError
 
 __all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc"]
 
-ROM_SCHEMA = "cavityrom.rom/1"
+ROM_SCHEMA = "cavityrom.rom/2"
+#: schemas :meth:`ModalROM.from_dict` reads (``/1``: no detuning row)
+ROM_SCHEMAS_READ = ("cavityrom.rom/1", "cavityrom.rom/2")
 #: Supports a ROM can belong to (a clamped end cannot carry the tuner: no fixed-fixed ROM).
 ROM_BCS = ACTUATED_SUPPORTS
 
@@ -88,11 +95,16 @@ class ModalROM:
     feedthrough_m_per_n: float = 0.0
     source: dict[str, Any] = field(default_factory=dict)
     mode_info: list[dict[str, Any]] = field(default_factory=list)
+    c_detuning_hz_per_unit: np.ndarray | None = None
+    detuning_feedthrough_hz_per_n: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
             setattr(self, name, np.atleast_1d(np.asarray(getattr(self, name), dtype=float)))
         self.feedthrough_m_per_n = float(self.feedthrough_m_per_n)
+        if self.c_detuning_hz_per_unit is not None:
+            self.c_detuning_hz_per_unit = np.atleast_1d(np.asarray(self.c_detuning_hz_per_unit, dtype=float))
+        self.detuning_feedthrough_hz_per_n = float(self.detuning_feedthrough_hz_per_n)
         self.validate()
 
     # ---------------------------------------------------------------- checks
@@ -115,6 +127,11 @@ class ModalROM:
             raise InputError("rom.damping_ratio", "must lie in [0, 1)")
         if not np.isfinite(self.feedthrough_m_per_n):
             raise InputError("rom.feedthrough_m_per_n", "must be a finite number")
+        cd = self.c_detuning_hz_per_unit
+        if cd is not None and (cd.ndim != 1 or cd.size != k or not np.all(np.isfinite(cd))):
+            raise InputError("rom.c_detuning_hz_per_unit", f"must be {k} finite numbers (one per mode)")
+        if not np.isfinite(self.detuning_feedthrough_hz_per_n):
+            raise InputError("rom.detuning_feedthrough_hz_per_n", "must be a finite number")
         if self.normalisation not in ("mass", "sensor"):
             raise InputError("rom.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}")
         check_rom_bc(self.bc, "rom.bc")
@@ -163,12 +180,23 @@ class ModalROM:
         D = np.array([[self.feedthrough_m_per_n]])
         return A, B, C, D
 
+    @property
+    def has_detuning(self) -> bool:
+        """True when the ROM carries the detuning output row (``c_detuning_hz_per_unit``)."""
+        return self.c_detuning_hz_per_unit is not None
+
     def to_statespace(self):
-        """python-control ``StateSpace`` (input: tuner force in N, output: end displacement in m)."""
+        """python-control ``StateSpace``: input tuner force u (N); outputs end displacement y (m)
+        and, when :attr:`has_detuning`, the π-mode detuning ``df`` (Hz)."""
         import control
 
         A, B, C, D = self.state_matrices()
-        return control.ss(A, B, C, D, inputs=["u"], outputs=["y"],
+        outputs = ["y"]
+        if self.has_detuning:
+            C = np.vstack([C, np.concatenate([self.c_detuning_hz_per_unit, np.zeros(self.n_modes)])])
+            D = np.vstack([D, [[self.detuning_feedthrough_hz_per_n]]])
+            outputs.append("df")
+        return control.ss(A, B, C, D, inputs=["u"], outputs=outputs,
                           states=[f"delta{i+1}" for i in range(self.n_modes)]
                           + [f"ddelta{i+1}" for i in range(self.n_modes)])
 
@@ -178,6 +206,16 @@ class ModalROM:
         den = self.modal_stiffness_n_per_m - w**2 * self.modal_mass_kg + 1j * w * self.modal_damping_n_s_per_m
         with np.errstate(divide="ignore", invalid="ignore"):  # exactly at an undamped resonance: inf
             return (self.c * self.b / den).sum(axis=1) + self.feedthrough_m_per_n
+
+    def detuning_response(self, frequencies_hz: np.ndarray) -> np.ndarray:
+        """Complex Δf/U (Hz/N) at the given frequencies (the detuning row, eq. 33 form)."""
+        if not self.has_detuning:
+            raise InputError("rom.c_detuning_hz_per_unit", "this ROM has no detuning row "
+                                                           "(a cavityrom.rom/1 file, or built without the detuning stage)")
+        w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float)[:, None]
+        den = self.modal_stiffness_n_per_m - w**2 * self.modal_mass_kg + 1j * w * self.modal_damping_n_s_per_m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return (self.c_detuning_hz_per_unit * self.b / den).sum(axis=1) + self.detuning_feedthrough_hz_per_n
 
     # ---------------------------------------------------------------- files
     def to_dict(self) -> dict[str, Any]:
@@ -192,6 +230,8 @@ class ModalROM:
             "b": self.b,
             "c": self.c,
             "feedthrough_m_per_n": self.feedthrough_m_per_n,
+            "c_detuning_hz_per_unit": self.c_detuning_hz_per_unit,
+            "detuning_feedthrough_hz_per_n": self.detuning_feedthrough_hz_per_n,
             "units": {
                 "frequencies_hz": "Hz",
                 "modal_mass_kg": "kg" if self.normalisation == "sensor" else "1 (mass-normalised)",
@@ -203,6 +243,9 @@ class ModalROM:
                 "u": "N (tuner force)",
                 "y": "m (mean axial displacement of the left end face)",
                 "feedthrough_m_per_n": "m/N",
+                "c_detuning_hz_per_unit": "Hz of pi-mode detuning per m of modal coordinate"
+                     if self.normalisation == "sensor" else "Hz per m*kg^1/2 of modal coordinate",
+                "detuning_feedthrough_hz_per_n": "Hz/N",
             },
             "source": self.source,
             "mode_info": self.mode_info,
@@ -216,8 +259,9 @@ class ModalROM:
         if not isinstance(data.get("schema"), str) or not data["schema"].startswith("cavityrom.rom/"):
             raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r} (not a cavityrom ROM file?), "
                                                 f"got {data.get('schema')!r}")
-        if data.get("schema") != ROM_SCHEMA:
-            raise InputError(f"{where}.schema", f"must be {ROM_SCHEMA!r}, got {data.get('schema')!r}")
+        if data.get("schema") not in ROM_SCHEMAS_READ:
+            raise InputError(f"{where}.schema", f"must be one of {', '.join(ROM_SCHEMAS_READ)}, "
+                                                f"got {data.get('schema')!r}")
         required = ("bc", "normalisation", "frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c")
         for key in required:
             if key not in data:
@@ -232,9 +276,16 @@ class ModalROM:
         fd = data.get("feedthrough_m_per_n", 0.0)
         if isinstance(fd, bool) or not isinstance(fd, (int, float)):
             raise InputError(f"{where}.feedthrough_m_per_n", f"must be a number (m/N), got {fd!r}")
+        cdet = data.get("c_detuning_hz_per_unit")
+        if cdet is not None and not _is_number_list(cdet):
+            raise InputError(f"{where}.c_detuning_hz_per_unit", "must be null or a list of numbers (one per mode)")
+        ddet = data.get("detuning_feedthrough_hz_per_n", 0.0)
+        if isinstance(ddet, bool) or not isinstance(ddet, (int, float)):
+            raise InputError(f"{where}.detuning_feedthrough_hz_per_n", f"must be a number (Hz/N), got {ddet!r}")
         try:
             rom = cls(**kwargs, feedthrough_m_per_n=fd,
-                      source=data.get("source", {}), mode_info=data.get("mode_info", []))
+                      source=data.get("source", {}), mode_info=data.get("mode_info", []),
+                      c_detuning_hz_per_unit=cdet, detuning_feedthrough_hz_per_n=ddet)
         except InputError as exc:
             raise InputError(f"{where}: {exc.parameter}", exc.message) from None
         except (TypeError, ValueError) as exc:
@@ -275,6 +326,9 @@ class ModalROM:
             "M": M, "K": K, "D": D, "b": self.b[:, None], "c": self.c[None, :],
             "feedthrough_m_per_n": self.feedthrough_m_per_n,
             "A": A, "B": B, "C": C, "Dss": Dss,
+            **({} if not self.has_detuning else {
+                "c_detuning": self.c_detuning_hz_per_unit[None, :],
+                "detuning_feedthrough_hz_per_n": self.detuning_feedthrough_hz_per_n}),
             "source_json": json.dumps(to_jsonable(self.source)),
         }
 

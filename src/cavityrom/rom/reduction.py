@@ -74,7 +74,22 @@ def _solved_count(modal) -> int:
     return max(int(modal.config.get("modes", {}).get("count", 0)), MIN_SOLVED_MODES)
 
 
-def reduce(modal, config: Any, bc: str | None = None, solution=None, **options: Any) -> ModalROM:
+def _g(detuning) -> np.ndarray | None:
+    """Slater's vector from a DetuningResult (or the vector itself, or None)."""
+    return getattr(detuning, "g", detuning)
+
+
+def _detuning_source(detuning) -> dict[str, Any]:
+    """What the control stage needs of the RF side: f_pi, the assumed Q_L, the half-bandwidth."""
+    if not hasattr(detuning, "half_bandwidth_hz"):
+        return {}
+    return {"detuning": {"pi_mode_frequency_hz": detuning.pi_mode_frequency_hz,
+                         "loaded_q": detuning.loaded_q, "half_bandwidth_hz": detuning.half_bandwidth_hz,
+                         "row": "Slater's vector of the detuning stage on each mode shape"}}
+
+
+def reduce(modal, config: Any, bc: str | None = None, solution=None, detuning=None,
+           **options: Any) -> ModalROM:
     """The ROM of the longitudinal n = 0 modes of ``bc`` (paper eqs. 18-38, plus damping).
 
     Parameters
@@ -88,6 +103,9 @@ def reduce(modal, config: Any, bc: str | None = None, solution=None, **options: 
         Support (default ``rom.bc``); ``fixed-fixed`` cannot be actuated and is refused.
     solution : EigenSolution, optional
         n = 0 modes of ``bc`` already solved on ``modal.system(0)``.
+    detuning : DetuningResult, optional
+        The detuning stage's artifact (:func:`cavityrom.detuning.analyse`): adds the detuning
+        output row (Hz) from its Slater vector.
     **options
         Overrides of :func:`rom_options` (``modes``, ``fmax_hz``, ``normalisation``, ...).
 
@@ -100,10 +118,12 @@ def reduce(modal, config: Any, bc: str | None = None, solution=None, **options: 
     opts = rom_options(config.rom, bc, **options)
     system = modal.system(0)
     with timed(logger, f"build ROM ({opts['bc']})"):
-        return build_rom(system, solution, source=_source(modal, system, config.rom), **opts)
+        return build_rom(system, solution, source={**_source(modal, system, config.rom),
+                                                   **_detuning_source(detuning)},
+                         detuning=_g(detuning), **opts)
 
 
-def spillover_model(modal, config: Any, bc: str | None = None) -> ModalROM:
+def spillover_model(modal, config: Any, bc: str | None = None, detuning=None) -> ModalROM:
     """The full ROM of ``bc`` for the spillover check: every longitudinal mode up to
     ``control.spillover_fmax_hz``, no static correction, the other options of ``[rom]``."""
     from .build import build_rom
@@ -111,10 +131,10 @@ def spillover_model(modal, config: Any, bc: str | None = None) -> ModalROM:
     opts = rom_options(config.rom, bc)
     opts.update(modes=None, fmax_hz=config.control.spillover_fmax_hz, static_correction=False)
     system = modal.system(0)
-    source = {**_source(modal, system, config.rom), "role": "spillover model",
+    source = {**_source(modal, system, config.rom), **_detuning_source(detuning), "role": "spillover model",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
     with timed(logger, f"full ROM of {opts['bc']} up to {opts['fmax_hz']:g} Hz (spillover model)"):
-        return build_rom(system, None, source=source, **opts)
+        return build_rom(system, None, source=source, detuning=_g(detuning), **opts)
 
 
 @dataclass
@@ -204,7 +224,7 @@ class RomAnalysis:
 
 
 def analyse(modal, config: Any, bc: str | None = None, check_frequencies: int = 200,
-            mass_check_modes: int = 150, **options: Any) -> RomAnalysis:
+            mass_check_modes: int = 150, detuning=None, **options: Any) -> RomAnalysis:
     """Build the ROM of ``bc`` and check it: full FE harmonic response, the paper's rod, and
     (fixed-free) the effective axial masses.
 
@@ -219,6 +239,8 @@ def analyse(modal, config: Any, bc: str | None = None, check_frequencies: int = 
         Frequencies of the direct FE response check (0 = skip).
     mass_check_modes : int
         n = 0 modes of the fixed-free effective-mass check.
+    detuning : DetuningResult, optional
+        Adds the detuning output row (see :func:`reduce`).
     **options
         Overrides of :func:`rom_options`.
 
@@ -239,7 +261,7 @@ def analyse(modal, config: Any, bc: str | None = None, check_frequencies: int = 
     n_solve = max(count, mass_check_modes) if bc == "fixed-free" else count
     with timed(logger, f"n = 0 modes, {bc} ({n_solve})"):
         sol = modal.solve(bc, 0, n_solve)
-    rom = reduce(modal, config, bc=bc, solution=sol, **options)
+    rom = reduce(modal, config, bc=bc, solution=sol, detuning=detuning, **options)
     length, mass = rom.source["length_m"], rom.source["cavity_mass_kg"]
     f_long_all = _longitudinal_list(system, sol, bc, count)
     rod = rod_rom(UniformRod.fitted(bc, float(f_long_all[0]), length, mass), bc, rom.n_modes,

@@ -2,7 +2,8 @@
 
 Its artifact, :class:`RomSet`, maps each support of :data:`~cavityrom.supports.ACTUATED_SUPPORTS`
 to its :class:`~cavityrom.rom.reduction.RomAnalysis` (folder ``rom/<bc>/``) and holds the full ROM
-of ``rom.bc`` up to ``control.spillover_fmax_hz`` (``rom/full_rom_<bc>.json``).
+of ``rom.bc`` up to ``control.spillover_fmax_hz`` (``rom/full_rom_<bc>.json``). Every ROM
+carries the detuning output row from the detuning stage's Slater vector (upstream ``detuning``).
 """
 
 from __future__ import annotations
@@ -53,13 +54,13 @@ class RomSet:
 
 
 def _compute(inputs, part) -> RomSet:
-    modes = inputs["modes"]
+    modes, detuning = inputs["modes"], inputs.get("detuning")
     bc = part.rom.bc
     analyses = {s: analyse(modes, part, bc=s,
                            check_frequencies=CHECK_FREQUENCIES if s == bc else OTHER_CHECK_FREQUENCIES,
-                           mass_check_modes=MASS_CHECK_MODES)
+                           mass_check_modes=MASS_CHECK_MODES, detuning=detuning)
                 for s in ACTUATED_SUPPORTS}
-    return RomSet(bc=bc, analyses=analyses, full=spillover_model(modes, part, bc))
+    return RomSet(bc=bc, analyses=analyses, full=spillover_model(modes, part, bc, detuning=detuning))
 
 
 def _load(folder: Path, inputs) -> RomSet:
@@ -74,6 +75,6 @@ def _report(roms: RomSet, folder: Path) -> list[Section]:
 
 
 STAGE = Stage(name="rom", title="Reduced-order models",
-              reads=("rom", "control.spillover_fmax_hz"), upstream=("modes",),
+              reads=("rom", "control.spillover_fmax_hz"), upstream=("modes", "detuning"),
               compute=_compute, save=lambda roms, folder: roms.save(folder), load=_load,
               report=_report)

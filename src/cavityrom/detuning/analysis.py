@@ -300,6 +300,7 @@ def _normal_displacement(system, wall: dict, x: np.ndarray) -> np.ndarray:
     parts = []
     for b, ds in quad.parts:
         u = b.interpolate(x)
-        parts.append((np.asarray(u.value[0]).ravel(), np.asarray(u.value[1]).ravel()))
+        v = np.asarray(u)
+        parts.append((v[0].ravel(), v[1].ravel()))
     ur, uz = (np.concatenate(c) for c in zip(*parts))
     return ur * wall["nr"] + uz * wall["nz"]

@@ -1,0 +1,290 @@
+"""The detuning stage (issue 13): Slater's theorem on the FE wall displacement.
+
+Oracles: the pillbox's exact Δf/f = −δ/R (Slater and the direct re-solve); the direct re-solve
+on the moved vacuum mesh against Slater (default cavity in the full form); signs and the
+left/right mirror symmetry; the published TESLA values (orders of magnitude, conditions stated
+in the report); ∫cos nθ dθ = 0 for n >= 1; the full FE harmonic response for the ROM's detuning
+row; a spring-supported rod's transcendental frequency equation for the elastic end support.
+"""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from cavityrom.config import default_config, load_config
+from cavityrom.errors import InputError
+
+REDUCED = bool(os.environ.get("CAVITYROM_REDUCED"))
+SMALL = ["geometry.cells=1", "mesh.size_mm=2.8"]
+
+
+def _artifacts(overrides):
+    import cavityrom as cr
+    from cavityrom.fem import operators
+
+    cfg = load_config(overrides=overrides)
+    cav = cr.geometry.build(cfg)
+    return cfg, cav, cr.rf.analyse(cav, cfg), operators(cav, cfg)
+
+
+@pytest.fixture(scope="module")
+def default_cavity():
+    """The built-in TESLA cavity: rf stage and the fem stage's n = 0 operators (no eigen solve)."""
+    from cavityrom.detuning import analyse_detuning
+
+    cfg, cav, rf, modal = _artifacts([])
+    return cfg, rf, modal, analyse_detuning(modal, rf)
+
+
+@pytest.fixture(scope="module")
+def small():
+    """One TESLA cell on the coarse mesh, with n = 0 and n = 1 modes of two supports."""
+    import cavityrom as cr
+    from cavityrom.detuning import analyse_detuning
+
+    cfg = load_config(overrides=SMALL + ["modes.harmonics=[0, 1]", "modes.count=6",
+                                         'modes.supports=["fixed-free", "fixed-fixed"]'])
+    cav = cr.geometry.build(cfg)
+    rf = cr.rf.analyse(cav, cfg)
+    modal = cr.fem.solve(cav, cfg)
+    return cfg, cav, rf, modal, analyse_detuning(modal, rf)
+
+
+# ---------------------------------------------------------------------------- pillbox
+@pytest.mark.parametrize("h_mm", [5.0, 2.5])
+def test_pillbox_uniform_expansion_slater_and_resolve(h_mm):
+    """Oracle: a pillbox (R = 100 mm, d = 50 mm) whose side wall moves out by δ has
+    Δf/f = −δ/R exactly (f ∝ 1/R). Slater on a tube mesh's inner wall (the side wall, U_r = δ)
+    and the re-solve of the mesh moved by u_r = δ r/R both give it within 1e-4."""
+    from cavityrom.detuning.resolve import extend_into_vacuum, resolved_frequency
+    from cavityrom.detuning.wall import boundary_load, wall_fields_at, wall_quadrature
+    from cavityrom.fem import assemble, tube_mesh
+    from cavityrom.rf import ModeField, mesh_vacuum, mode_figures, pillbox_contour, solve_tm0
+
+    R = 0.1
+    mesh = mesh_vacuum(pillbox_contour(100.0, 50.0), 2 * h_mm, h_mm)
+    field = ModeField.from_modes(solve_tm0(mesh, 1), 0)
+    U = mode_figures(field).stored_energy_j
+    tube, facets = tube_mesh(R, 0.003, 0.05, n_radial=1, n_axial=20)
+    system = assemble(tube, facets, default_config().material, 0)
+    quad = wall_quadrature(system, "inner")
+    mh, me, _ = wall_fields_at(field, quad)
+    g = -field.frequency_hz * boundary_load(quad, mh - me, system.ndof) / (4 * U)
+    x = np.zeros(system.ndof)
+    x[system.component_dofs["r"]] = 1.0             # U_r = 1 m: Slater per metre of δ
+    slater = float(g @ x) / field.frequency_hz * R
+    assert abs(slater + 1) < 1e-4
+    wall = mesh.boundary_nodes("wall")
+    u = np.column_stack([mesh.nodes[wall, 0] / R, np.zeros(wall.size)])
+    node_u = extend_into_vacuum(field, u)
+    assert np.allclose(node_u[:, 0], mesh.nodes[:, 0] / R, atol=1e-12)   # harmonic: u_r = r/R
+    delta = 1e-6
+    fp = resolved_frequency(field, delta * node_u, "electric")
+    fm = resolved_frequency(field, -delta * node_u, "electric")
+    resolve = (fp - fm) / (2 * delta) / field.frequency_hz * R
+    assert abs(resolve + 1) < 1e-4
+
+
+# ---------------------------------------------------------------------------- default cavity
+def test_signs_symmetry_and_published_orders(default_cavity):
+    """Oracles: stretching raises an elliptical cavity's π frequency (df/dL > 0); the radiation
+    pressure lowers it (K_L < 0); the left and right end cells differ only slightly, so clamping
+    either end gives the same K_L within 1 %; published TESLA figures (bare shell: orders only):
+    a few hundred kHz/mm (≈ 300), 1-3 kN/mm, K_L of order −1 with stiff supports and several
+    times that with one end free."""
+    _, rf, _, r = default_cavity
+    kl = r.lorentz_coefficient_hz_per_mv_m2
+    assert r.tuning_sensitivity_hz_per_m > 0
+    assert kl["both-clamped"] < 0 and kl["one-free"] < 0 and kl["one-free-right"] < 0
+    assert abs(kl["one-free-right"] / kl["one-free"] - 1) < 0.01
+    assert 100e6 < r.tuning_sensitivity_hz_per_m < 600e6          # a few hundred kHz/mm
+    assert 1e6 <= r.axial_stiffness_n_per_m <= 3e6                 # 1-3 kN/mm
+    assert -3.0 < kl["both-clamped"] < -0.3                        # of order -1 Hz/(MV/m)^2
+    assert kl["one-free"] / kl["both-clamped"] > 3                 # several times that
+    # the pressure is outward at the equator, inward at the irises
+    p = r.wall_profile["pressure_pa_at_1mv_m"]
+    rr = r.wall_profile["r_m"]
+    assert p[np.argmax(rr)] > 0 and p[np.argmin(np.where(rr > 0.03, rr, 1))] < 0
+    # helium pressure pushes the wall inwards: the equators move in, the π frequency rises
+    assert r.pressure_sensitivity_hz_per_mbar != 0
+
+
+def test_lorentz_against_end_stiffness(default_cavity):
+    """Oracle: limits of the spring model. K_L(k_end) moves monotonically from the axially
+    released flange (k -> 0) to both ends clamped (k -> ∞): within 1 % of both-clamped at
+    1e10 N/m; the rank-one update equals a direct solve with the spring in K (1e-9)."""
+    from cavityrom.detuning.analysis import wall_operators
+    from cavityrom.detuning.statics import StaticSolver, clamp_dofs
+    from cavityrom.fem.springs import end_spring_matrix
+
+    _, rf, modal, r = default_cavity
+    kl = r.lorentz_coefficient_hz_per_mv_m2
+    curve = np.array([row["lorentz_coefficient_hz_per_mv_m2"] for row in r.lorentz_vs_end_stiffness])
+    assert np.all(np.diff(curve) > 0)
+    assert kl["flange-released"] < curve[0] and curve[-1] < kl["both-clamped"]
+    assert abs(curve[-1] / kl["both-clamped"] - 1) < 0.01
+    system = modal.system(0)
+    k = 1e7
+    Ks = system.K + end_spring_matrix(system, "end_left", k)
+    direct = StaticSolver(system.__class__(**{**system.__dict__, "K": Ks, "_dof_cache": {}}),
+                          clamp_dofs(system, ("end_left", "end_right"), ("end_left",)))
+    ops = wall_operators(system, rf)
+    value = float(ops.g @ direct.solve(ops.lorentz))
+    ks = np.array([row["k_end_n_per_m"] for row in r.lorentz_vs_end_stiffness])
+    assert abs(np.interp(np.log(k), np.log(ks), curve) / value - 1) < 1e-9
+
+
+@pytest.mark.slow
+def test_slater_against_resolve():
+    """Oracle: the direct re-solve of the π mode on the vacuum mesh moved by the FE wall
+    displacement. Slater agrees within 1 % for the tuner stretch and the Lorentz load; full form
+    the default cavity, reduced form one cell on the coarse mesh."""
+    from cavityrom.detuning import analyse_detuning
+
+    _, _, rf, modal = _artifacts(SMALL if REDUCED else [])
+    r = analyse_detuning(modal, rf, slater_check=True, check_amplitudes=(1e-5,))
+    for name in ("tuner stretch", "Lorentz load"):
+        row = r.slater_check["cases"][name]["amplitudes"][0]
+        assert abs(row["relative_difference"]) < 0.01, (name, row)
+
+
+# ---------------------------------------------------------------------------- modes, ROM
+def test_higher_harmonics_do_not_detune(small):
+    """Oracle: ∫₀^{2π} cos nθ dθ = 0, so n >= 1 modes do not detune the π mode to first order
+    (quadrature in θ gives zero to round-off against the size without the cancellation);
+    torsional n = 0 modes have no normal wall motion."""
+    r = small[-1]
+    assert r.higher_harmonics
+    for h in r.higher_harmonics:
+        assert abs(h["detuning_hz_per_unit"]) < 1e-12 * h["without_cancellation_hz_per_unit"]
+    lon = max(abs(m["detuning_hz_per_unit"]) for m in r.mode_detuning if m["family"] == "longitudinal")
+    for m in r.mode_detuning:
+        if m["family"] == "torsional":
+            assert abs(m["detuning_hz_per_unit"]) < 1e-10 * lon
+
+
+def test_mode_detuning_per_micrometre_matches_static_stretch(small):
+    """Oracle: cross-check of two methods. The first fixed-free longitudinal mode is nearly the
+    static stretch shape, so its Hz per µm of end motion is close (10 %) to df/dL."""
+    r = small[-1]
+    first = next(m for m in r.mode_detuning if m["bc"] == "fixed-free" and m["family"] == "longitudinal")
+    assert abs(first["detuning_hz_per_um"] / (-r.tuning_sensitivity_hz_per_m * 1e-6) - 1) < 0.1
+
+
+def test_rom_detuning_row_against_full_fe_response(small):
+    """Oracle: the full FE harmonic response (direct sparse solve per frequency, Slater's vector
+    on the FE displacement). The 3-mode fixed-free ROM's detuning output agrees within 2 % below
+    its first anti-resonance, outside ±3 % bands around resonances, with the same damping."""
+    from cavityrom.rom.boundary import actuator_load_vector, harmonic_response
+    from cavityrom.rom.build import build_rom
+
+    _, _, _, modal, r = small
+    system = modal.system(0)
+    rom = build_rom(system, bc="fixed-free", modes=3, detuning=r.g)
+    alpha = 2 * 0.01 * rom.omega[0]
+    rom = rom.replace(damping_ratio=alpha / (2 * rom.omega))
+    fine = np.linspace(1.0, rom.frequencies_hz[-1], 4000)
+    und = rom.replace(damping_ratio=np.zeros(rom.n_modes)).detuning_response(fine).real
+    zero = np.flatnonzero(np.sign(und[1:]) != np.sign(und[:-1]))
+    zero = [fine[i] for i in zero if np.min(np.abs(fine[i] / rom.frequencies_hz - 1)) > 0.01]
+    f_anti = zero[0] if zero else rom.frequencies_hz[-1]
+    f = np.linspace(2.0, 0.97 * f_anti, 60)
+    f = f[np.min(np.abs(f[:, None] / rom.frequencies_hz[None, :] - 1), axis=1) > 0.03]
+    fe = harmonic_response(system, "fixed-free", actuator_load_vector(system, "fixed-free"), r.g, f,
+                           mass_damping_per_s=alpha)
+    err = np.abs(np.abs(rom.detuning_response(f)) / np.abs(fe) - 1)
+    assert f.size > 20 and err.max() < 0.02
+
+
+def test_rom_files_v1_and_v2():
+    """Oracle: exact round trip. A cavityrom.rom/2 file with the detuning row reloads bit for bit
+    and its state space has two outputs; the stored cavityrom.rom/1 file still loads (one output)."""
+    from pathlib import Path
+
+    from cavityrom.rom.model import ModalROM
+
+    old = ModalROM.load(Path(__file__).parent / "data" / "rom_tesla_like_3modes.json")
+    assert not old.has_detuning and old.to_statespace().noutputs == 1
+    new = old.replace(c_detuning_hz_per_unit=[1e8, -2e8, 3e8], detuning_feedthrough_hz_per_n=-5.0)
+    path = Path(os.environ.get("TMPDIR", "/tmp")) / "rom_v2_test.json"
+    new.save(path)
+    back = ModalROM.load(path)
+    assert np.array_equal(back.c_detuning_hz_per_unit, new.c_detuning_hz_per_unit)
+    ss = back.to_statespace()
+    assert ss.noutputs == 2 and ss.output_labels == ["y", "df"]
+    f = np.array([10.0, 300.0])
+    H = np.array([ss(2j * np.pi * x)[1, 0] for x in f])
+    assert np.allclose(H, back.detuning_response(f), rtol=1e-10)
+
+
+def test_control_detuning_matches_rom_response(small):
+    """Oracle: two methods. The control stage's open-loop detuning per measured line equals the
+    ROM's own detuning response times the line amplitude (1e-9); the half-bandwidth is f/(2 Q_L)."""
+    from cavityrom.control import run_control_study
+    from cavityrom.control.disturbance import MEASURED_LINES_HZ
+    from cavityrom.rom import reduce
+
+    cfg, _, _, modal, r = small
+    rom = reduce(modal, cfg, bc="fixed-free", detuning=r)
+    study = run_control_study(rom, cfg.control)
+    det = study.detuning
+    ref = np.abs(rom.detuning_response(MEASURED_LINES_HZ)) * cfg.control.disturbance_force_n
+    assert np.allclose([x["open_peak_hz"] for x in det["lines"]], ref, rtol=1e-9)
+    assert np.isclose(det["half_bandwidth_hz"], r.pi_mode_frequency_hz / (2 * cfg.rf.loaded_q))
+
+
+# ---------------------------------------------------------------------------- elastic support
+def test_end_spring_rod_frequency():
+    """Oracle: a rod free at z = 0 with an axial spring k at z = L has tan(βL) = k/(EA β),
+    f = β c/(2π), c = sqrt(E/ρ); the fixed-free tube with supports.end_spring (on its right end)
+    gives its first longitudinal mode within 1 % (thin tube, Rayleigh-Love within 0.5 %)."""
+    from cavityrom.fem import assemble, tube_mesh
+    from cavityrom.fem.modal import modes_of
+    from cavityrom.fem.springs import with_end_spring
+
+    mat = default_config().material
+    a, t, L = 0.039, 0.0028, 0.5
+    mesh, facets = tube_mesh(a, t, L, n_radial=2, n_axial=60)
+    system = assemble(mesh, facets, mat, 0)
+    E, rho = mat.youngs_modulus_pa, mat.density_kg_m3
+    A = np.pi * ((a + t) ** 2 - a**2)
+    k = 0.5 * E * A / L
+    rows, _ = modes_of(with_end_spring(system, "fixed-free", k), "fixed-free", 4)
+    f_fe = next(m.frequency_hz for m in rows if m.family == "longitudinal")
+    beta = brentq(lambda b: np.tan(b * L) - k / (E * A * b), 1e-6, np.pi / (2 * L) - 1e-9)
+    f_rod = beta * np.sqrt(E / rho) / (2 * np.pi)
+    assert abs(f_fe / f_rod - 1) < 0.01
+
+
+# ---------------------------------------------------------------------------- bad input
+def _cli(*args, cwd):
+    env = dict(os.environ)
+    return subprocess.run([sys.executable, "-m", "cavityrom.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, env=env)
+
+
+@pytest.mark.parametrize("value", ["0", "-1e6"])
+def test_bad_end_stiffness_exits_2(tmp_path, value):
+    """A zero or negative k_end exits 2 naming supports.end_spring_n_per_m, nothing written."""
+    with pytest.raises(InputError) as exc:
+        load_config(overrides=[f"supports.end_spring_n_per_m={value}"])
+    assert exc.value.parameter == "supports.end_spring_n_per_m"
+    out = tmp_path / "out"
+    p = _cli("detuning", "--out", str(out), "--set", f"supports.end_spring_n_per_m={value}", cwd=tmp_path)
+    assert p.returncode == 2 and "supports.end_spring_n_per_m" in p.stderr
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_missing_rf_stage_exits_2(tmp_path):
+    """Detuning without the rf stage's π mode: exit 2 naming --rf (CLI) / rf (library)."""
+    from cavityrom.detuning import analyse_detuning
+
+    p = _cli("detuning", "--out", str(tmp_path / "out"), "--rf", str(tmp_path), cwd=tmp_path)
+    assert p.returncode == 2 and "--rf" in p.stderr
+    with pytest.raises(InputError) as exc:
+        analyse_detuning(None, None)
+    assert exc.value.parameter == "rf"

@@ -193,7 +193,8 @@ class DetuningResult:
 
 
 def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool = False,
-                     check_amplitudes: tuple[float, ...] | None = None) -> DetuningResult:
+                     check_amplitudes: tuple[float, ...] | None = None,
+                     check_central: bool = True) -> DetuningResult:
     """Static detuning figures and per-mode coefficients (module docstring).
 
     Parameters
@@ -208,7 +209,9 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
     slater_check : bool
         Also re-solve the RF mode on the moved vacuum mesh (:mod:`cavityrom.detuning.resolve`).
     check_amplitudes : tuple of float, optional
-        Relative amplitudes of the re-solve check's displacements.
+        Peak wall displacements (m) of the re-solve check.
+    check_central : bool
+        Central (two re-solves per amplitude) or one-sided differences in that check.
 
     Returns
     -------
@@ -272,7 +275,8 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
 
         t0 = time.perf_counter()
         check = slater_vs_resolve(rf, system, ops, {"tuner stretch": x_stretch, "Lorentz load": x_both},
-                                  cavity_mesh=modal.cavity.mesh, amplitudes=check_amplitudes)
+                                  cavity_mesh=modal.cavity.mesh, amplitudes=check_amplitudes,
+                                  central=check_central)
         t["Slater vs re-solve"] = time.perf_counter() - t0
     wall = ops.wall
     order = np.argsort(wall["s"])

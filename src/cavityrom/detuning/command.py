@@ -77,7 +77,7 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> DetuningResult:
     if rf_result is None:
         rf_result = rf.analyse(modal.cavity, config)
     result = analyse(modal, rf_result, config, slater_check=not getattr(args, "no_check", False),
-                     amplitudes=amplitudes)
+                     amplitudes=amplitudes, central=True)
     with output_lock(out):
         save_outputs(result, out, figures=not getattr(args, "no_figures", False))
     return result

@@ -88,8 +88,9 @@ def plot_slater_check(r: DetuningResult, path: str | Path) -> Path:
         a = [row["amplitude_m"] for row in case["amplitudes"]]
         ax.semilogx(a, [row["one_sided_over_slater"] for row in case["amplitudes"]], "o-",
                     label=f"{name}: (f(a) - f0) / (a Slater)")
-        ax.semilogx(a, [1 + row["relative_difference"] for row in case["amplitudes"]], "x--",
-                    label=f"{name}: central difference / Slater")
+        if case["amplitudes"][0]["central_hz_per_m"] is not None:
+            ax.semilogx(a, [1 + row["relative_difference"] for row in case["amplitudes"]], "x--",
+                        label=f"{name}: central difference / Slater")
     ax.axhline(1.0, color="k", lw=0.5)
     ax.set_xlabel("peak wall displacement a (m)")
     ax.set_ylabel("re-solve / Slater (1)")

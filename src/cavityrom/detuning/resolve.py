@@ -100,7 +100,7 @@ def fe_wall_displacement(cavity_mesh: CavityMesh, system, x: np.ndarray) -> Call
 
 
 def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh=None,
-                      amplitudes: tuple[float, ...] | None = None) -> dict:
+                      amplitudes: tuple[float, ...] | None = None, central: bool = True) -> dict:
     """Slater (gᵀx) against the re-solved π frequency for each displacement in ``cases``.
 
     Parameters
@@ -116,6 +116,9 @@ def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh
         The mechanical mesh (for the point evaluation of the displacement).
     amplitudes : tuple of float
         Peak wall displacements (m) of the check.
+    central : bool
+        Central differences (two re-solves per amplitude); else one-sided (one re-solve,
+        error O(a): about 5e-5 relative at a = 1e-5 m on the TESLA cavity).
 
     Returns
     -------
@@ -138,11 +141,13 @@ def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh
         rows = []
         for a in amplitudes:
             fp = resolved_frequency(field, a * node_u, rf.end_closure)
-            fm = resolved_frequency(field, -a * node_u, rf.end_closure)
-            central = (fp - fm) / (2 * a)
+            fm = resolved_frequency(field, -a * node_u, rf.end_closure) if central else None
+            estimate = (fp - fm) / (2 * a) if central else (fp - f0) / a
             rows.append({"amplitude_m": a, "f_plus_hz": fp, "f_minus_hz": fm,
-                         "central_hz_per_m": central, "one_sided_over_slater": (fp - f0) / (a * slater),
-                         "relative_difference": central / slater - 1})
+                         "central_hz_per_m": (fp - fm) / (2 * a) if central else None,
+                         "one_sided_over_slater": (fp - f0) / (a * slater),
+                         "relative_difference": estimate / slater - 1,
+                         "difference_of": "central" if central else "one-sided"})
         out["cases"][name] = {"slater_hz_per_m": slater, "peak_wall_displacement_m_per_unit": peak,
                               "amplitudes": rows}
         logger.info("Slater vs re-solve, %s: %s", name,

@@ -23,8 +23,9 @@ __all__ = ["analyse", "save_outputs", "end_spring", "STAGE", "STAGE_CHECK_AMPLIT
 
 logger = logging.getLogger(__name__)
 
-#: the stage's Slater check: one amplitude (m of peak wall displacement) per case (4 RF solves);
-#: ``cavityrom detuning`` sweeps 1e-6 ... 1e-3 m for the linear range
+#: the stage's Slater check: one amplitude (m of peak wall displacement) per case, one-sided
+#: (2 RF solves, within the 10 s budget); ``cavityrom detuning`` sweeps 1e-6 ... 1e-3 m with
+#: central differences for the linear range
 STAGE_CHECK_AMPLITUDES_M = (1e-5,)
 
 
@@ -35,7 +36,8 @@ def end_spring(config: Any) -> float | None:
 
 
 def analyse(modes: Any, rf: Any, config: Any, slater_check: bool = True,
-            amplitudes: tuple[float, ...] = STAGE_CHECK_AMPLITUDES_M) -> DetuningResult:
+            amplitudes: tuple[float, ...] = STAGE_CHECK_AMPLITUDES_M,
+            central: bool = False) -> DetuningResult:
     """Detuning figures of the cavity: ``cr.detuning.analyse(modes, rf, cfg)``.
 
     Parameters
@@ -50,13 +52,15 @@ def analyse(modes: Any, rf: Any, config: Any, slater_check: bool = True,
         Re-solve the π mode on the moved vacuum mesh (tuner stretch and Lorentz load).
     amplitudes : tuple of float
         Peak wall displacements (m) of that check.
+    central : bool
+        Central differences in that check (two re-solves per amplitude) instead of one-sided.
 
     Returns
     -------
     DetuningResult
     """
     return analyse_detuning(modes, rf, k_end=end_spring(config), slater_check=slater_check,
-                            check_amplitudes=amplitudes)
+                            check_amplitudes=amplitudes, check_central=central)
 
 
 def save_outputs(result: DetuningResult, folder: str | Path, figures: bool = True) -> list[Path]:

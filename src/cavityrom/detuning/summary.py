@@ -81,12 +81,15 @@ def summary_markdown(r: DetuningResult, heading: bool = True) -> str:
         lines += ["Slater against the direct re-solve of the pi mode on the vacuum mesh moved by the "
                   "FE wall displacement (extended into the vacuum by a Laplace solve):", "",
                   "| case | peak wall displacement (m) | Slater (Hz per m of peak) | central difference | "
-                  "difference | (f(a) - f0)/(a Slater) |", "|---|---|---|---|---|---|"]
+                  "re-solve / Slater - 1 | (f(a) - f0)/(a Slater) |", "|---|---|---|---|---|---|"]
         for name, case in chk["cases"].items():
             for row in case["amplitudes"]:
+                cd = "-" if row["central_hz_per_m"] is None else f"{row['central_hz_per_m']:.6g}"
                 lines.append(f"| {name} | {row['amplitude_m']:.0e} | {case['slater_hz_per_m']:.6g} | "
-                             f"{row['central_hz_per_m']:.6g} | {100 * row['relative_difference']:+.4f} % | "
+                             f"{cd} | {100 * row['relative_difference']:+.4f} % ({row['difference_of']}) | "
                              f"{row['one_sided_over_slater']:.5f} |")
+        lines += ["", "The one-sided ratio stays at 1 while the wall moves linearly; it departs where "
+                  "the second-order term grows (`cavityrom detuning` sweeps 1e-6 ... 1e-3 m)."]
         lines.append("")
     lines += ["Detuning per n = 0 mode (fem stage's mass-normalised shapes; Hz per um of mean axial "
               "motion of the left end face):", "",

@@ -28,7 +28,7 @@ from ..geometry.mesh import CavityMesh
 from ..rf.fields import ModeField
 from ..rf.solve import solve_tm0
 
-__all__ = ["extend_into_vacuum", "resolved_frequency", "fe_wall_displacement", "slater_vs_resolve",
+__all__ = ["extend_into_vacuum", "resolved_frequency", "min_area_ratio", "fe_wall_displacement", "slater_vs_resolve",
            "DEFAULT_AMPLITUDES_M"]
 
 logger = logging.getLogger(__name__)
@@ -67,6 +67,15 @@ def extend_into_vacuum(field: ModeField, wall_u: np.ndarray) -> np.ndarray:
         x[I] = spsolve(sp.csc_matrix(A), b)
         out[:, c] = x[nd]
     return out
+
+
+def min_area_ratio(mesh: CavityMesh, node_u: np.ndarray) -> float:
+    """Smallest ratio of a corner triangle's signed area after / before the move (<= 0: inverted)."""
+    def areas(X):
+        a, b, c = (X[mesh.triangles[:, i]] for i in range(3))
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+    return float(np.min(areas(mesh.nodes + node_u) / areas(mesh.nodes)))
 
 
 def resolved_frequency(field: ModeField, node_u: np.ndarray, end_closure: str) -> float:
@@ -147,7 +156,9 @@ def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh
                          "central_hz_per_m": (fp - fm) / (2 * a) if central else None,
                          "one_sided_over_slater": (fp - f0) / (a * slater),
                          "relative_difference": estimate / slater - 1,
-                         "difference_of": "central" if central else "one-sided"})
+                         "difference_of": "central" if central else "one-sided",
+                         "min_element_area_ratio": min(min_area_ratio(field.mesh, a * node_u),
+                                                       min_area_ratio(field.mesh, -a * node_u))})
         out["cases"][name] = {"slater_hz_per_m": slater, "peak_wall_displacement_m_per_unit": peak,
                               "amplitudes": rows}
         logger.info("Slater vs re-solve, %s: %s", name,

@@ -81,15 +81,19 @@ def summary_markdown(r: DetuningResult, heading: bool = True) -> str:
         lines += ["Slater against the direct re-solve of the pi mode on the vacuum mesh moved by the "
                   "FE wall displacement (extended into the vacuum by a Laplace solve):", "",
                   "| case | peak wall displacement (m) | Slater (Hz per m of peak) | central difference | "
-                  "re-solve / Slater - 1 | (f(a) - f0)/(a Slater) |", "|---|---|---|---|---|---|"]
+                  "re-solve / Slater - 1 | (f(a) - f0)/(a Slater) | min element area ratio |",
+                  "|---|---|---|---|---|---|---|"]
         for name, case in chk["cases"].items():
             for row in case["amplitudes"]:
                 cd = "-" if row["central_hz_per_m"] is None else f"{row['central_hz_per_m']:.6g}"
                 lines.append(f"| {name} | {row['amplitude_m']:.0e} | {case['slater_hz_per_m']:.6g} | "
                              f"{cd} | {100 * row['relative_difference']:+.4f} % ({row['difference_of']}) | "
-                             f"{row['one_sided_over_slater']:.5f} |")
+                             f"{row['one_sided_over_slater']:.5f} | {row.get('min_element_area_ratio', float('nan')):.3f} |")
         lines += ["", "The one-sided ratio stays at 1 while the wall moves linearly; it departs where "
-                  "the second-order term grows (`cavityrom detuning` sweeps 1e-6 ... 1e-3 m)."]
+                  "the second-order term grows (`cavityrom detuning` sweeps 1e-6 ... 1e-3 m). Where the "
+                  "move approaches the size of the wall elements (`rf.wall_mesh_size_mm`), the moved "
+                  "mesh degrades (area ratio far below 1, or <= 0: inverted elements) and the re-solve "
+                  "itself is no longer a valid reference."]
         lines.append("")
     lines += ["Detuning per n = 0 mode (fem stage's mass-normalised shapes; Hz per um of mean axial "
               "motion of the left end face):", "",

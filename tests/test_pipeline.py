@@ -131,7 +131,8 @@ def test_a_change_recomputes_the_stages_that_read_it_and_their_downstream(tmp_pa
     assert calls == ["rom", "control"]
     calls.clear()
     run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake)
-    assert calls == ["geometry", "modes", "table2", "rom", "control"]  # the mass is geometry's
+    # the mass is geometry's; rf (the vacuum under the contour) and detuning follow geometry
+    assert calls == ["geometry", "modes", "table2", "rf", "detuning", "rom", "control"]
     calls.clear()
     run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake, force=True)
     assert calls == [st.name for st in STAGES]

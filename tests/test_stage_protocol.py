@@ -30,6 +30,7 @@ ALTERNATIVES = {
     "rom.bc": "fixed-free", "rom.normalisation": "sensor", "rom.keep": "all",
     "control.observer": "kalman", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
     "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0]],
+    "rf.end_closure": "magnetic",
 }
 
 

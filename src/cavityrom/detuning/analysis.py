@@ -35,9 +35,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..fem.springs import check_spring
-from ..rom.boundary import face_load_vector
+from ..fem.surface import boundary_load, face_mean_row, wall_quadrature
 from .statics import StaticSolver, clamp_dofs
-from .wall import boundary_load, wall_fields_at, wall_quadrature
+from .wall import wall_fields_at
 
 __all__ = ["WallOperators", "wall_operators", "DetuningResult", "analyse_detuning",
            "K_END_RANGE_N_PER_M", "HELIUM_PRESSURE_PA", "higher_harmonic_check", "mode_detuning"]
@@ -147,7 +147,7 @@ def _rz_only(system, phi: np.ndarray) -> np.ndarray:
 def mode_detuning(g: np.ndarray, system, modal, bcs: list[str] | None = None) -> list[dict]:
     """Per n = 0 mode of each support: gᵀφ (Hz per unit mass-normalised coordinate) and Hz per
     µm of left-end motion (``null`` when the left end face does not move)."""
-    a = face_load_vector(system, "end_left")
+    a = face_mean_row(system, "end_left")
     rows = []
     for bc in bcs or modal.supports:
         X = modal.shapes.get((bc, 0))
@@ -231,8 +231,8 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
     g = ops.g
     t["wall integrals (Slater, loads)"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    a_left = face_load_vector(system, "end_left")
-    a_right = face_load_vector(system, "end_right")
+    a_left = face_mean_row(system, "end_left")
+    a_right = face_mean_row(system, "end_right")
     right = StaticSolver(system, clamp_dofs(system, ("end_right",)))
     left = StaticSolver(system, clamp_dofs(system, ("end_left",)))
     both = StaticSolver(system, clamp_dofs(system, ("end_left", "end_right")))

@@ -3,7 +3,7 @@
 A tuner or a helium vessel holds a cavity end with a finite axial stiffness k (N/m) rather than
 an ideal clamp. The spring acts on the mean axial displacement of the face,
 ū = aᵀx with a the area-weighted mean of U_z over the face
-(:func:`cavityrom.rom.boundary.face_load_vector`, which is also the virtual work of a uniform
+(:func:`cavityrom.fem.surface.face_mean_row`, which is also the virtual work of a uniform
 traction of total 1 N). Its force −k ū is spread over the face as a uniform traction, so its
 stiffness operator is the rank-one ``k a aᵀ`` (n = 0 only: a net axial force drives no other
 harmonic). The face's U_r and U_θ stay clamped (a flange stiff in its plane and in torsion); only
@@ -51,10 +51,10 @@ def face_axial_dofs(system, name: str) -> np.ndarray:
 
 def end_spring_matrix(system, name: str, k: float) -> sp.csr_matrix:
     """``k a aᵀ`` on the U_z dofs of face ``name`` (N/m), a the face's mean-U_z row."""
-    from ..rom.boundary import face_load_vector
+    from .surface import face_mean_row
 
     k = check_spring(k)
-    a = face_load_vector(system, name)
+    a = face_mean_row(system, name)
     idx = np.flatnonzero(a)
     rows, cols = np.meshgrid(idx, idx, indexing="ij")
     vals = k * np.outer(a[idx], a[idx])

@@ -6,8 +6,9 @@ Actuation (DESIGN.md; the paper's virtual work, eqs. 23-24): a uniform axial tra
     delta W = integral_face t_z delta u_z dA = integral t_z delta U_z 2 pi r ds,   t_z = 1 N / A_face,
 
 A_face = integral 2 pi r ds, so f = (1 / A_face) integral phi_z 2 pi r ds over the face facets
-(skfem ``FacetBasis`` on the named facets). ``free-free`` and ``mid-fixed``: +z on the left face
-and -z on the right face (u = 1 N squeezes); ``fixed-free``: +z on the free left face.
+(:mod:`cavityrom.fem.surface`: Gauss points on the face's facets). ``free-free`` and
+``mid-fixed``: +z on the left face and -z on the right face (u = 1 N squeezes); ``fixed-free``:
++z on the free left face.
 
 Sensor (eq. 29): y = mean axial displacement of the left end face, area-weighted,
 y = (1 / A_face) integral u_z 2 pi r ds, i.e. s = f_left^T: the left-face load of unit total force
@@ -26,9 +27,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import splu
-from skfem import FacetBasis, LinearForm, asm
 
 from ..errors import InputError, SolverError
+from ..fem.surface import face_area_m2, face_mean_row
 from .model import check_rom_bc
 
 __all__ = [
@@ -43,42 +44,11 @@ __all__ = [
 ]
 
 
-def _facet_basis(system, name: str) -> FacetBasis:
-    facets = system.facets.get(name)
-    if facets is None or len(facets) == 0:
-        raise InputError("facets", f"the mesh has no boundary named {name!r} "
-                                   f"(has: {', '.join(sorted(system.facets)) or 'none'})")
-    return FacetBasis(system.basis.mesh, system.basis.elem, facets=np.asarray(facets),
-                      intorder=max(4, 2 * system.basis.elem.maxdeg))
-
-
-def face_area_m2(system, name: str) -> float:
-    """Area of the 3-D surface swept by the named r-z boundary line, integral 2 pi r ds (m^2)."""
-    fb = _facet_basis(system, name)
-    return float(np.sum(2 * np.pi * fb.global_coordinates()[0] * fb.dx))
-
-
 def face_load_vector(system, name: str) -> np.ndarray:
-    """Load vector of a uniform +z traction of total 1 N on the named face (virtual work, eq. 23).
-
-    Examples
-    --------
-    >>> from cavityrom.config import default_config
-    >>> from cavityrom.fem import assemble, tube_mesh
-    >>> mesh, facets = tube_mesh(0.039, 0.0028, 0.3, n_radial=1, n_axial=10)
-    >>> system = assemble(mesh, facets, default_config().material, harmonic=0)
-    >>> f = face_load_vector(system, "end_left")
-    >>> round(float(f @ system.axial_unit_displacement()), 12)   # total force 1 N along z
-    1.0
+    """Load vector of a uniform +z traction of total 1 N on the named face (virtual work, eq. 23):
+    :func:`cavityrom.fem.surface.face_mean_row`, the same row as the face's mean U_z.
     """
-    fb = _facet_basis(system, name)
-    area = face_area_m2(system, name)
-
-    @LinearForm
-    def traction(v, w):
-        return v[1] * 2 * np.pi * w.x[0] / area
-
-    return np.asarray(asm(traction, fb), dtype=float)
+    return face_mean_row(system, name)
 
 
 def actuator_load_vector(system, bc: str) -> np.ndarray:

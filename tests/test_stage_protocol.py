@@ -28,7 +28,7 @@ from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 #: another valid value for keys whose type alone does not give one
 ALTERNATIVES = {
     "rom.bc": "fixed-free", "rom.normalisation": "sensor", "rom.keep": "all",
-    "control.observer": "kalman", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
+    "control.observer": "kalman", "rf.end_closure": "magnetic", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
     "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0]],
     "rf.end_closure": "magnetic",
 }
@@ -51,8 +51,12 @@ def _leaves(data: dict, prefix: str = ""):
             yield name, value
 
 
-DEFAULTS = dict(_leaves(tomllib.loads(
-    resources.files("cavityrom").joinpath("default.toml").read_text(encoding="utf-8"))))
+#: sections that change no result: the resource budget is checked before the work, read by no stage
+NOT_RESULTS = ("limits.",)
+
+DEFAULTS = {k: v for k, v in _leaves(tomllib.loads(
+    resources.files("cavityrom").joinpath("default.toml").read_text(encoding="utf-8")))
+    if not k.startswith(NOT_RESULTS)}
 
 
 def _changed(key: str, value):
@@ -95,6 +99,12 @@ def test_every_key_recomputes_exactly_its_readers_and_their_downstream(key):
     assert {n for n in before if before[n] != after[n]} == downstream_of(readers)
     for st in STAGES:  # what each stage receives changes exactly when it declared the key
         assert (st.part(base).to_dict() != st.part(changed).to_dict()) == (st.name in readers)
+
+
+def test_the_budget_changes_no_stage():
+    """[limits] bounds the work; no stage reads it, so raising it recomputes nothing."""
+    base, raised = load_config(), load_config(overrides=["limits.memory_gb=64"])
+    assert digests(base, STAGES) == digests(raised, STAGES)
 
 
 def test_a_part_refuses_undeclared_keys_and_the_code_is_in_the_hash():

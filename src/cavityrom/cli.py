@@ -26,6 +26,7 @@ COMMANDS = {
     "detuning": ("cavityrom.detuning.command", "detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz"),
     "rom": ("cavityrom.rom.command", "reduced-order model of the longitudinal modes"),
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
+    "sweep": ("cavityrom.sweep.command", "grid or Monte Carlo study of config keys on Dask"),
     "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> detuning -> rom -> control -> report"),
 }
 
@@ -67,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     handler = install_cli_handler(args.quiet)
     try:
         config = load_config(args.config, args.set)
+        # issue 11: every check that can fail (output folder, input files, resource budget,
+        # geometry) before the command's first progress line or file
+        from .preflight import preflight
+        preflight(args.command, config, vars(args))
         module.run(args, config, Path(args.out))
     except InputError as exc:
         print(f"cavityrom {args.command}: error: {exc}", file=sys.stderr)

@@ -29,14 +29,20 @@ __all__ = ["check_out_dir", "output_lock", "LOCK_NAME"]
 LOCK_NAME = ".cavityrom.lock"
 
 
-def check_out_dir(out: str | Path, parameter: str = "--out") -> Path:
-    """``out`` as a Path if it can be an output folder (not empty, not an existing file)."""
-    if str(out).strip() == "":
+def check_out_dir(out: str | Path | None, parameter: str = "--out") -> Path:
+    """``out`` as a Path if it can be an output folder: not empty, not an existing file, not
+    under a file. Nothing is created (a command makes the folder once its work has succeeded)."""
+    if out is None or str(out).strip() == "":
         raise InputError(parameter, "must name a folder, got an empty string")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError(parameter, f"{out} exists and is not a folder")
-    return out
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise InputError(parameter, f"{path} exists and is not a folder")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(parameter, f"{path} lies under {parent}, which is a file")
+            break
+    return path
 
 
 @contextlib.contextmanager

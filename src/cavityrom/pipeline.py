@@ -155,7 +155,10 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
     """
     if stages is None:
         from .registry import STAGES as stages
+    from .budget import check_budget
+
     out = check_out_dir(out)
+    check_budget(config, "run")
     seen: set[str] = set()
     for st in stages:  # every check that can fail runs before any work or file
         if not set(st.upstream) <= seen:

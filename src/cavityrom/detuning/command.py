@@ -25,7 +25,7 @@ from .analysis import DetuningResult
 from .resolve import DEFAULT_AMPLITUDES_M
 from .stage import analyse, end_spring, save_outputs
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "check_options", "run"]
 
 logger = logging.getLogger(__name__)
 
@@ -52,14 +52,27 @@ def _amplitudes(text: str) -> tuple[float, ...]:
     return values
 
 
-def _load_rf(folder: str):
-    from ..rf.result import RFResult
-
+def _check_rf_folder(folder: str) -> Path:
     path = Path(folder)
     if not (path / "rf.json").is_file() or not (path / "fields.npz").is_file():
         raise InputError("--rf", f"{folder} holds no rf stage (rf.json and fields.npz); the detuning "
                                  "stage needs the rf stage's pi mode: run `cavityrom rf --out DIR` first")
-    return RFResult.load(path)
+    return path
+
+
+def _load_rf(folder: str):
+    from ..rf.result import RFResult
+
+    return RFResult.load(_check_rf_folder(folder))
+
+
+def check_options(config: Config, options: dict) -> None:
+    """Every check of ``cavityrom detuning`` that can fail before work (:mod:`cavityrom.preflight`):
+    the end spring, ``--amplitudes`` and an ``--rf`` folder holding an rf stage."""
+    end_spring(config)
+    _amplitudes(options.get("amplitudes") or ",".join(map(str, DEFAULT_AMPLITUDES_M)))
+    if options.get("rf"):
+        _check_rf_folder(options["rf"])
 
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> DetuningResult:

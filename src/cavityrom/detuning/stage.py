@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .._io import write_text
+from ..fem.springs import configured_spring
 from ..report import Figure, Section
 from ..stage import Stage
 from .analysis import DetuningResult, analyse_detuning
@@ -30,9 +31,9 @@ STAGE_CHECK_AMPLITUDES_M = (1e-5,)
 
 
 def end_spring(config: Any) -> float | None:
-    """``supports.end_spring_n_per_m`` when ``supports.end_spring`` is on, else None (validated)."""
-    config.supports.validate("supports")
-    return config.supports.end_spring_n_per_m if config.supports.end_spring else None
+    """``supports.end_spring_n_per_m`` when ``supports.end_spring`` is on, else None (validated;
+    :func:`cavityrom.fem.springs.configured_spring`)."""
+    return configured_spring(config)
 
 
 def analyse(modes: Any, rf: Any, config: Any, slater_check: bool = True,

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..fem.eigen import _factorise
+from ..linalg import factorise
 from ..fem.springs import face_axial_dofs
 
 __all__ = ["StaticSolver", "clamp_dofs"]
@@ -43,7 +43,7 @@ class StaticSolver:
         theta = system.component_dofs["theta"]
         self.ndof = system.ndof
         self.dofs = np.setdiff1d(np.arange(system.ndof), np.union1d(clamped, theta))
-        self.lu = _factorise(sp.csr_matrix(system.K[self.dofs][:, self.dofs]))
+        self.lu = factorise(sp.csr_matrix(system.K[self.dofs][:, self.dofs]))
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         x = np.zeros(self.ndof)

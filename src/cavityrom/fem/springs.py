@@ -29,7 +29,8 @@ import scipy.sparse as sp
 
 from ..errors import InputError
 
-__all__ = ["SPRING_FACE", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring"]
+__all__ = ["SPRING_FACE", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring",
+           "configured_spring"]
 
 #: support -> end face that carries the axial spring (the others are unchanged)
 SPRING_FACE: dict[str, str] = {"fixed-free": "end_right", "fixed-fixed": "end_left"}
@@ -41,6 +42,14 @@ def check_spring(k: float, parameter: str = "supports.end_spring_n_per_m") -> fl
             or not k > 0:
         raise InputError(parameter, f"must be a finite axial stiffness > 0 N/m, got {k!r}")
     return float(k)
+
+
+def configured_spring(config) -> float | None:
+    """``supports.end_spring_n_per_m`` of a config when ``supports.end_spring`` is on, else None
+    (the section validated first: a bad stiffness is refused even when the spring is off)."""
+    sup = config.supports
+    sup.validate("supports")
+    return sup.end_spring_n_per_m if sup.end_spring else None
 
 
 def face_axial_dofs(system, name: str) -> np.ndarray:

@@ -27,6 +27,7 @@ from ..report import Figure, Section
 from ..stage import Stage, section_dict
 from .classify import FAMILIES
 from .modal import compute_modes
+from .springs import configured_spring
 from .result import ModalResult
 
 __all__ = ["solve", "operators", "provenance", "load_modes", "save_outputs", "summary_markdown",
@@ -49,11 +50,9 @@ def provenance(cavity: Any, config: Any) -> dict[str, Any]:
 def _end_spring(config: Any) -> float | None:
     """``supports.end_spring_n_per_m`` when the elastic end support is on (None otherwise)."""
     try:
-        sup = config.supports
+        return configured_spring(config)
     except AttributeError:  # a config part without [supports]: ideal clamps
         return None
-    sup.validate("supports")
-    return sup.end_spring_n_per_m if sup.end_spring else None
 
 
 def operators(cavity: Any, config: Any) -> ModalResult:

@@ -123,7 +123,7 @@ def _free_port() -> int:
      "material.poisson_ratio: must be a number in (-1, 0.5), got 0.6 (at sweep point 1"),
     (["--vary", "geometry.wall_thickness_mm=2.8,9"],
      "geometry.wall_thickness_mm: must be < 6.328 mm"),
-    (["--vary", "mesh.size_mm=2,3", "--outputs", "lowest,stiffness"], "--outputs: unknown output"),
+    (["--vary", "mesh.size_mm=2,3", "--outputs", "lowest,stifness"], "--outputs: unknown output 'stifness'"),
     (["--vary", "mesh.size_mm=2,3", "--scheduler", "tcp://127.0.0.1:PORT"],
      "--scheduler: no Dask scheduler reachable at tcp://127.0.0.1:"),
 ])
@@ -166,3 +166,37 @@ def test_task_outputs_equal_the_scripting_api_and_reuse_the_mesh():
     row2 = evaluate(other.to_dict(), ["rom"])
     assert row2["mesh_reused"] is True
     assert row2["outputs"]["rom_f1_mid-fixed_hz"] / got[0] == pytest.approx((110 / 104.9) ** 0.5, rel=1e-8)
+
+
+def test_detuning_outputs_equal_the_detuning_stage_and_run_only_what_they_need():
+    """Oracle: the detuning stage called directly on the same config (1e-9 relative): the sweep's
+    stiffness, df/dL, K_L (both clamped, one free, at the configured end spring) and df/dp,
+    computed on the n = 0 operators alone (no eigen solve), equal ``cr.detuning.analyse`` on a
+    full modal solve; a ROM sample does not solve the RF mode (the detuning row is optional)."""
+    import cavityrom as cr
+    from cavityrom.sweep import evaluate
+    from cavityrom.sweep.outputs import stages_needed
+
+    names = ["stiffness", "tuning", "lorentz", "pressure"]
+    assert stages_needed(names) == ("geometry", "modes", "rf", "detuning")
+    assert "rf" not in stages_needed(["rom", "attenuation"])
+    cfg = load_config(overrides=SMALL + ['modes.supports=["fixed-free"]', "modes.harmonics=[0]",
+                                         "rf.mesh_size_mm=6", "rf.wall_mesh_size_mm=2",
+                                         "supports.end_spring=true", "supports.end_spring_n_per_m=2e7"])
+    row = evaluate(cfg.to_dict(), names)
+    assert row["error"] is None
+    out = row["outputs"]
+    modes = cr.fem.solve(cr.geometry.build(cfg), cfg)
+    det = cr.detuning.analyse(modes, cr.rf.analyse(modes.cavity, cfg), cfg, slater_check=False)
+    kl = det.lorentz_coefficient_hz_per_mv_m2
+    expected = {"axial_stiffness_kn_per_mm": det.axial_stiffness_n_per_m * 1e-6,
+                "tuning_sensitivity_khz_per_mm": det.tuning_sensitivity_hz_per_m * 1e-6,
+                "lorentz_both_clamped_hz_per_mv_m2": kl["both-clamped"],
+                "lorentz_one_free_hz_per_mv_m2": kl["one-free"],
+                "lorentz_end_spring_hz_per_mv_m2": kl["end-spring"],
+                "pressure_sensitivity_hz_per_mbar": det.pressure_sensitivity_hz_per_mbar}
+    assert set(out) == set(expected)
+    for key, value in expected.items():
+        assert out[key] == pytest.approx(value, rel=1e-9), key
+    # the spring sits between the clamps: K_L(both clamped) > K_L(spring) > K_L(one free)
+    assert kl["both-clamped"] > kl["end-spring"] > kl["one-free"]

@@ -15,6 +15,8 @@ Examples
 ('geometry', 'modes')
 >>> stages_needed(["attenuation"])
 ('geometry', 'modes', 'rom', 'control')
+>>> stages_needed(["lorentz"])
+('geometry', 'modes', 'rf', 'detuning')
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import Any
 from ..errors import InputError
 
 __all__ = ["Output", "OUTPUTS", "DEFAULT_OUTPUTS", "STEPS", "stages_needed", "check_outputs",
-           "LOWEST_FAMILIES"]
+           "LOWEST_FAMILIES", "OPTIONAL_UPSTREAM"]
 
 #: harmonic -> the families whose lowest frequency the ``lowest`` output reports
 LOWEST_FAMILIES = {0: ("longitudinal", "torsional"), 1: ("bending",)}
@@ -82,6 +84,24 @@ def _attenuation(artifacts: Mapping[str, Any], config: Any) -> dict[str, float |
     return row
 
 
+def _stiffness(artifacts: Mapping[str, Any], config: Any) -> dict[str, float | None]:
+    return {"axial_stiffness_kn_per_mm": artifacts["detuning"].axial_stiffness_n_per_m * 1e-6}
+
+
+def _tuning(artifacts: Mapping[str, Any], config: Any) -> dict[str, float | None]:
+    return {"tuning_sensitivity_khz_per_mm": artifacts["detuning"].tuning_sensitivity_hz_per_m * 1e-6}
+
+
+def _lorentz(artifacts: Mapping[str, Any], config: Any) -> dict[str, float | None]:
+    kl = artifacts["detuning"].lorentz_coefficient_hz_per_mv_m2
+    names = {"both-clamped": "both_clamped", "one-free": "one_free", "end-spring": "end_spring"}
+    return {f"lorentz_{col}_hz_per_mv_m2": float(kl[key]) for key, col in names.items() if key in kl}
+
+
+def _pressure(artifacts: Mapping[str, Any], config: Any) -> dict[str, float | None]:
+    return {"pressure_sensitivity_hz_per_mbar": artifacts["detuning"].pressure_sensitivity_hz_per_mbar}
+
+
 #: every output, by name
 OUTPUTS: dict[str, Output] = {o.name: o for o in (
     Output("lowest", ("modes",), _lowest,
@@ -90,6 +110,14 @@ OUTPUTS: dict[str, Output] = {o.name: o for o in (
     Output("rom", ("rom",), _rom, "the design ROM's frequencies (support rom.bc, rom.modes modes)"),
     Output("attenuation", ("control",), _attenuation,
            "closed-loop attenuation of each ROM mode's resonance and the smallest (dB)"),
+    Output("stiffness", ("detuning",), _stiffness,
+           "axial stiffness (kN/mm): equal and opposite end forces, one end clamped"),
+    Output("tuning", ("detuning",), _tuning, "tuning sensitivity df/dL of the pi mode (kHz/mm)"),
+    Output("lorentz", ("detuning",), _lorentz,
+           "Lorentz-force detuning K_L (Hz/(MV/m)^2): both ends clamped, one end free, and at "
+           "supports.end_spring_n_per_m when supports.end_spring is on"),
+    Output("pressure", ("detuning",), _pressure,
+           "helium-pressure sensitivity df/dp (Hz/mbar): 1 mbar on the outer wall, ends clamped"),
 )}
 
 #: outputs when ``--outputs`` is not given
@@ -105,14 +133,21 @@ def check_outputs(names: Sequence[str], parameter: str = "--outputs") -> tuple[s
     return names
 
 
+#: upstream stages of the registry that a sweep step uses only when another output asks for
+#: them: the design ROM's frequencies and the controller do not depend on the ROM's detuning
+#: row, so a ``rom`` or ``attenuation`` sample does not solve the RF mode
+OPTIONAL_UPSTREAM: dict[str, tuple[str, ...]] = {"rom": ("detuning",)}
+
+
 def stages_needed(names: Sequence[str]) -> tuple[str, ...]:
-    """Registry stages the outputs need, their upstream included, in registry order."""
+    """Registry stages the outputs need, their upstream included (less
+    :data:`OPTIONAL_UPSTREAM`), in registry order."""
     from ..registry import STAGES
 
     wanted = {s for name in names for s in OUTPUTS[name].needs}
     for st in reversed(STAGES):  # downstream first: add each wanted stage's upstream
         if st.name in wanted:
-            wanted |= set(st.upstream)
+            wanted |= set(st.upstream) - set(OPTIONAL_UPSTREAM.get(st.name, ()))
     return tuple(st.name for st in STAGES if st.name in wanted)
 
 
@@ -126,7 +161,20 @@ def _modes_step(inputs: Mapping[str, Any], part: Any, solve: bool = True) -> Any
 def _rom_step(inputs: Mapping[str, Any], part: Any) -> Any:
     from .. import rom
 
-    return rom.reduce(inputs["modes"], part)
+    return rom.reduce(inputs["modes"], part, detuning=inputs.get("detuning"))
+
+
+def _rf_step(inputs: Mapping[str, Any], part: Any) -> Any:
+    from .. import rf
+
+    return rf.analyse(inputs["geometry"], part)
+
+
+def _detuning_step(inputs: Mapping[str, Any], part: Any) -> Any:
+    from .. import detuning
+
+    # the static figures and Slater's vector; no re-solve check (a verification, not an output)
+    return detuning.analyse(inputs["modes"], inputs["rf"], part, slater_check=False)
 
 
 def _control_step(inputs: Mapping[str, Any], part: Any) -> Any:
@@ -142,6 +190,8 @@ def _geometry_step(inputs: Mapping[str, Any], part: Any) -> Any:
 
 
 #: stage name -> ``step(inputs, part) -> artifact``: the scripting API call of that stage as a
-#: sweep sample needs it (the design ROM of ``rom.bc`` alone, the controller without spillover)
+#: sweep sample needs it (the design ROM of ``rom.bc`` alone, the controller without spillover,
+#: the detuning figures without the re-solve check)
 STEPS: dict[str, Callable[..., Any]] = {"geometry": _geometry_step, "modes": _modes_step,
+                                        "rf": _rf_step, "detuning": _detuning_step,
                                         "rom": _rom_step, "control": _control_step}

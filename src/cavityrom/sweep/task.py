@@ -80,7 +80,7 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
             for name in stages:
                 st = stage_named(name)
                 part = st.part(cfg)
-                inputs = {u: artifacts[u] for u in st.upstream}
+                inputs = {u: artifacts[u] for u in st.upstream if u in artifacts}  # optional ones
                 if name == "geometry":
                     artifacts[name], reused = _cavity(part, stage_digest(st, cfg, {}))
                 elif name == "modes":  # eigen solves only when an output reads the modes

@@ -181,5 +181,5 @@ def summary_markdown(result: Any, heading: bool = True) -> str:
     notes = list(d.warnings) + list(a.get("notes", []))
     if notes:
         lines += ["", f"{h} Warnings and notes", ""] + [f"- {w}" for w in notes]
-    lines += ["", "Figures: " + ", ".join(f"`{n}`" for _, n in FIGURES), ""]
+    lines += ["", "Figures: " + ", ".join(f"`{n}`" for _, n in figures_of(a)), ""]
     return "\n".join(lines)

@@ -22,13 +22,13 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import splu
 
 from ..geometry.mesh import CavityMesh
 from ..rf.fields import ModeField
 from ..rf.solve import solve_tm0
 
-__all__ = ["extend_into_vacuum", "resolved_frequency", "min_area_ratio", "fe_wall_displacement", "slater_vs_resolve",
+__all__ = ["VacuumExtension", "extend_into_vacuum", "resolved_frequency", "min_area_ratio", "fe_wall_displacement", "slater_vs_resolve",
            "DEFAULT_AMPLITUDES_M"]
 
 logger = logging.getLogger(__name__)
@@ -39,34 +39,49 @@ DEFAULT_AMPLITUDES_M = (1e-6, 1e-5, 1e-4, 1e-3)
 SHIFT_REL = 1e-4
 
 
+class VacuumExtension:
+    """The harmonic extension of a wall displacement into the vacuum mesh of ``field``: the
+    Laplace matrix of each component factorised once (SuperLU: the vacuum is no thin strip, its
+    band after RCM is about 360 wide, where a banded Cholesky is 50x slower), so every case of
+    the check costs two back-substitutions."""
+
+    def __init__(self, field: ModeField):
+        from skfem import BilinearForm, asm
+
+        @BilinearForm
+        def laplace(u, v, w):
+            return u.grad[0] * v.grad[0] + u.grad[1] * v.grad[1]
+
+        self.n = field.basis.N
+        self.node_dof = nd = field._node_dof
+        mesh = field.mesh
+        L = sp.csr_matrix(asm(laplace, field.basis))
+        self.wall = wall = mesh.boundary_nodes("wall")
+        axis = np.setdiff1d(mesh.boundary_nodes("axis"), wall)
+        self.parts = []
+        for c in range(2):   # u_r = 0 on the axis; u_z free there (natural)
+            D = nd[np.concatenate([wall, axis]) if c == 0 else wall]
+            I = np.setdiff1d(np.arange(self.n), D)
+            lu = splu(sp.csc_matrix(L[I][:, I])) if I.size else None
+            self.parts.append((D, I, lu, sp.csr_matrix(L[I][:, D])))
+
+    def __call__(self, wall_u: np.ndarray) -> np.ndarray:
+        """Node displacements (n_nodes, 2) for ``wall_u`` (n_wall_nodes, 2) on the wall nodes."""
+        out = np.zeros((self.node_dof.size, 2))
+        for c, (D, I, lu, L_ID) in enumerate(self.parts):
+            x = np.zeros(self.n)
+            x[self.node_dof[self.wall]] = wall_u[:, c]
+            if lu is not None:
+                x[I] = lu.solve(-(L_ID @ x[D]))
+            out[:, c] = x[self.node_dof]
+        return out
+
+
 def extend_into_vacuum(field: ModeField, wall_u: np.ndarray) -> np.ndarray:
     """Node displacements (n_nodes, 2) of the vacuum mesh: ``wall_u`` (n_wall_nodes, 2) on the
-    wall nodes (``field.mesh.boundary_nodes('wall')`` order), harmonic inside."""
-    from skfem import BilinearForm, asm, condense
-
-    @BilinearForm
-    def laplace(u, v, w):
-        return u.grad[0] * v.grad[0] + u.grad[1] * v.grad[1]
-
-    basis = field.basis
-    L = sp.csr_matrix(asm(laplace, basis))
-    nd = field._node_dof
-    mesh = field.mesh
-    wall = mesh.boundary_nodes("wall")
-    axis = np.setdiff1d(mesh.boundary_nodes("axis"), wall)
-    out = np.zeros((mesh.n_nodes, 2))
-    for c in range(2):
-        fixed_nodes = np.concatenate([wall, axis]) if c == 0 else wall
-        x = np.zeros(basis.N)
-        x[nd[wall]] = wall_u[:, c]
-        D = nd[fixed_nodes]
-        if D.size == basis.N:
-            out[:, c] = x[nd]
-            continue
-        A, b, xI, I = condense(L, np.zeros(basis.N), x=x, D=D)
-        x[I] = spsolve(sp.csc_matrix(A), b)
-        out[:, c] = x[nd]
-    return out
+    wall nodes (``field.mesh.boundary_nodes('wall')`` order), harmonic inside
+    (:class:`VacuumExtension`)."""
+    return VacuumExtension(field)(wall_u)
 
 
 def min_area_ratio(mesh: CavityMesh, node_u: np.ndarray) -> float:
@@ -142,10 +157,11 @@ def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh
     # the unmoved mesh is the rf stage's own: its solve gives the same f0 (to round-off)
     f0 = float(field.frequency_hz)
     out = {"rf_stage_hz": f0, "cases": {}}
+    extend = VacuumExtension(field)
     for name, x in cases.items():
         wall_u = fe_wall_displacement(cavity_mesh, system, x)(pts)
         peak = float(np.abs(wall_u).max())
-        node_u = extend_into_vacuum(field, wall_u / peak)
+        node_u = extend(wall_u / peak)
         slater = float(ops.g @ x) / peak          # Hz per m of peak wall displacement
         rows = []
         for a in amplitudes:

@@ -1,8 +1,11 @@
 """Benchmark of the detuning stage on the default TESLA cavity (target: <= 10 s on 2 cores).
 
 Prints the stage time with its breakdown (wall integrals, factorisations, static solves,
-per-mode coefficients, the Slater re-solve check of the stage) and, for reference, the time of
-the upstream artifacts it reuses (geometry, rf, the fem stage's n = 0 assembly and modes).
+per-mode coefficients, the Slater re-solve check of the stage), its CPU time and the load of
+the machine (a shared machine inflates the wall time), and, for reference, the time of the
+upstream artifacts it reuses (geometry, rf, the fem stage's n = 0 assembly and modes). Then the
+ROM's detuning output against the full FE harmonic response (Slater's vector as the FE output)
+for the design ROM (``rom.bc``, ``rom.modes``) and a fixed-free ROM of the same size.
 
 Run: ``python bench/bench_detuning.py [--count K]``.
 """
@@ -10,6 +13,7 @@ Run: ``python bench/bench_detuning.py [--count K]``.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 
@@ -29,11 +33,12 @@ def main() -> None:
     t = time.perf_counter()
     modes = cr.fem.solve(cav, cfg)
     t_modes = time.perf_counter() - t
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     result = cr.detuning.analyse(modes, rf, cfg)
-    t_stage = time.perf_counter() - t
+    t_stage, c_stage = time.perf_counter() - t, time.process_time() - c
     print(f"upstream (not part of the stage): geometry {t_geom:.1f} s, rf {t_rf:.1f} s, modes {t_modes:.1f} s")
-    print(f"detuning stage (compute): {t_stage:.2f} s  (target <= 10 s)")
+    print(f"detuning stage (compute): {t_stage:.2f} s wall, {c_stage:.2f} s CPU  (target <= 10 s); "
+          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for k, v in result.timings_s.items():
         print(f"  {k:<34} {v:7.2f} s")
     import tempfile
@@ -46,6 +51,18 @@ def main() -> None:
     print(f"k = {result.axial_stiffness_n_per_m * 1e-6:.3f} kN/mm, df/dL = "
           f"{result.tuning_sensitivity_hz_per_m * 1e-6:.1f} kHz/mm, K_L = {kl['both-clamped']:.3f} / "
           f"{kl['one-free']:.3f} Hz/(MV/m)^2, df/dp = {result.pressure_sensitivity_hz_per_mbar:.3f} Hz/mbar")
+    from cavityrom.rom.check import check_detuning_response
+
+    system = modes.system(0)
+    for bc in (cfg.rom.bc, "fixed-free"):
+        rom = cr.rom.reduce(modes, cfg, bc=bc, detuning=result)
+        t = time.perf_counter()
+        chk = check_detuning_response(system, rom, result.g)
+        f = chk["frequencies_hz"]
+        print(f"ROM detuning row vs full FE ({bc}, {rom.n_modes} modes): max error "
+              f"{100 * chk['max_error']:.3f} % ({100 * chk['max_error_without_static_correction']:.1f} % "
+              f"without static correction) at {f.size} frequencies {f.min():.0f}-{f.max():.0f} Hz, below the "
+              f"first anti-resonance {chk['first_antiresonance_hz']:.1f} Hz ({time.perf_counter() - t:.1f} s)")
 
 
 if __name__ == "__main__":

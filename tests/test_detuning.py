@@ -177,28 +177,20 @@ def test_mode_detuning_per_micrometre_matches_static_stretch(small):
 
 
 def test_rom_detuning_row_against_full_fe_response(small):
-    """Oracle: the full FE harmonic response (direct sparse solve per frequency, Slater's vector
-    on the FE displacement). The 3-mode fixed-free ROM's detuning output agrees within 2 % below
-    its first anti-resonance, outside ±3 % bands around resonances, with the same damping."""
-    from cavityrom.rom.boundary import actuator_load_vector, harmonic_response
+    """Oracle: the full FE harmonic response (Slater's vector as the output row of the FE
+    solve at each frequency). The 3-mode fixed-free ROM's detuning output agrees within 2 % below
+    its first anti-resonance, outside ±3 % bands around resonances, with the same damping; the
+    static correction is what brings it there."""
     from cavityrom.rom.build import build_rom
+    from cavityrom.rom.check import check_detuning_response
 
     _, _, _, modal, r = small
     system = modal.system(0)
     rom = build_rom(system, bc="fixed-free", modes=3, detuning=r.g)
-    alpha = 2 * 0.01 * rom.omega[0]
-    rom = rom.replace(damping_ratio=alpha / (2 * rom.omega))
-    fine = np.linspace(1.0, rom.frequencies_hz[-1], 4000)
-    und = rom.replace(damping_ratio=np.zeros(rom.n_modes)).detuning_response(fine).real
-    zero = np.flatnonzero(np.sign(und[1:]) != np.sign(und[:-1]))
-    zero = [fine[i] for i in zero if np.min(np.abs(fine[i] / rom.frequencies_hz - 1)) > 0.01]
-    f_anti = zero[0] if zero else rom.frequencies_hz[-1]
-    f = np.linspace(2.0, 0.97 * f_anti, 60)
-    f = f[np.min(np.abs(f[:, None] / rom.frequencies_hz[None, :] - 1), axis=1) > 0.03]
-    fe = harmonic_response(system, "fixed-free", actuator_load_vector(system, "fixed-free"), r.g, f,
-                           mass_damping_per_s=alpha)
-    err = np.abs(np.abs(rom.detuning_response(f)) / np.abs(fe) - 1)
-    assert f.size > 20 and err.max() < 0.02
+    check = check_detuning_response(system, rom, r.g)
+    assert check["frequencies_hz"].size > 20 and check["max_error"] < 0.02
+    assert check["frequencies_hz"].max() > 0.5 * rom.frequencies_hz[1]
+    assert check["max_error_without_static_correction"] > check["max_error"]
 
 
 def test_rom_files_v1_and_v2():

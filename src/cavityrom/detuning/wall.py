@@ -44,23 +44,22 @@ def wall_fields_at(field, quad: WallQuadrature) -> tuple[np.ndarray, np.ndarray,
     pts = np.column_stack([quad.r, quad.z])
     n = np.column_stack([quad.nr, quad.nz])
     moved = np.zeros(pts.shape[0])
-    bad = ~_inside(field, pts)
+    elem, ref, inside = field.locate(pts, strict=False)   # located once, re-located if nudged
+    bad = ~inside
     for nudge in _NUDGES[1:]:
         if not bad.any():
             break
-        moved[bad] = nudge
-        bad[bad] = ~_inside(field, pts[bad] + nudge * n[bad])
+        idx = np.flatnonzero(bad)
+        moved[idx] = nudge
+        e, x, ok = field.locate(pts[idx] + nudge * n[idx], strict=False)
+        elem[idx], ref[idx] = e, x
+        bad[idx] = ~ok
     if bad.any():  # pragma: no cover - other contours
         raise ValueError("the mechanical inner wall does not lie on the rf stage's vacuum wall "
                          f"(points more than {MAX_NUDGE_M:g} m outside): different geometries?")
-    H, Er, Ez = field.evaluate(pts + moved[:, None] * n)
+    H, Er, Ez = field.evaluate(pts + moved[:, None] * n, located=(elem, ref))
     nudge = float(moved.max())
     return MU0 * H**2, EPS0 * (Er**2 + Ez**2), nudge
 
 
 _NUDGES = (0.0, 1e-8, 1e-7, 1e-6, MAX_NUDGE_M)
-
-
-def _inside(field, pts: np.ndarray) -> np.ndarray:
-    """Which points the vacuum mesh holds."""
-    return field.locate(pts, strict=False)[2]

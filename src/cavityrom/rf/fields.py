@@ -191,15 +191,18 @@ class ModeField:
         rows = np.arange(pts.shape[0])
         return cand[rows, j], np.column_stack([xi[rows, j], eta[rows, j]])
 
-    def probes(self, points: np.ndarray, strict: bool = True) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    def probes(self, points: np.ndarray, strict: bool = True,
+               located: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
         """Matrices giving H, ∂H/∂r, ∂H/∂z at ``points`` (K, 2) [r, z] in m from nodal values.
 
         Exact evaluation of the P2 isoparametric field: shape functions and their gradients
         through the inverse Jacobian of the element that holds the point. A point on a curved
         wall may fall just outside the discrete boundary: move it inwards by a micrometre, or
         pass ``strict=False`` to extrapolate the nearest element's polynomial to it.
+        ``located``: the (element, reference coordinates) of the points from :meth:`locate`,
+        when already known.
         """
-        elem, ref = self.locate(points, strict=strict)[:2]
+        elem, ref = self.locate(points, strict=strict)[:2] if located is None else located
         N, dNx, dNy = triangle6_shape_functions(ref[:, 0], ref[:, 1])   # (6, n)
         P = self.mesh.nodes[self.mesh.triangles[elem]]                    # (n, 6, 2)
         a = np.einsum("jn,nj->n", dNx, P[..., 0])
@@ -216,9 +219,11 @@ class ModeField:
         shape = (n, self.mesh.n_nodes)
         return tuple(sp.csr_matrix((v.T.ravel(), (rows, cols)), shape=shape) for v in (N, dr, dz))
 
-    def evaluate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """H_phi (A/m), E_r and E_z (V/m, real amplitudes) at ``points`` (K, 2) [r, z] in m."""
-        P, Dr, Dz = self.probes(points)
+    def evaluate(self, points: np.ndarray, located: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """H_phi (A/m), E_r and E_z (V/m, real amplitudes) at ``points`` (K, 2) [r, z] in m
+        (``located`` as in :meth:`probes`)."""
+        P, Dr, Dz = self.probes(points, located=located)
         H, hr, hz = P @ self.H_nodes, Dr @ self.H_nodes, Dz @ self.H_nodes
         r = np.asarray(points, dtype=float)[:, 0]
         with np.errstate(divide="ignore", invalid="ignore"):

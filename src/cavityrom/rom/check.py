@@ -30,13 +30,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from ..errors import InputError
 from .boundary import actuator_load_vector, harmonic_response, sensor_row
 from .build import _from_result, n0_modes
 from .model import ModalROM
 from .selection import classify_n0
 
-__all__ = ["ResponseCheck", "check_response", "rom_antiresonances_hz", "effective_mass_check",
-           "rod_table"]
+__all__ = ["ResponseCheck", "check_response", "check_detuning_response", "rom_antiresonances_hz",
+           "effective_mass_check", "rod_table"]
 
 
 @dataclass
@@ -86,15 +87,17 @@ class ResponseCheck:
                 "damping": self.damping}
 
 
-def rom_antiresonances_hz(rom: ModalROM, f_max_hz: float) -> np.ndarray:
-    """Zeros of the undamped ROM transfer function sum c_i b_i / (k_i - w^2 m_i) + d below f_max."""
-    r = rom.c * rom.b / rom.modal_mass_kg
+def rom_antiresonances_hz(rom: ModalROM, f_max_hz: float, detuning: bool = False) -> np.ndarray:
+    """Zeros of the undamped ROM transfer function sum c_i b_i / (k_i - w^2 m_i) + d below f_max
+    (of the detuning output, row ``c_detuning_hz_per_unit``, with ``detuning``)."""
+    c = rom.c_detuning_hz_per_unit if detuning else rom.c
+    r = c * rom.b / rom.modal_mass_kg
     lam = rom.omega**2
     keep = np.abs(r) > 1e-12 * np.abs(r).max()
     r, lam = r[keep], lam[keep]
     order = np.argsort(lam)
     r, lam = r[order], lam[order]
-    d = rom.feedthrough_m_per_n
+    d = rom.detuning_feedthrough_hz_per_n if detuning else rom.feedthrough_m_per_n
 
     def h(x):
         return np.sum(r / (lam - x)) + d
@@ -159,6 +162,38 @@ def check_response(system, rom: ModalROM, result=None, n_frequencies: int = 200,
                                   "alpha_per_s": alpha, "zeta_first_mode": zeta1,
                                   "zeta_per_mode": rom_check.damping_ratio},
                          band=band, tolerance=tolerance)
+
+
+def check_detuning_response(system, rom: ModalROM, g: np.ndarray, n_frequencies: int = 60,
+                            band: float = 0.03, f_min_hz: float = 2.0) -> dict:
+    """The ROM's detuning output against the full FE harmonic response with Slater's vector
+    ``g`` as its output row (Δf = gᵀx at each frequency), below the first anti-resonance of the
+    ROM's detuning output (issue 13), outside ±``band`` around every ROM resonance; the same
+    mass-proportional damping in both models as in :func:`check_response`.
+
+    Returns
+    -------
+    dict
+        ``frequencies_hz`` compared, ``first_antiresonance_hz``, ``max_error`` (relative, of
+        |Δf/u|), ``max_error_without_static_correction``.
+    """
+    if not rom.has_detuning:
+        raise InputError("rom.c_detuning_hz_per_unit", "the ROM has no detuning row to check")
+    f_top = float(rom.frequencies_hz.max())
+    anti = rom_antiresonances_hz(rom, f_top, detuning=True)
+    anti = anti[np.min(np.abs(anti[:, None] / rom.frequencies_hz[None, :] - 1), axis=1) > 0.01]
+    f_anti = float(anti[0]) if anti.size else f_top
+    freqs = np.linspace(f_min_hz, (1 - band) * f_anti, n_frequencies)
+    freqs = freqs[np.min(np.abs(freqs[:, None] / rom.frequencies_hz[None, :] - 1), axis=1) > band]
+    alpha = 2 * float(rom.damping_ratio[np.argmin(rom.frequencies_hz)]) * 2 * np.pi * rom.frequencies_hz.min()
+    damped = rom.replace(damping_ratio=alpha / (2 * rom.omega))
+    fe = harmonic_response(system, rom.bc, actuator_load_vector(system, rom.bc), g, freqs,
+                           mass_damping_per_s=alpha)
+    h = damped.detuning_response(freqs)
+    err = np.abs(np.abs(h) / np.abs(fe) - 1)
+    err_nos = np.abs(np.abs(h - rom.detuning_feedthrough_hz_per_n) / np.abs(fe) - 1)
+    return {"frequencies_hz": freqs, "first_antiresonance_hz": f_anti, "max_error": float(err.max()),
+            "max_error_without_static_correction": float(err_nos.max())}
 
 
 def effective_mass_check(system, bc: str = "fixed-free", count: int = 60, result=None) -> dict:

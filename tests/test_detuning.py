@@ -235,22 +235,47 @@ def test_end_spring_rod_frequency():
     """Oracle: a rod free at z = 0 with an axial spring k at z = L has tan(βL) = k/(EA β),
     f = β c/(2π), c = sqrt(E/ρ); the fixed-free tube with supports.end_spring (on its right end)
     gives its first longitudinal mode within 1 % (thin tube, Rayleigh-Love within 0.5 %)."""
-    from cavityrom.fem import assemble, tube_mesh
-    from cavityrom.fem.modal import modes_of
-    from cavityrom.fem.springs import with_end_spring
+    from cavityrom.fem import compute_modes, tube_mesh
 
     mat = default_config().material
     a, t, L = 0.039, 0.0028, 0.5
     mesh, facets = tube_mesh(a, t, L, n_radial=2, n_axial=60)
-    system = assemble(mesh, facets, mat, 0)
     E, rho = mat.youngs_modulus_pa, mat.density_kg_m3
     A = np.pi * ((a + t) ** 2 - a**2)
     k = 0.5 * E * A / L
-    rows, _ = modes_of(with_end_spring(system, "fixed-free", k), "fixed-free", 4)
-    f_fe = next(m.frequency_hz for m in rows if m.family == "longitudinal")
+    # through the modal stage's threaded solves (two supports in two threads)
+    res = compute_modes(mesh, facets, mat, [0], ["fixed-free", "free-free"], 4,
+                        end_spring_n_per_m=k, workers=2)
+    f_fe = min(m.frequency_hz for m in res.select(bc="fixed-free", harmonic=0, family="longitudinal"))
     beta = brentq(lambda b: np.tan(b * L) - k / (E * A * b), 1e-6, np.pi / (2 * L) - 1e-9)
     f_rod = beta * np.sqrt(E / rho) / (2 * np.pi)
     assert abs(f_fe / f_rod - 1) < 0.01
+    # free-free clamps no end face: the spring leaves it exactly as it is
+    plain = compute_modes(mesh, facets, mat, [0], ["free-free"], 4, workers=1)
+    assert [m.frequency_hz for m in res.select(bc="free-free")] == pytest.approx(
+        [m.frequency_hz for m in plain.select(bc="free-free")], rel=1e-10, abs=1e-6)
+
+
+def test_modes_stage_reports_the_end_spring():
+    """Oracle: a softer support lowers every frequency (Rayleigh quotient, K + k a aᵀ grows with
+    k): the cavity's fixed-free longitudinal mode on a 1e7 N/m end spring lies below the ideal
+    clamp's; the modes summary states the spring and its stiffness."""
+    import cavityrom as cr
+    from cavityrom.fem.stage import summary_markdown
+
+    base = SMALL + ["modes.harmonics=[0]", 'modes.supports=["fixed-free"]', "modes.count=3"]
+    cfg = load_config(overrides=base + ["supports.end_spring=true", "supports.end_spring_n_per_m=1e7"])
+    cav = cr.geometry.build(cfg)
+    sprung = cr.fem.solve(cav, cfg)
+    clamped = cr.fem.solve(cav, load_config(overrides=base))
+
+    def first(m):
+        return min(x.frequency_hz for x in m.select(bc="fixed-free", family="longitudinal"))
+
+    assert first(sprung) < first(clamped)
+    text = summary_markdown(sprung)
+    assert "Elastic end support" in text and "1e+07 N/m" in text
+    assert "Elastic end support" not in summary_markdown(clamped)
 
 
 # ---------------------------------------------------------------------------- bad input

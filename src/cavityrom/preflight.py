@@ -82,7 +82,21 @@ def _control(config: Config, options: Mapping[str, Any]) -> str | None:
             validate_poles(poles_from_pairs(config.control.observer_poles), 2 * rom.n_modes)
         return None
     check_rom_bc(options.get("bc") or config.rom.bc, "--bc")
+    _check_pole_set(config)
     return "control"
+
+
+def _check_pole_set(config: Config) -> None:
+    """Observer poles given without a ROM at hand (``run``, ``control --bc``): left half-plane,
+    distinct, conjugate pairs, and their count when the ROM's size is fixed by ``rom.modes``
+    (with ``rom.fmax_hz`` it is known only once the ROM is built, where the control stage
+    checks it)."""
+    from .control.observer import poles_from_pairs, validate_poles
+
+    if config.control.observer_poles:
+        poles = poles_from_pairs(config.control.observer_poles)
+        fixed = config.rom.fmax_hz <= 0
+        validate_poles(poles, 2 * config.rom.modes if fixed else poles.size)
 
 
 def _check_distinct_frequencies(rom, where: str) -> None:
@@ -150,6 +164,8 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
         _check_table2(config, options)
     elif command == "rom":
         _check_rom_options(options)
+    elif command == "run":
+        _check_pole_set(config)
     if budget_command is None:
         return
     check_budget(config, budget_command, modes=modes, unknowns=unknowns)

@@ -13,25 +13,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import skfem  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
+from .._layout import fixed_margins  # noqa: E402
 from .classify import FAMILIES  # noqa: E402
 from .export import P2Nodes  # noqa: E402
 from .result import ModalResult, Mode  # noqa: E402
 
 __all__ = ["frequency_chart", "section_shapes", "bending_3d", "FAMILY_COLOURS"]
 
-
-def _margins(fig, rows: int, left: float, right: float, bottom: float, top: float,
-             gap: float = 0.0) -> None:
-    """Fixed margins in inches (and vertical ``gap`` between ``rows`` rows of axes): the layout
-    of these figures is known, and ``tight_layout`` measured a quarter of their drawing time."""
-    w, h = fig.get_size_inches()
-    axes_h = (h - bottom - top - gap * (rows - 1)) / rows
-    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
-                        hspace=gap / max(axes_h, 1e-3))
 
 FAMILY_COLOURS = {"rigid": "0.5", "longitudinal": "tab:blue", "torsional": "tab:green",
                   "bending": "tab:red", "shell": "tab:purple"}
@@ -65,7 +56,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
                       fontsize=8, frameon=False)
     axes[-1, 0].set_xlabel("frequency (Hz)")
     fig.suptitle("Natural frequencies per support and mode family")
-    _margins(fig, len(supports), left=1.2, right=0.2, bottom=0.5, top=0.75, gap=0.35)
+    fixed_margins(fig, rows=len(supports), left=1.2, right=0.2, bottom=0.5, top=0.75, hgap=0.35)
     return save_figure(fig, path)
 
 
@@ -96,7 +87,9 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
     r_mm, z_mm = nodes.points[:nv, 0] * 1e3, nodes.points[:nv, 1] * 1e3
     extent = max(np.ptp(z_mm), np.ptp(r_mm))
     edges = mesh.facets[:, mesh.boundary_facets()]
-    outline = np.stack([mesh.p[::-1, edges[0]].T, mesh.p[::-1, edges[1]].T], axis=1) * 1e3
+    # the undeformed boundary as one polyline with NaN breaks (one artist, not one per edge)
+    seg = np.stack([mesh.p[::-1, edges[0]].T, mesh.p[::-1, edges[1]].T,
+                    np.full((edges.shape[1], 2), np.nan)], axis=1).reshape(-1, 2) * 1e3
     fig, axes = plt.subplots(max(len(chosen), 1), 1, figsize=(11, 0.6 + 1.9 * max(len(chosen), 1)),
                              squeeze=False)
     for ax, mode in zip(axes[:, 0], chosen):
@@ -105,9 +98,11 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
         torsion = mode.family == "torsional"
         scale = 0.0 if torsion else 0.04 * extent / max(inplane.max(), 1e-300)
         colour = U[:, 2] if torsion else np.linalg.norm(U, axis=1)
-        ax.add_collection(LineCollection(outline, colors="0.6", linewidths=0.5))
+        ax.plot(seg[:, 0], seg[:, 1], color="0.6", lw=0.5)
+        # Gouraud shading between the corner values: one Agg call for the whole mesh (flat
+        # shading draws one path per triangle, 7556 on the default mesh)
         pc = ax.tripcolor(Triangulation(z_mm + scale * U[:, 1], r_mm + scale * U[:, 0], tris),
-                          facecolors=colour[tris].mean(axis=1), shading="flat",
+                          colour, shading="gouraud",
                           cmap="coolwarm" if torsion else "viridis", rasterized=True)
         fig.colorbar(pc, ax=ax, pad=0.01,
                      label=("U_θ" if torsion else "|U|") + " (mm, φᵀMφ = 1 kg)")
@@ -116,7 +111,7 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
                      fontsize=9, loc="left")
         ax.set_xlabel("z (mm)")
         ax.set_ylabel("r (mm)")
-    _margins(fig, max(len(chosen), 1), left=0.75, right=0.1, bottom=0.5, top=0.3, gap=0.8)
+    fixed_margins(fig, rows=max(len(chosen), 1), left=0.75, right=0.1, bottom=0.5, top=0.3, hgap=0.8)
     return save_figure(fig, path)
 
 
@@ -180,5 +175,5 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
         ax.view_init(elev=18, azim=-80)
         ax.set_title(f"{mode.bc}: first bending mode, {mode.frequency_hz:.2f} Hz (n = 1, pair)\n"
                      f"colour: |u|, deformation x{s:.3g} (φᵀMφ = 1 kg)", fontsize=9)
-    _margins(fig, nrow, left=0.1, right=0.1, bottom=0.05, top=0.45, gap=0.45)
+    fixed_margins(fig, rows=nrow, left=0.1, right=0.1, bottom=0.05, top=0.45, hgap=0.45)
     return save_figure(fig, path)

@@ -5,7 +5,8 @@ per-mode coefficients, the Slater re-solve check of the stage), its CPU time and
 the machine (a shared machine inflates the wall time), and, for reference, the time of the
 upstream artifacts it reuses (geometry, rf, the fem stage's n = 0 assembly and modes). Then the
 ROM's detuning output against the full FE harmonic response (Slater's vector as the FE output)
-for the design ROM (``rom.bc``, ``rom.modes``) and a fixed-free ROM of the same size.
+for the design ROM (``rom.bc``, ``rom.modes``), a fixed-free ROM of the same size and the
+detuning plant of ``rom.bc`` (every driven mode up to ``control.spillover_fmax_hz``).
 
 Run: ``python bench/bench_detuning.py [--count K]``.
 """
@@ -54,15 +55,22 @@ def main() -> None:
     from cavityrom.rom.check import check_detuning_response
 
     system = modes.system(0)
-    for bc in (cfg.rom.bc, "fixed-free"):
-        rom = cr.rom.reduce(modes, cfg, bc=bc, detuning=result)
+    roms = [(f"design ROM {bc}", cr.rom.reduce(modes, cfg, bc=bc, detuning=result))
+            for bc in (cfg.rom.bc, "fixed-free")]
+    t = time.perf_counter()
+    plant = cr.rom.detuning_plant(modes, cfg, detuning=result)
+    print(f"detuning plant of {plant.bc}: {plant.n_modes} driven modes up to "
+          f"{plant.frequencies_hz.max():.0f} Hz ({time.perf_counter() - t:.1f} s)")
+    roms.append((f"detuning plant {plant.bc}", plant))
+    for name, rom in roms:
         t = time.perf_counter()
         chk = check_detuning_response(system, rom, result.g)
         f = chk["frequencies_hz"]
-        print(f"ROM detuning row vs full FE ({bc}, {rom.n_modes} modes): max error "
+        print(f"ROM detuning row vs full FE ({name}, {rom.n_modes} modes): max error "
               f"{100 * chk['max_error']:.3f} % ({100 * chk['max_error_without_static_correction']:.1f} % "
               f"without static correction) at {f.size} frequencies {f.min():.0f}-{f.max():.0f} Hz, below the "
-              f"first anti-resonance {chk['first_antiresonance_hz']:.1f} Hz ({time.perf_counter() - t:.1f} s)")
+              f"first anti-resonance {chk['first_antiresonance_hz']:.1f} Hz; within 2 % up to "
+              f"{chk['valid_up_to_hz']:.0f} Hz ({time.perf_counter() - t:.1f} s)")
 
 
 if __name__ == "__main__":

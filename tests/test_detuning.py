@@ -306,3 +306,32 @@ def test_missing_rf_stage_exits_2(tmp_path):
     with pytest.raises(InputError) as exc:
         analyse_detuning(None, None)
     assert exc.value.parameter == "rf"
+
+
+def test_mid_fixed_detuning_plant_keeps_the_unseen_half():
+    """Oracle: the full FE harmonic response with Slater's vector as output. A mid-fixed cavity's
+    right-half modes are driven by the squeeze but unseen by the left-end sensor, so the design
+    ROM (keep = driven-observed) leaves them out; the detuning plant (every driven mode up to
+    control.spillover_fmax_hz) matches the FE detuning within 2 % below its first anti-resonance,
+    and the control stage's open-loop detuning per line equals the plant's response (1e-9)."""
+    import cavityrom as cr
+    from cavityrom.control import run_control_study
+    from cavityrom.control.disturbance import MEASURED_LINES_HZ
+    from cavityrom.rom.check import check_detuning_response
+
+    cfg = load_config(overrides=SMALL + ["modes.harmonics=[0]", "modes.count=6",
+                                         'modes.supports=["mid-fixed"]'])
+    cav = cr.geometry.build(cfg)
+    modal = cr.fem.solve(cav, cfg)
+    det = cr.detuning.analyse(modal, cr.rf.analyse(cav, cfg), cfg, slater_check=False)
+    system = modal.system(0)
+    rom = cr.rom.reduce(modal, cfg, bc="mid-fixed", detuning=det)
+    plant = cr.rom.detuning_plant(modal, cfg, bc="mid-fixed", detuning=det)
+    assert all(m["observed"] for m in rom.mode_info)
+    assert any(not m["observed"] and m["driven"] for m in plant.mode_info)
+    check = check_detuning_response(system, plant, det.g)
+    assert check["frequencies_hz"].size > 20 and check["max_error"] < 0.02
+    study = run_control_study(rom, cfg.control, detuning_plant=plant)
+    ref = np.abs(plant.detuning_response(MEASURED_LINES_HZ)) * cfg.control.disturbance_force_n
+    assert np.allclose([x["open_peak_hz"] for x in study.detuning["lines"]], ref, rtol=1e-9)
+    assert "detuning plant" in study.detuning["model"]

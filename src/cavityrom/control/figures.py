@@ -198,13 +198,14 @@ def plot_detuning_spectrum(study, path: Path) -> Path:
     """|Δf/d| (Hz/N) open and closed loop, the measured lines' detuning, the half-bandwidth."""
     from .detuning import detuning_response
 
-    rom, det = study.rom, study.detuning
+    rom, ol, cl = study.detuning_loops
+    det = study.detuning
     f = np.logspace(np.log10(max(1.0, 0.3 * rom.frequencies_hz.min())), np.log10(3 * rom.frequencies_hz.max()), 800)
     amp = det["amplitude_n_each"]
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.loglog(f, np.abs(detuning_response(study.open_loop, rom, f)) * amp, color="tab:blue", lw=0.9,
+    ax.loglog(f, np.abs(detuning_response(ol, rom, f)) * amp, color="tab:blue", lw=0.9,
               label=f"open loop, {amp:g} N disturbance")
-    ax.loglog(f, np.abs(detuning_response(study.closed_loop, rom, f)) * amp, color="tab:red", lw=0.9,
+    ax.loglog(f, np.abs(detuning_response(cl, rom, f)) * amp, color="tab:red", lw=0.9,
               label="closed loop (observer-based controller)")
     lines = det["lines"]
     ax.plot([r["frequency_hz"] for r in lines], [r["open_peak_hz"] for r in lines], "o", color="tab:blue",

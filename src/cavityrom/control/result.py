@@ -46,8 +46,8 @@ def _detuning_lines(det: dict[str, Any], h: str) -> list[str]:
     out = ["", f"{h} Detuning of the pi mode (Hz), open and closed loop", "",
            f"Measured lines of {det['amplitude_n_each']:g} N each entering as the tuner force; "
            f"half-bandwidth f/(2 Q_L) = {hbw:.1f} Hz with the **assumed** Q_L = {det['loaded_q']:g} "
-           "(`rf.loaded_q`). Detuning = Slater's row of the ROM on the modal state plus its static "
-           "correction.", "",
+           "(`rf.loaded_q`). Detuning = Slater's row on the modal state plus its static correction, "
+           f"on {det.get('model', 'the design ROM')}.", "",
            "| line (Hz) | open peak (Hz) | open rms (Hz) | closed peak (Hz) | closed rms (Hz) | "
            "open / half-bw | closed / half-bw |", "|---|---|---|---|---|---|---|"]
     for r in det["lines"]:

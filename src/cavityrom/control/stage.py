@@ -15,7 +15,7 @@ __all__ = ["design", "STAGE"]
 
 
 def design(rom: ModalROM, config: Any, full_rom: ModalROM | None = None,
-           gamma: float | None = None) -> ControlStudy:
+           gamma: float | None = None, detuning_plant: ModalROM | None = None) -> ControlStudy:
     """Design, analyse and simulate the observer-based Lyapunov controller on ``rom``.
 
     Parameters
@@ -29,13 +29,16 @@ def design(rom: ModalROM, config: Any, full_rom: ModalROM | None = None,
         (:func:`cavityrom.rom.spillover_model`).
     gamma : float, optional
         Velocity-feedback gain (N s/m) overriding ``control.gamma``.
+    detuning_plant : ModalROM, optional
+        Every driven mode of the support with the detuning row
+        (:func:`cavityrom.rom.detuning_plant`): the loops' detuning is computed around it.
 
     Returns
     -------
     ControlStudy
         ``.design`` (gains, observer), ``.attenuation_modes_db``, ..., ``.save(folder)``.
     """
-    return run_control_study(rom, config.control, full_rom, gamma=gamma)
+    return run_control_study(rom, config.control, full_rom, gamma=gamma, detuning_plant=detuning_plant)
 
 
 def _report(result: Any, folder: Path) -> list[Section]:
@@ -45,6 +48,7 @@ def _report(result: Any, folder: Path) -> list[Section]:
 
 
 STAGE = Stage(name="control", title="Controller", reads=("control",), upstream=("rom",),
-              compute=lambda inputs, part: design(inputs["rom"].design, part, inputs["rom"].full),
+              compute=lambda inputs, part: design(inputs["rom"].design, part, inputs["rom"].full,
+                                                  detuning_plant=inputs["rom"].detuning_plant),
               save=lambda study, folder: study.save(folder),
               load=lambda folder, inputs: ControlResult.load(folder), report=_report)

@@ -27,7 +27,7 @@ import numpy as np
 from .._io import to_jsonable, write_text
 from .._progress import timed
 from ..config import ControlConfig
-from ..errors import SolverError
+from ..errors import InputError, SolverError
 from ..rom.model import ModalROM
 from ..stage import section_dict
 from .closed_loop import (
@@ -93,6 +93,8 @@ class ControlStudy:
     full_closed_loop: ClosedLoop | None
     notes: list[str] = field(default_factory=list)
     detuning: dict[str, Any] | None = None
+    #: (plant, open loop, closed loop) the detuning figures were computed on
+    detuning_loops: tuple[ModalROM, ClosedLoop, ClosedLoop] | None = None
 
     @property
     def rom(self) -> ModalROM:
@@ -200,9 +202,39 @@ def _initial_state(rom: ModalROM) -> np.ndarray:
     return np.concatenate([INITIAL_END_DISPLACEMENT_M / c * (rom.c != 0), np.zeros(rom.n_modes)])
 
 
+def _detuning_loops(design, rom: ModalROM, ol: ClosedLoop, cl: ClosedLoop,
+                    plant: ModalROM | None, notes: list[str]) -> tuple:
+    """(plant, open loop, closed loop) for the detuning figures: the detuning plant when it has
+    the detuning row, matches the support and the closed loop around it is stable."""
+    if plant is None or not plant.has_detuning:
+        return rom, ol, cl
+    if plant.bc != rom.bc:
+        raise InputError("detuning_plant", f"support {plant.bc!r} differs from the design ROM's {rom.bc!r}")
+    closed = design.closed_loop(plant)
+    if not closed.is_stable:
+        notes.append("the designed loop is unstable around the detuning plant: detuning on the design ROM")
+        return rom, ol, cl
+    return plant, open_loop(plant), closed
+
+
+def _plant_text(plant: ModalROM, rom: ModalROM) -> str:
+    if plant is rom:
+        return (f"the design ROM ({rom.n_modes} modes the end sensor sees, static correction for "
+                "the others)")
+    unseen = sum(1 for m in plant.mode_info if not m.get("observed", True))
+    return (f"the designed controller closed around the detuning plant: {plant.n_modes} driven "
+            f"longitudinal modes up to {plant.frequencies_hz.max():.0f} Hz, {unseen} of them unseen "
+            "by the end sensor, with static correction")
+
+
 def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
-                      full_rom: ModalROM | None = None, gamma: float | None = None) -> ControlStudy:
+                      full_rom: ModalROM | None = None, gamma: float | None = None,
+                      detuning_plant: ModalROM | None = None) -> ControlStudy:
     """Design on ``rom``, analyse, simulate and (with ``full_rom``) check spillover.
+
+    The detuning (Hz) of the open and the closed loop is computed with the designed controller
+    closed around ``detuning_plant`` when given (:func:`cavityrom.rom.detuning_plant`: every
+    driven mode, seen by the sensor or not), else around ``rom``.
 
     Raises
     ------
@@ -264,8 +296,17 @@ def run_control_study(rom: ModalROM, cfg: ControlConfig | None = None,
     if weak:
         notes.append("modes left out of the automatic gain target (weakly controllable/observable): "
                      + ", ".join(str(i + 1) for i in weak))
-    det = detuning_summary(rom, ol, cl, MEASURED_LINES_HZ, cfg.disturbance_force_n, dist)
+    loops = _detuning_loops(design, rom, ol, cl, detuning_plant, notes)
+    if loops[0] is rom:
+        det = detuning_summary(rom, ol, cl, MEASURED_LINES_HZ, cfg.disturbance_force_n, dist)
+    else:
+        with timed(logger, f"detuning of the loops around the detuning plant ({loops[0].n_modes} modes)"):
+            sims = {"open": simulate(loops[1], t, d), "closed": simulate(loops[2], t, d)}
+            det = detuning_summary(*loops, MEASURED_LINES_HZ, cfg.disturbance_force_n, sims)
+    if det is not None:
+        det["model"] = _plant_text(loops[0], rom)
     return ControlStudy(design=design, config=cfg, open_loop=ol, closed_loop=cl, full_state=fs, detuning=det,
+                        detuning_loops=loops if det is not None else None,
                         attenuation_modes_db=att, attenuation_modes_full_state_db=att_fs,
                         attenuation_modes_simulated_db=att_sim, attenuation_lines_db=att_lines,
                         disturbance=dist, initial=init, demand=demand, spillover=spill,

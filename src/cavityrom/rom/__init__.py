@@ -25,11 +25,11 @@ from .build import KEEP_CHOICES, build_rom
 from .check import ResponseCheck, check_response, effective_mass_check, rod_table
 from .model import ROM_BCS, ROM_SCHEMA, ModalROM, check_rom_bc
 
-from .reduction import RomAnalysis, analyse, reduce, rom_options, spillover_model
+from .reduction import RomAnalysis, analyse, detuning_plant, reduce, rom_options, spillover_model
 from .stage import RomSet
 
 __all__ = [
-    "reduce", "analyse", "spillover_model", "rom_options", "RomAnalysis", "RomSet",
+    "reduce", "analyse", "spillover_model", "detuning_plant", "rom_options", "RomAnalysis", "RomSet",
     "ModalROM",
     "ROM_SCHEMA",
     "ROM_BCS",

@@ -165,7 +165,7 @@ def check_response(system, rom: ModalROM, result=None, n_frequencies: int = 200,
 
 
 def check_detuning_response(system, rom: ModalROM, g: np.ndarray, n_frequencies: int = 60,
-                            band: float = 0.03, f_min_hz: float = 2.0) -> dict:
+                            band: float = 0.03, f_min_hz: float = 2.0, tolerance: float = 0.02) -> dict:
     """The ROM's detuning output against the full FE harmonic response with Slater's vector
     ``g`` as its output row (Δf = gᵀx at each frequency), below the first anti-resonance of the
     ROM's detuning output (issue 13), outside ±``band`` around every ROM resonance; the same
@@ -175,7 +175,8 @@ def check_detuning_response(system, rom: ModalROM, g: np.ndarray, n_frequencies:
     -------
     dict
         ``frequencies_hz`` compared, ``first_antiresonance_hz``, ``max_error`` (relative, of
-        |Δf/u|), ``max_error_without_static_correction``.
+        |Δf/u|), ``max_error_without_static_correction``, ``valid_up_to_hz`` (the highest compared
+        frequency below which the error stays within ``tolerance``).
     """
     if not rom.has_detuning:
         raise InputError("rom.c_detuning_hz_per_unit", "the ROM has no detuning row to check")
@@ -192,8 +193,10 @@ def check_detuning_response(system, rom: ModalROM, g: np.ndarray, n_frequencies:
     h = damped.detuning_response(freqs)
     err = np.abs(np.abs(h) / np.abs(fe) - 1)
     err_nos = np.abs(np.abs(h - rom.detuning_feedthrough_hz_per_n) / np.abs(fe) - 1)
+    bad = freqs[err > tolerance]
+    valid = float(freqs[-1] if bad.size == 0 else freqs[freqs < bad[0]].max(initial=0.0))
     return {"frequencies_hz": freqs, "first_antiresonance_hz": f_anti, "max_error": float(err.max()),
-            "max_error_without_static_correction": float(err_nos.max())}
+            "max_error_without_static_correction": float(err_nos.max()), "valid_up_to_hz": valid}
 
 
 def effective_mass_check(system, bc: str = "fixed-free", count: int = 60, result=None) -> dict:

@@ -32,8 +32,8 @@ from ..errors import InputError
 from ..stage import section_dict
 from .model import ModalROM, check_rom_bc
 
-__all__ = ["rom_options", "reduce", "spillover_model", "analyse", "RomAnalysis",
-           "summary_markdown", "MIN_SOLVED_MODES"]
+__all__ = ["rom_options", "reduce", "spillover_model", "detuning_plant", "spillover_solution",
+           "analyse", "RomAnalysis", "summary_markdown", "MIN_SOLVED_MODES"]
 
 logger = logging.getLogger(__name__)
 
@@ -123,7 +123,21 @@ def reduce(modal, config: Any, bc: str | None = None, solution=None, detuning=No
                          detuning=_g(detuning), **opts)
 
 
-def spillover_model(modal, config: Any, bc: str | None = None, detuning=None) -> ModalROM:
+def spillover_solution(modal, config: Any, bc: str | None = None):
+    """The n = 0 modes of ``bc`` up to 1.05 ``control.spillover_fmax_hz`` (one solve, counted by
+    Sylvester's inertia), shared by :func:`spillover_model` and :func:`detuning_plant`."""
+    from ..fem import solve_modes
+    from .build import elastic_modes_below
+
+    bc = check_rom_bc(config.rom.bc if bc is None else bc)
+    system = modal.system(0)
+    count = elastic_modes_below(system, bc, 1.05 * config.control.spillover_fmax_hz) + 4
+    with timed(logger, f"n = 0 modes, {bc}: solving {count} (up to the spillover bound)"):
+        return solve_modes(system, bc, count)
+
+
+def spillover_model(modal, config: Any, bc: str | None = None, detuning=None,
+                    solution=None) -> ModalROM:
     """The full ROM of ``bc`` for the spillover check: every longitudinal mode up to
     ``control.spillover_fmax_hz``, no static correction, the other options of ``[rom]``."""
     from .build import build_rom
@@ -134,7 +148,34 @@ def spillover_model(modal, config: Any, bc: str | None = None, detuning=None) ->
     source = {**_source(modal, system, config.rom), **_detuning_source(detuning), "role": "spillover model",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
     with timed(logger, f"full ROM of {opts['bc']} up to {opts['fmax_hz']:g} Hz (spillover model)"):
-        return build_rom(system, None, source=source, detuning=_g(detuning), **opts)
+        return build_rom(system, solution, source=source, detuning=_g(detuning), **opts)
+
+
+def detuning_plant(modal, config: Any, bc: str | None = None, detuning=None,
+                   solution=None) -> ModalROM | None:
+    """The plant that judges a loop in Hz: every longitudinal mode of ``bc`` that the tuner
+    *drives* up to ``control.spillover_fmax_hz``, whether the end sensor sees it or not, with the
+    detuning row and its static correction (mass-normalised). None without a detuning artifact.
+
+    The design ROM keeps the modes the left-end sensor sees (``rom.keep``). A mid-fixed cavity is
+    two half-cavities: the right half's modes are driven by the squeeze and detune the π mode as
+    much as the left half's, but the sensor does not see them, so the design ROM's detuning output
+    misses them (measured on the TESLA cavity: 92 % low next to 143 Hz). The control stage closes
+    the designed controller around this plant for its detuning figures.
+    """
+    from .build import build_rom
+
+    if _g(detuning) is None:
+        return None
+    opts = rom_options(config.rom, bc, keep="all" if config.rom.keep == "all" else "driven",
+                       normalisation="mass", static_correction=True)
+    opts.update(modes=None, fmax_hz=config.control.spillover_fmax_hz)
+    system = modal.system(0)
+    source = {**_source(modal, system, config.rom), **_detuning_source(detuning),
+              "role": "detuning plant (every driven longitudinal mode, seen by the sensor or not)",
+              "spillover_fmax_hz": config.control.spillover_fmax_hz}
+    with timed(logger, f"detuning plant of {opts['bc']} up to {opts['fmax_hz']:g} Hz"):
+        return build_rom(system, solution, source=source, detuning=_g(detuning), **opts)
 
 
 @dataclass

@@ -3,7 +3,9 @@
 Its artifact, :class:`RomSet`, maps each support of :data:`~cavityrom.supports.ACTUATED_SUPPORTS`
 to its :class:`~cavityrom.rom.reduction.RomAnalysis` (folder ``rom/<bc>/``) and holds the full ROM
 of ``rom.bc`` up to ``control.spillover_fmax_hz`` (``rom/full_rom_<bc>.json``). Every ROM
-carries the detuning output row from the detuning stage's Slater vector (upstream ``detuning``).
+carries the detuning output row from the detuning stage's Slater vector (upstream ``detuning``),
+and the detuning plant of ``rom.bc`` (every driven mode to the same bound, seen by the sensor or
+not: ``rom/detuning_plant_<bc>.json``) is what the control stage judges its loops in Hz on.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from ..report import Figure, Section
 from ..stage import Stage
 from ..supports import ACTUATED_SUPPORTS
 from .model import ModalROM
-from .reduction import RomAnalysis, analyse, spillover_model, summary_markdown
+from .reduction import (RomAnalysis, analyse, detuning_plant, spillover_model, spillover_solution,
+                        summary_markdown)
 
 __all__ = ["RomSet", "STAGE", "CHECK_FREQUENCIES", "OTHER_CHECK_FREQUENCIES", "MASS_CHECK_MODES"]
 
@@ -34,6 +37,7 @@ class RomSet:
     bc: str
     analyses: dict[str, RomAnalysis]
     full: ModalROM
+    detuning_plant: ModalROM | None = None
 
     @property
     def design(self) -> ModalROM:
@@ -45,12 +49,16 @@ class RomSet:
         for bc, analysis in self.analyses.items():
             analysis.save(folder / bc)
         self.full.save(folder / f"full_rom_{self.bc}.json")
+        if self.detuning_plant is not None:
+            self.detuning_plant.save(folder / f"detuning_plant_{self.bc}.json")
 
     @classmethod
     def load(cls, folder: str | Path, bc: str) -> "RomSet":
         folder = Path(folder)
+        plant = folder / f"detuning_plant_{bc}.json"
         return cls(bc=bc, analyses={s: RomAnalysis.load(folder / s) for s in ACTUATED_SUPPORTS},
-                   full=ModalROM.load(folder / f"full_rom_{bc}.json"))
+                   full=ModalROM.load(folder / f"full_rom_{bc}.json"),
+                   detuning_plant=ModalROM.load(plant) if plant.is_file() else None)
 
 
 def _compute(inputs, part) -> RomSet:
@@ -60,7 +68,10 @@ def _compute(inputs, part) -> RomSet:
                            check_frequencies=CHECK_FREQUENCIES if s == bc else OTHER_CHECK_FREQUENCIES,
                            mass_check_modes=MASS_CHECK_MODES, detuning=detuning)
                 for s in ACTUATED_SUPPORTS}
-    return RomSet(bc=bc, analyses=analyses, full=spillover_model(modes, part, bc, detuning=detuning))
+    solution = spillover_solution(modes, part, bc)
+    return RomSet(bc=bc, analyses=analyses,
+                  full=spillover_model(modes, part, bc, detuning=detuning, solution=solution),
+                  detuning_plant=detuning_plant(modes, part, bc, detuning=detuning, solution=solution))
 
 
 def _load(folder: Path, inputs) -> RomSet:

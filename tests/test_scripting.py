@@ -1,16 +1,13 @@
 """The scripting API: the five calls from a config to a controller, silent, equal to `cavityrom run`.
 
-Oracle: the stored files of a `cavityrom run` made before the stage redesign: first mid-fixed
-ROM frequency, attenuation per mode and gamma must agree to 1e-9. The full form runs the default
-TESLA cavity (``tests/data/baseline_default``, ``CAVITYROM_FULL=1``); the reduced form, which CI
-runs, the small one-cell cavity of the pipeline tests (``tests/data/baseline_small``).
+Oracle: the stored files of a default `cavityrom run` made before the stage redesign
+(``tests/data/baseline_default``): first mid-fixed ROM frequency, attenuation per mode and
+gamma must agree to 1e-9.
 """
 
 from __future__ import annotations
 
-import csv
 import json
-import os
 from pathlib import Path
 
 import nbformat
@@ -18,17 +15,13 @@ import pytest
 from nbclient import NotebookClient
 
 import cavityrom as cr
-from conftest import SMALL_RUN_OVERRIDES
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parent / "data" / "baseline_default"
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "00_scripting.ipynb"
 
 
-@pytest.mark.slow
-def test_five_calls_are_silent_and_equal_the_run(capfd):
-    reduced = os.environ.get("CAVITYROM_REDUCED") == "1"
-    cfg = cr.load_config(overrides=SMALL_RUN_OVERRIDES if reduced else [])
-    data = DATA / ("baseline_small" if reduced else "baseline_default")
+def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
+    cfg = cr.load_config()
     cavity = cr.geometry.build(cfg)
     modes = cr.fem.solve(cavity, cfg)
     rom = cr.rom.reduce(modes, cfg, bc="mid-fixed")
@@ -36,13 +29,13 @@ def test_five_calls_are_silent_and_equal_the_run(capfd):
     table = cr.compare.table2(modes)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
-    run = json.loads((data / "design.json").read_text())
-    run_rom = json.loads((data / "rom_mid-fixed.json").read_text())
+    run = json.loads((DATA / "design.json").read_text())
+    run_rom = json.loads((DATA / "rom_mid-fixed.json").read_text())
     assert rom.frequencies_hz[0] == pytest.approx(run_rom["frequencies_hz"][0], rel=1e-9)
     assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=1e-9)
     assert list(design.attenuation_modes_db) == pytest.approx(
         [m["frequency_response"] for m in run["attenuation_db"]["modes"]], rel=1e-9)
-    assert len(table.rows) == len(list(csv.DictReader((data / "table2.csv").open())))
+    assert len(table.rows) == 24
 
 
 def test_scripting_notebook_runs_and_asserts_its_numbers(tmp_path, monkeypatch):

@@ -38,6 +38,7 @@ _LAZY = {
     "rom": ("cavityrom.rom", None),
     "control": ("cavityrom.control", None),
     "rf": ("cavityrom.rf", None),
+    "detuning": ("cavityrom.detuning", None),
     "sweep": ("cavityrom.sweep", None),
     "calibrate": ("cavityrom.calibrate", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),

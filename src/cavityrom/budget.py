@@ -73,6 +73,9 @@ COMMAND_PLANS = {
                                              "sensitivity")},
     # the vacuum mesh of the RF stage is bounded by its own keys; the wall is not meshed
     "rf": {"harmonics": (), "extra": ()},
+    # the modes of the config (unless --modes DIR) and a few n = 0 static solves; the rf stage's
+    # vacuum mesh is bounded by its own keys
+    "detuning": {"harmonics": "config", "extra": ()},
     # each sample is a `modes`-sized job at most; its points are checked by the sweep itself
     "sweep": {"harmonics": "config", "extra": ()},
     # each model evaluation of a calibration is a `modes`-sized job

@@ -67,6 +67,7 @@ __all__ = [
     "RomConfig",
     "ControlConfig",
     "RFConfig",
+    "SupportsConfig",
     "END_CLOSURES",
     "LimitsConfig",
     "Config",
@@ -524,6 +525,21 @@ class RFConfig(ConfigSection):
 
 
 @dataclass(frozen=True)
+class SupportsConfig(ConfigSection):
+    """Elastic end support (issue 13): an axial spring between an end face and ground.
+
+    ``end_spring``: on (true) or ideal clamps (false, default). ``end_spring_n_per_m``: its
+    stiffness k_end (checked even when off). Which end of which support gets it:
+    :mod:`cavityrom.fem.springs` (fixed-free: the right end; fixed-fixed: the left end).
+    """
+
+    end_spring: bool = spec("an axial spring replaces the end clamp (tuner / helium vessel)",
+                            default=False)
+    end_spring_n_per_m: float = spec("axial stiffness k_end of the end spring", "N/m", lo=0.0,
+                                     lo_open=True, hi=1e14, default=1e8)
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole configuration, one dataclass per TOML section."""
 
@@ -534,6 +550,7 @@ class Config:
     rom: RomConfig
     control: ControlConfig
     rf: RFConfig = field(default_factory=RFConfig)
+    supports: SupportsConfig = field(default_factory=SupportsConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def validate(self) -> None:

@@ -82,7 +82,21 @@ def _control(config: Config, options: Mapping[str, Any]) -> str | None:
             validate_poles(poles_from_pairs(config.control.observer_poles), 2 * rom.n_modes)
         return None
     check_rom_bc(options.get("bc") or config.rom.bc, "--bc")
+    _check_pole_set(config)
     return "control"
+
+
+def _check_pole_set(config: Config) -> None:
+    """Observer poles given without a ROM at hand (``run``, ``control --bc``): left half-plane,
+    distinct, conjugate pairs, and their count when the ROM's size is fixed by ``rom.modes``
+    (with ``rom.fmax_hz`` it is known only once the ROM is built, where the control stage
+    checks it)."""
+    from .control.observer import poles_from_pairs, validate_poles
+
+    if config.control.observer_poles:
+        poles = poles_from_pairs(config.control.observer_poles)
+        fixed = config.rom.fmax_hz <= 0
+        validate_poles(poles, 2 * config.rom.modes if fixed else poles.size)
 
 
 def _check_distinct_frequencies(rom, where: str) -> None:
@@ -117,7 +131,8 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
     Parameters
     ----------
     command : str
-        ``geometry``, ``modes``, ``table2``, ``rom``, ``control``, ``calibrate`` or ``run``.
+        ``geometry``, ``modes``, ``table2``, ``rom``, ``control``, ``rf``, ``detuning``,
+        ``calibrate`` or ``run``.
     config : Config
         The loaded (validated) configuration.
     options : mapping
@@ -156,6 +171,14 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
         prepare_job(config, options.get("targets"), options.get("vary") or [],
                     options.get("workers", 0), options.get("scheduler"), options.get("step", 0.01),
                     options.get("max_iterations", 30))
+    elif command == "detuning":
+        from .detuning.command import check_options
+
+        check_options(config, options)
+        if options.get("modes") is not None:
+            _load_modes_folder(options["modes"])
+    elif command == "run":
+        _check_pole_set(config)
     if budget_command is None:
         return
     check_budget(config, budget_command, modes=modes, unknowns=unknowns)
@@ -206,7 +229,7 @@ def _check_rom_options(options: Mapping[str, Any]) -> None:
 
 
 def _load_modes_folder(folder: Any):
-    """``table2 --modes DIR``: a readable ``modes.json`` (and ``modes.npz`` if present)."""
+    """``table2``/``detuning --modes DIR``: a readable ``modes.json`` (and ``modes.npz``)."""
     from .fem import ModalResult
 
     d = Path(folder)

@@ -19,10 +19,11 @@ import skfem
 from .._progress import timed
 from ..config import MaterialConfig
 from ..errors import InputError
-from .classify import classify, effective_axial_mass, energy_shares, multiplicity
 from ..linalg import single_threaded_blas
+from .classify import classify, effective_axial_mass, energy_shares, multiplicity
 from .eigen import plan_support, solve_modes
 from .result import ModalResult, Mode
+from .springs import with_end_spring
 from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, FourierOperators, HarmonicSystem
 
@@ -72,6 +73,7 @@ def compute_modes(
     operators: FourierOperators | None = None,
     workers: int | None = None,
     end_mass_kg: tuple[float, float] | None = None,
+    end_spring_n_per_m: float | None = None,
 ) -> ModalResult:
     """Modes of every harmonic and support; K and M assembled once for all harmonics.
 
@@ -98,6 +100,10 @@ def compute_modes(
         Lumped masses on the end faces (``geometry.end_mass_kg``), kg, added to M
         (:mod:`cavityrom.fem.endmass`); default none. Given ``operators`` carry their own
         (a different value here is refused).
+    end_spring_n_per_m : float, optional
+        Elastic end support: an axial spring instead of the end clamp of ``fixed-free`` (right
+        end) and ``fixed-fixed`` (left end) at n = 0 (:mod:`cavityrom.fem.springs`). The result
+        keeps the plain systems (``ModalResult.systems``); the spring is added per solve.
 
     Returns
     -------
@@ -135,10 +141,13 @@ def compute_modes(
     for bc in supports:
         plan_support(first, bc)
     tasks = [(n, bc) for n in harmonics for bc in supports]
+    solved = {task: systems[task[0]] for task in tasks}
+    if end_spring_n_per_m is not None:  # built here, not in the threads (each has its own cache)
+        solved = {(n, bc): with_end_spring(systems[n], bc, end_spring_n_per_m) for n, bc in tasks}
 
     def solve(task):
         t = time.perf_counter()
-        rows, X = modes_of(systems[task[0]], task[1], count)
+        rows, X = modes_of(solved[task], task[1], count)
         return rows, X, time.perf_counter() - t
 
     workers = min(len(tasks), available_cores()) if workers is None else max(1, int(workers))

@@ -185,6 +185,43 @@ def test_tied_targets_and_block_tracking():
     assert [(r.index, r.copy) for r in untied] == [(1, 0), (1, 1)]   # 3-D copies of one pair
 
 
+def test_end_spring_stiffness_is_recovered_and_breaks_the_modulus_scaling():
+    """Oracle: synthetic recovery with the elastic end support of the detuning issue. A plain
+    tube clamped through an axial spring (fixed-free, n = 0): targets made at k = 3e7 N/m are
+    recovered from 2e7 N/m; with the spring on, E no longer scales every frequency (the spring
+    does not scale with E), so the E column is a difference quotient, not 1/2, checked against
+    the modes stage at E ± 1 %."""
+    over = ["geometry.cells=0", "mesh.size_mm=4", "modes.harmonics=[0]", "modes.count=3",
+            'modes.supports=["fixed-free"]', "supports.end_spring=true"]
+    cfg = load_config(overrides=over + ["supports.end_spring_n_per_m=2e7"])
+    true = load_config(overrides=over + ["supports.end_spring_n_per_m=3e7"])
+    listing, _ = evaluate(true.to_dict(), ["fixed-free"])
+    targets = [Target("fixed-free", e[0]) for e in listing["fixed-free"][:3]]
+    k = parse_vary("supports.end_spring_n_per_m=1e7:1e8", cfg)
+    res = calibrate(cfg, targets, [k])
+    assert res.values[0] == pytest.approx(3e7, rel=1e-5) and res.njev <= 15
+    E = parse_vary("material.youngs_modulus_gpa", cfg)
+    J = Problem(cfg, targets, [E]).jacobian(np.array([E.scaled(E.start)]))[:, 0] * E.start / E.span
+    f = [np.array([e[0] for e in _fe_listing_of(load_config(
+        overrides=over + ["supports.end_spring_n_per_m=2e7",
+                          f"material.youngs_modulus_gpa={E.start * (1 + s * 0.01)!r}"]))[:3]])
+         for s in (1, -1)]
+    direct = (np.log(f[0]) - np.log(f[1])) / (np.log(1.01) - np.log(0.99))
+    np.testing.assert_allclose(J, direct, rtol=1e-3)
+    # the spring's share of the stiffness does not scale (torsional modes do not feel it: 1/2)
+    assert J.min() < 0.4 and np.all(J < 0.5 + 1e-5)
+
+
+def _fe_listing_of(config):
+    """Elastic frequencies of the one support of ``config`` by the modes stage."""
+    from cavityrom.fem import solve
+    from cavityrom.geometry import build
+
+    bc = config.modes.supports[0]
+    return [(m.frequency_hz,) for m in solve(build(config), config).modes
+            if m.bc == bc and m.family != "rigid"]
+
+
 @pytest.mark.slow
 def test_noisy_targets_intervals_cover_the_truth(truth):
     """Oracle: the sampling distribution. 1 % Gaussian noise (seeded) on the synthetic targets;

@@ -128,6 +128,9 @@ def parse_vary(text: str, config: Config) -> Parameter:
         kind = {int: "an integer", bool: "true/false", str: "a string"}.get(item_tp, str(item_tp))
         raise InputError("--vary", f"{key} is {kind}, not a real number; only real-valued keys "
                                    "can be calibrated")
+    if key == "supports.end_spring_n_per_m" and not config.supports.end_spring:
+        raise InputError("--vary", f"{key} acts only with the elastic end support on: add "
+                                   "--set supports.end_spring=true")
     current = _get(config.to_dict(), key)
     item = None if m["item"] is None else int(m["item"])
     if is_list:

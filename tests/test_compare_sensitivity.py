@@ -72,3 +72,26 @@ def test_perturbed_config_and_bad_input():
         perturbed_config(cfg, "poisson", 1.1)
     with pytest.raises(InputError, match="sensitivity.step"):
         sensitivity_table(cfg, step=0.0)
+
+
+def test_end_spring_enters_the_re_solves():
+    """Oracle: a rod free at one end on an axial spring k at the other has x tan x = κ,
+    x = βL, κ = kL/(EA), f = x c/(2π L); the spring does not scale with E, so
+    d ln f/d ln E = 1/2 − κ / (x (tan x + x sec² x)) instead of 1/2. The fixed-free tube with
+    ``supports.end_spring`` (on its clamped end) against that, to the rod model's accuracy (5e-3)
+    (lateral inertia)."""
+    from scipy.optimize import brentq
+
+    L, r, t, E = 0.4, 0.039 + 0.0014, 0.0028, 104.9e9
+    A = 2 * math.pi * r * t
+    kappa = 1.0
+    k = kappa * E * A / L
+    cfg = load_config(overrides=["geometry.cells=0", "geometry.beam_pipe_length_mm=[200.0, 200.0]",
+                                 "mesh.size_mm=2.0", "supports.end_spring=true",
+                                 f"supports.end_spring_n_per_m={k}"])
+    rows = sensitivity_table(cfg, supports=("fixed-free",), parameters=("youngs_modulus",),
+                             families=("longitudinal",), step=0.05)
+    x = brentq(lambda x: x * math.tan(x) - kappa, 1e-6, math.pi / 2 - 1e-9)
+    want = 0.5 - kappa / (x * (math.tan(x) + x / math.cos(x) ** 2))
+    assert want < 0.3
+    assert rows[0].sensitivity == pytest.approx(want, abs=0.005)   # measured 0.1348 vs 0.1351

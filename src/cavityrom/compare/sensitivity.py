@@ -130,6 +130,7 @@ def solve_config_modes(
     from types import SimpleNamespace
 
     from ..fem import compute_modes
+    from ..fem.springs import model_spring
     from ..geometry import build_geometry, mesh_geometry
 
     size = config.mesh.size_mm if size_mm is None else size_mm
@@ -140,14 +141,15 @@ def solve_config_modes(
         mesh, facets = mesh_geometry(build_geometry(config.geometry), size).to_skfem()
         if mesh_cache is not None:
             mesh_cache[key] = (mesh, facets)
-    end_mass = tuple(config.geometry.end_mass_kg)
+    model = {"end_mass_kg": tuple(config.geometry.end_mass_kg),
+             "end_spring_n_per_m": model_spring(config)}
     if not isinstance(count, dict):
         return compute_modes(mesh, facets, config.material, list(harmonics), list(supports), count,
-                             end_mass_kg=end_mass)
+                             **model)
     modes = []
     for n in harmonics:
         modes += compute_modes(mesh, facets, config.material, [n], list(supports), count[n],
-                               end_mass_kg=end_mass).modes
+                               **model).modes
     return SimpleNamespace(modes=modes)
 
 

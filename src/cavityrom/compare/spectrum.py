@@ -94,6 +94,7 @@ def table2_modes(
     harmonics: Sequence[int] = (0, 1),
     probe_harmonic: int | None = 2,
     end_mass_kg: tuple[float, float] = (0.0, 0.0),
+    end_spring_n_per_m: float | None = None,
 ) -> Table2Spectrum:
     """Modes of every support up to ``fmax_hz`` for the given harmonics (plus a probed one).
 
@@ -114,12 +115,15 @@ def table2_modes(
         below ``fmax_hz``.
     end_mass_kg : (float, float)
         Lumped end masses (``geometry.end_mass_kg``) of the model, kg.
+    end_spring_n_per_m : float or None
+        The model's elastic end support (``supports.end_spring_n_per_m`` when on), N/m.
     """
     from ..fem import compute_modes
 
     harmonics = sorted(set(harmonics))
+    model = {"end_mass_kg": end_mass_kg, "end_spring_n_per_m": end_spring_n_per_m}
     modes = list(compute_modes(mesh, facets, material, harmonics, list(supports), count,
-                               end_mass_kg=end_mass_kg).modes)
+                               **model).modes)
     counts = {(bc, n): count for bc in supports for n in harmonics}
     for bc in supports:
         for n in harmonics:
@@ -131,8 +135,7 @@ def table2_modes(
                         f"(is the body tied down? limit {MAX_COUNT})")
                 k = min(2 * k, MAX_COUNT)
                 logger.info(f"{bc}, n = {n}: extending to {k} modes to reach {fmax_hz:.1f} Hz")
-                extra = compute_modes(mesh, facets, material, [n], [bc], k,
-                                      end_mass_kg=end_mass_kg).modes
+                extra = compute_modes(mesh, facets, material, [n], [bc], k, **model).modes
                 modes = [m for m in modes if not (m.bc == bc and m.harmonic == n)] + extra
             counts[bc, n] = k
     used = list(harmonics)

@@ -17,6 +17,7 @@ from .._io import write_text
 from .._progress import timed
 from ..config import config_from_dict
 from ..errors import InputError
+from ..fem.springs import model_spring
 from ..paper import PAPER_TABLE2_HZ, table2_max_hz
 from ..report import Figure, Section
 from ..stage import ConfigPart, Stage
@@ -32,6 +33,8 @@ logger = logging.getLogger(__name__)
 
 #: the config sections behind a modal result (its provenance), all that the comparison reads
 MODEL_SECTIONS = ("geometry", "mesh", "material", "modes")
+#: recorded by the modes stage since the end spring (issue 13); absent from older artifacts
+OPTIONAL_MODEL_SECTIONS = ("supports",)
 
 
 def model_part(modes) -> ConfigPart:
@@ -40,8 +43,8 @@ def model_part(modes) -> ConfigPart:
     if missing:
         raise InputError("modes", f"the modal result does not record its {', '.join(missing)} "
                                   "section(s); recompute it with this version")
-    return ConfigPart(config_from_dict({s: modes.config[s] for s in MODEL_SECTIONS}),
-                      MODEL_SECTIONS)
+    sections = MODEL_SECTIONS + tuple(s for s in OPTIONAL_MODEL_SECTIONS if s in modes.config)
+    return ConfigPart(config_from_dict({s: modes.config[s] for s in sections}), sections)
 
 
 def validate_options(supports, fmax_hz: float | None, sensitivity_step: float,
@@ -122,7 +125,7 @@ def table2(modes, fmax_hz: float | None = None, sensitivity: bool = True,
         logger.info("the computed modes stop below %.1f Hz; solving the listing anew", fmax)
         with timed(logger, f"modes of {len(supports)} supports up to {fmax:.1f} Hz"):
             spec = table2_modes(mesh, facets, config.material, supports, config.modes.count, fmax,
-                                end_mass_kg=end_mass)
+                                end_mass_kg=end_mass, end_spring_n_per_m=model_spring(config))
         listed, base, harmonics = spec.modes, spec, spec.harmonics
         low2 = spec.lowest_hz.get(("free-free", 2))
     if low2 is not None and 2 not in harmonics:

@@ -29,7 +29,6 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -116,7 +115,7 @@ def higher_harmonic_check(wall_ops: WallOperators, modal, n_theta: int = 64) -> 
     would have if the variation did not cancel), in Hz per unit modal coordinate.
     """
     out = []
-    quad = wall_ops.wall["quad"]
+    wall_ops.wall["quad"]
     theta = 2 * np.pi * np.arange(n_theta) / n_theta
     for (bc, n), X in sorted(modal.shapes.items()):
         if n == 0 or X.shape[1] == 0:
@@ -232,7 +231,7 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
     t["wall integrals (Slater, loads)"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     a_left = face_mean_row(system, "end_left")
-    a_right = face_mean_row(system, "end_right")
+    face_mean_row(system, "end_right")
     right = StaticSolver(system, clamp_dofs(system, ("end_right",)))
     left = StaticSolver(system, clamp_dofs(system, ("end_left",)))
     both = StaticSolver(system, clamp_dofs(system, ("end_left", "end_right")))

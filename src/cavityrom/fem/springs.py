@@ -30,7 +30,7 @@ import scipy.sparse as sp
 from ..errors import InputError
 
 __all__ = ["SPRING_FACE", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring",
-           "configured_spring"]
+           "configured_spring", "model_spring"]
 
 #: support -> end face that carries the axial spring (the others are unchanged)
 SPRING_FACE: dict[str, str] = {"fixed-free": "end_right", "fixed-fixed": "end_left"}
@@ -50,6 +50,15 @@ def configured_spring(config) -> float | None:
     sup = config.supports
     sup.validate("supports")
     return sup.end_spring_n_per_m if sup.end_spring else None
+
+
+def model_spring(config) -> float | None:
+    """:func:`configured_spring` of a config or of a stage's config part; None for a part without
+    the ``supports`` section (a model recorded before the end spring existed)."""
+    reads = getattr(config, "reads", None)
+    if reads is not None and "supports" not in reads:
+        return None
+    return configured_spring(config)
 
 
 def face_axial_dofs(system, name: str) -> np.ndarray:

@@ -280,7 +280,6 @@ def test_command_writes_strict_json_and_a_runnable_calibrated_toml(tmp_path):
     from cavityrom.cli import main
     from cavityrom.fem import ModalResult
 
-    small_config()
     true_cfg = small_config({"material.youngs_modulus_gpa": 112.0})
     targets = synthetic_targets(true_cfg, per_support=4, tied=True)
     csv = tmp_path / "targets.csv"

@@ -95,3 +95,30 @@ def test_end_spring_enters_the_re_solves():
     want = 0.5 - kappa / (x * (math.tan(x) + x / math.cos(x) ** 2))
     assert want < 0.3
     assert rows[0].sensitivity == pytest.approx(want, abs=0.005)   # measured 0.1348 vs 0.1351
+
+
+def test_eigenvalue_derivative_equals_central_differences_with_end_masses_and_spring():
+    """Cross-check of two methods: d ln f/d ln E and d ln f/d ln ρ from the eigenvalue
+    derivative on the computed modes (no re-solve) against central differences of full
+    re-solves, on a tube with end masses and an end spring (where neither is ±1/2)."""
+    from types import SimpleNamespace
+
+    from cavityrom.compare.sensitivity import solve_config_modes
+
+    cfg = load_config(overrides=["geometry.cells=0", "geometry.beam_pipe_length_mm=[200.0, 200.0]",
+                                 "mesh.size_mm=2.8", "geometry.end_mass_kg=[0.4, 0.2]",
+                                 "supports.end_spring=true", "supports.end_spring_n_per_m=2e8"])
+    kw = dict(supports=("free-free", "fixed-free"), parameters=("youngs_modulus", "density"),
+              families=("longitudinal", "bending"), step=0.005)
+    base = solve_config_modes(cfg, [0, 1], ["free-free", "fixed-free"], 8)
+    exact = {(r.support, r.family, r.parameter): r.sensitivity
+             for r in sensitivity_table(cfg, base=base, **kw)}
+    central = {(r.support, r.family, r.parameter): r.sensitivity
+               for r in sensitivity_table(cfg, base=SimpleNamespace(modes=base.modes), **kw)}
+    assert exact.keys() == central.keys() and len(exact) == 8
+    for key, s in exact.items():
+        # the central difference's O(h²) error: measured 1.4e-5 at h = 0.005 (2.3e-4 at 0.02)
+        assert s == pytest.approx(central[key], abs=3e-5), key
+    # the spring and the masses move them off ±1/2 (else the check would be vacuous)
+    assert exact["fixed-free", "longitudinal", "youngs_modulus"] < 0.45
+    assert exact["free-free", "longitudinal", "density"] > -0.49

@@ -11,7 +11,9 @@ A reader who sees a model-paper difference of Δ = ln(f_paper / f_model) can rea
 of p that alone would close it, Δ / S.
 
 For a homogeneous linear-elastic body f ∝ sqrt(E/ρ) at fixed Poisson ratio, so S_E = +1/2 and
-S_ρ = −1/2 exactly: a free check of the machinery (see the tests).
+S_ρ = −1/2 exactly: a free check of the machinery (see the tests). With an end spring or end
+masses they differ; E and ρ are taken from the eigenvalue derivative on the computed modes
+(:func:`derivative_sensitivity`), the central difference staying the check in the tests.
 
 The mode of a family is tracked across the perturbation as "the lowest mode of that family and
 harmonic" of the support, which holds as long as the step does not reorder modes of one family.
@@ -36,6 +38,8 @@ __all__ = [
     "check_step",
     "perturbed_config",
     "first_of_each_family",
+    "derivative_sensitivity",
+    "DERIVATIVE_PARAMETERS",
     "sensitivity_table",
     "solve_config_modes",
 ]
@@ -153,6 +157,57 @@ def solve_config_modes(
     return SimpleNamespace(modes=modes)
 
 
+#: parameters whose sensitivity is an eigenvalue derivative on the base modes (no re-solve):
+#: E scales the elastic stiffness and ρ the distributed mass exactly
+DERIVATIVE_PARAMETERS = ("youngs_modulus", "density")
+
+
+def _has_operators(base) -> bool:
+    return callable(getattr(base, "system", None)) and callable(getattr(base, "shape", None))
+
+
+def derivative_sensitivity(base, mode, parameter: str,
+                           end_mass_kg: tuple[float, float] = (0.0, 0.0)) -> float:
+    """d ln f / d ln p of ``mode`` for E or ρ from the eigenvalue derivative, no re-solve.
+
+    For a mass-normalised φ (φᵀMφ = 1), dλ = φᵀ(dK − λ dM)φ and d ln f = dλ / (2λ). The
+    elastic stiffness is proportional to E (an end spring is not) and the distributed mass to ρ
+    (lumped end masses are not), so
+
+        d ln f / d ln E = φᵀ K_el φ / (2λ),    d ln f / d ln ρ = −φᵀ M_ρ φ / 2,
+
+    exactly +1/2 and −1/2 for a homogeneous body without end spring or end masses.
+
+    Parameters
+    ----------
+    base : ModalResult
+        The modes (with their assembled systems, :meth:`~cavityrom.fem.ModalResult.system`).
+    mode : Mode
+        An elastic mode of ``base``.
+    parameter : {"youngs_modulus", "density"}
+    end_mass_kg : (float, float)
+        The lumped end masses in ``base``'s mass matrix (``geometry.end_mass_kg``), kg.
+
+    Returns
+    -------
+    float
+    """
+    from ..fem.endmass import end_mass_matrix
+
+    system = base.system(mode.harmonic)
+    phi = base.shape(mode).astype(float)
+    lam = (2 * math.pi * mode.frequency_hz) ** 2
+    if parameter == "youngs_modulus":
+        return float(phi @ (system.K @ phi)) / (2 * lam)
+    if parameter != "density":
+        raise InputError("sensitivity.parameters", f"{parameter!r} has no eigenvalue derivative; "
+                                                   f"allowed: {', '.join(DERIVATIVE_PARAMETERS)}")
+    M_rho = system.M
+    if any(end_mass_kg):
+        M_rho = M_rho - end_mass_matrix(system.basis, system.facets, end_mass_kg, system.harmonic)
+    return -float(phi @ (M_rho @ phi)) / 2
+
+
 def first_of_each_family(
     modes: Iterable[Any], supports: Sequence[str], families: Sequence[str]
 ) -> dict[tuple[str, str], Any]:
@@ -207,8 +262,10 @@ def sensitivity_table(
 
     Notes
     -----
-    Each parameter costs two full solves (two re-meshes for the geometric ones); progress is
-    reported per solve.
+    E and ρ come from the eigenvalue derivative on ``base`` when it carries its operators (a
+    :class:`~cavityrom.fem.ModalResult`, :func:`derivative_sensitivity`), without a re-solve;
+    every other parameter costs two full solves (two re-meshes for the geometric ones);
+    progress is reported per solve.
     """
     check_step(step)
     for p in parameters:
@@ -228,11 +285,19 @@ def sensitivity_table(
     count = {n: max([m.index for m in firsts.values() if m.harmonic == n], default=1) + 3
              for n in harmonics}
     rows: list[SensitivityRow] = []
-    total = 2 * len(parameters)
+    exact = set(DERIVATIVE_PARAMETERS) & set(parameters) if _has_operators(base) else set()
+    masses = tuple(config.geometry.end_mass_kg)
+    total = 2 * len(set(parameters) - exact)
     k = 0
     for p in parameters:
         value = parameter_value(config, p)
         key, unit = SENSITIVITY_PARAMETERS[p]
+        if p in exact:
+            logger.info(f"sensitivity: {key} from the eigenvalue derivative (no re-solve)")
+            rows += [SensitivityRow(bc, fam, m.harmonic, m.index, m.frequency_hz, p, value, unit,
+                                    derivative_sensitivity(base, m, p, masses))
+                     for (bc, fam), m in firsts.items()]
+            continue
         if value == 0:
             logger.info(f"sensitivity: {p} is 0, skipped")
             rows += [SensitivityRow(bc, fam, m.harmonic, m.index, m.frequency_hz, p, value, unit, math.nan)

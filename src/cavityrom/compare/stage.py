@@ -91,7 +91,7 @@ def table2(modes, fmax_hz: float | None = None, sensitivity: bool = True,
     fmax_hz : float, optional
         Upper end of the listing (default 1.1 × 342.29 Hz, the table's largest entry).
     sensitivity : bool
-        Tabulate d ln f / d ln p of the first modes (8 FE re-solves).
+        Tabulate d ln f / d ln p of the first modes (E and ρ by eigenvalue derivatives, 4 FE re-solves for the geometry).
     sensitivity_step, sensitivity_size_mm : float
         Step h in ln p; mesh size of the re-solves (default 3 × the modes' mesh size).
 
@@ -137,7 +137,8 @@ def table2(modes, fmax_hz: float | None = None, sensitivity: bool = True,
     if sensitivity:
         t = time.perf_counter()
         size = 3 * config.mesh.size_mm if sensitivity_size_mm is None else sensitivity_size_mm
-        with timed(logger, f"sensitivity table (central differences, 8 FE re-solves on a {size:g} mm mesh)"):
+        with timed(logger, f"sensitivity table (E, rho by eigenvalue derivatives; the rest by "
+                           f"central differences on a {size:g} mm mesh)"):
             cmp.sensitivity = sensitivity_table(config, supports, step=sensitivity_step,
                                                 size_mm=size, base=base)
         cmp.assumptions["sensitivity_mesh_size_mm"] = round(size, 6)

@@ -265,10 +265,12 @@ def sensitivity_markdown(cmp: Table2Comparison) -> str:
         out.append(f"| {bc} | {fam} | {first.harmonic} | {first.frequency_hz:.2f} | "
                    + " | ".join("—" if math.isnan(v) else f"{v:+.3f}" for v in vals) + " |")
     values = {r.parameter: (r.value, r.unit) for r in cmp.sensitivity}
-    out += ["", "Central differences in ln p on the full FE model (re-meshed for geometric "
-            "parameters); the pipe length scales both beam pipes. Base values: "
+    out += ["", "Wall thickness and pipe length: central differences in ln p on the full FE model "
+            "(re-meshed); the pipe length scales both beam pipes. E and ρ: the eigenvalue "
+            "derivative φᵀ(dK − λ dM)φ/(2λ) on the computed modes. Base values: "
             + ", ".join(f"{p} = {v:g} {u}" for p, (v, u) in values.items())
-            + ". For a homogeneous body E and ρ enter only as sqrt(E/ρ): +0.5 and −0.5 exactly."]
+            + ". For a homogeneous body without end masses or end spring, E and ρ enter only "
+              "as sqrt(E/ρ): +0.5 and −0.5 exactly."]
     return "\n".join(out)
 
 

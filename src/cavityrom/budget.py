@@ -45,7 +45,7 @@ from .config import Config, GeometryConfig, ModesConfig
 from .errors import InputError
 
 __all__ = ["WorkEstimate", "contour_length_mm", "smallest_radius_mm", "max_resolved_harmonic",
-           "check_harmonics", "estimate_work", "check_budget", "memory_budget_gb",
+           "check_harmonics", "check_mesh_harmonics", "estimate_work", "check_budget", "memory_budget_gb",
            "time_budget_s", "available_memory_gb", "COMMAND_PLANS"]
 
 logger = logging.getLogger(__name__)
@@ -143,6 +143,29 @@ def check_harmonics(harmonics, cfg: GeometryConfig, size_mm: float,
                 f"2 pi {r:g} mm / {n} = {2 * math.pi * r / n:.3g} mm at the smallest wall radius is "
                 f"shorter than {ELEMENTS_PER_WAVELENGTH} elements of mesh.size_mm = {size_mm:g} mm; "
                 f"allowed: n <= {n_max} (or a smaller mesh.size_mm)")
+
+
+def check_mesh_harmonics(harmonics, nodes, triangles, where: str,
+                         parameter: str = "modes.harmonics") -> None:
+    """:func:`check_harmonics` for a mesh given as a file (``modes --mesh``): the smallest node
+    radius and the median corner-edge length of its triangles stand for the geometry's smallest
+    radius and ``mesh.size_mm``."""
+    import numpy as np
+
+    corners = np.asarray(triangles)[:, :3]
+    p = np.asarray(nodes, dtype=float)
+    edges = np.concatenate([np.linalg.norm(p[corners[:, i]] - p[corners[:, (i + 1) % 3]], axis=1)
+                            for i in range(3)])
+    h_mm, r_mm = 1e3 * float(np.median(edges)), 1e3 * float(p[:, 0].min())
+    n_max = max(int(math.floor(2 * math.pi * r_mm / (ELEMENTS_PER_WAVELENGTH * h_mm))), 1)
+    for n in harmonics:
+        if n > n_max:
+            raise InputError(
+                parameter,
+                f"harmonic n = {n} is not resolved by the mesh {where}: its circumferential "
+                f"wavelength 2 pi {r_mm:.3g} mm / {n} = {2 * math.pi * r_mm / n:.3g} mm at the "
+                f"smallest radius is shorter than {ELEMENTS_PER_WAVELENGTH} of its elements "
+                f"(median edge {h_mm:.3g} mm); allowed: n <= {n_max}")
 
 
 # ---------------------------------------------------------------------------- the estimate

@@ -160,7 +160,11 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
             mesh_file = Path(options["mesh"])
             if not mesh_file.is_file():
                 raise InputError("--mesh", f"no such file: {mesh_file}")
-            unknowns = 3 * CavityMesh.load(mesh_file).n_nodes
+            from .budget import check_mesh_harmonics
+
+            mesh = CavityMesh.load(mesh_file)
+            check_mesh_harmonics(modes.harmonics, mesh.nodes, mesh.triangles, str(mesh_file))
+            unknowns = 3 * mesh.n_nodes
     elif command == "table2":
         _check_table2(config, options)
     elif command == "rom":

@@ -126,23 +126,34 @@ def max_resolved_harmonic(cfg: GeometryConfig, size_mm: float) -> int:
     deformation it couples into the r-z section varies faster than the elements can follow
     (and, once ``2 pi r / n`` nears the wall thickness, the shell is no longer thin).
     """
-    return int(math.floor(2 * math.pi * smallest_radius_mm(cfg) / (ELEMENTS_PER_WAVELENGTH * size_mm)))
+    return _resolved_harmonic(smallest_radius_mm(cfg), size_mm)
+
+
+def _resolved_harmonic(r_mm: float, h_mm: float) -> int:
+    return int(math.floor(2 * math.pi * r_mm / (ELEMENTS_PER_WAVELENGTH * h_mm)))
+
+
+def _refuse_unresolved(harmonics, r_mm: float, n_max: int, parameter: str, mesh: str,
+                       elements: str, hint: str = "") -> None:
+    """The first harmonic above ``n_max`` (at least 1: n = 0, 1 are beam-like) as an InputError."""
+    n_max = max(n_max, 1)
+    for n in harmonics:
+        if n > n_max:
+            raise InputError(
+                parameter,
+                f"harmonic n = {n} is not resolved by {mesh}: its circumferential wavelength "
+                f"2 pi {r_mm:g} mm / {n} = {2 * math.pi * r_mm / n:.3g} mm at the smallest wall "
+                f"radius is shorter than {ELEMENTS_PER_WAVELENGTH} {elements}; allowed: n <= {n_max}"
+                + hint)
 
 
 def check_harmonics(harmonics, cfg: GeometryConfig, size_mm: float,
                     parameter: str = "modes.harmonics") -> None:
     """Refuse harmonics n >= 2 beyond :func:`max_resolved_harmonic` (:class:`InputError` naming
     ``parameter``); n = 0 and 1 (axial, torsional, bending: no circumferential wave) always pass."""
-    n_max = max(max_resolved_harmonic(cfg, size_mm), 1)  # n = 0, 1: beam-like, any mesh
-    for n in harmonics:
-        if n > n_max:
-            r = smallest_radius_mm(cfg)
-            raise InputError(
-                parameter,
-                f"harmonic n = {n} is not resolved by the mesh: its circumferential wavelength "
-                f"2 pi {r:g} mm / {n} = {2 * math.pi * r / n:.3g} mm at the smallest wall radius is "
-                f"shorter than {ELEMENTS_PER_WAVELENGTH} elements of mesh.size_mm = {size_mm:g} mm; "
-                f"allowed: n <= {n_max} (or a smaller mesh.size_mm)")
+    _refuse_unresolved(harmonics, smallest_radius_mm(cfg), max_resolved_harmonic(cfg, size_mm),
+                       parameter, "the mesh", f"elements of mesh.size_mm = {size_mm:g} mm",
+                       " (or a smaller mesh.size_mm)")
 
 
 def check_mesh_harmonics(harmonics, nodes, triangles, where: str,
@@ -156,16 +167,9 @@ def check_mesh_harmonics(harmonics, nodes, triangles, where: str,
     p = np.asarray(nodes, dtype=float)
     edges = np.concatenate([np.linalg.norm(p[corners[:, i]] - p[corners[:, (i + 1) % 3]], axis=1)
                             for i in range(3)])
-    h_mm, r_mm = 1e3 * float(np.median(edges)), 1e3 * float(p[:, 0].min())
-    n_max = max(int(math.floor(2 * math.pi * r_mm / (ELEMENTS_PER_WAVELENGTH * h_mm))), 1)
-    for n in harmonics:
-        if n > n_max:
-            raise InputError(
-                parameter,
-                f"harmonic n = {n} is not resolved by the mesh {where}: its circumferential "
-                f"wavelength 2 pi {r_mm:.3g} mm / {n} = {2 * math.pi * r_mm / n:.3g} mm at the "
-                f"smallest radius is shorter than {ELEMENTS_PER_WAVELENGTH} of its elements "
-                f"(median edge {h_mm:.3g} mm); allowed: n <= {n_max}")
+    h_mm, r_mm = 1e3 * float(np.median(edges)), round(1e3 * float(p[:, 0].min()), 6)
+    _refuse_unresolved(harmonics, r_mm, _resolved_harmonic(r_mm, h_mm), parameter,
+                       f"the mesh {where}", f"of its elements (median edge {h_mm:.3g} mm)")
 
 
 # ---------------------------------------------------------------------------- the estimate

@@ -278,3 +278,33 @@ def test_rom_from_modal_result_equals_rom_from_own_solve(tube):
     np.testing.assert_allclose(a.b, b.b, rtol=1e-8)
     np.testing.assert_allclose(a.c, b.c, rtol=1e-8)
     assert a.feedthrough_m_per_n == pytest.approx(b.feedthrough_m_per_n, rel=1e-8)
+
+
+def test_rom_of_a_spring_supported_tube_is_the_modes_stage_model():
+    """Cross-check of two paths: with ``supports.end_spring`` the ROM (``cr.rom.reduce``, which
+    solves and builds its vectors on ``ModalResult.support_system``) has the modes stage's
+    fixed-free longitudinal frequencies to 1e-9, below the ideally clamped tube's; its static
+    compliance (with the static correction) is the rod's L/(EA) plus the spring's 1/k (measured
+    0.07 %; clamped: L/(EA), 0.4 %); the table2 stage's model records the spring."""
+    import cavityrom as cr
+    from cavityrom.compare.stage import model_part
+    from cavityrom.fem.springs import model_spring
+
+    base = ["geometry.cells=0", "geometry.beam_pipe_length_mm=[200.0, 200.0]", "mesh.size_mm=2.8",
+            "modes.harmonics=[0]", "modes.supports=['fixed-free']", "modes.count=8"]
+    spring = cr.load_config(overrides=base + ["supports.end_spring=true",
+                                              "supports.end_spring_n_per_m=1e8"])
+    clamped = cr.load_config(overrides=base)
+    roms = {}
+    for name, cfg in (("spring", spring), ("clamped", clamped)):
+        modes = cr.fem.solve(cr.geometry.build(cfg), cfg)
+        rom = cr.rom.reduce(modes, cfg, bc="fixed-free")
+        f_long = [m.frequency_hz for m in modes.select("fixed-free", 0, "longitudinal")]
+        assert list(rom.frequencies_hz) == pytest.approx(f_long[:rom.n_modes], rel=1e-9)
+        roms[name] = rom
+        assert model_spring(model_part(modes)) == (1e8 if name == "spring" else None)
+        E, L = cfg.material.youngs_modulus_gpa * 1e9, 0.4
+        A = np.pi * ((0.039 + 0.0028) ** 2 - 0.039 ** 2)
+        want = L / (E * A) + (1e-8 if name == "spring" else 0.0)
+        assert abs(rom.frequency_response(np.array([1e-3]))[0]) == pytest.approx(want, rel=0.01)
+    assert roms["spring"].frequencies_hz[0] < 0.99 * roms["clamped"].frequencies_hz[0]

@@ -120,14 +120,32 @@ class ModalResult:
                                               end_mass_kg=end_mass)
         return self.systems[harmonic]
 
+    @property
+    def end_spring_n_per_m(self) -> float | None:
+        """The elastic end support the modes were computed with (``[supports]`` recorded in
+        :attr:`config`), N/m; None for ideal clamps."""
+        sup = self.config.get("supports", {})
+        return float(sup["end_spring_n_per_m"]) if sup.get("end_spring") else None
+
+    def support_system(self, harmonic: int, bc: str):
+        """The system of ``harmonic`` under support ``bc`` as the modes were solved: with the end
+        spring of :attr:`end_spring_n_per_m` where ``bc`` has one
+        (:func:`~cavityrom.fem.springs.with_end_spring`), else :meth:`system` itself."""
+        from .springs import with_end_spring
+
+        k = self.end_spring_n_per_m
+        system = self.system(harmonic)
+        return system if k is None else with_end_spring(system, bc, k)
+
     def solve(self, bc: str, harmonic: int, count: int):
-        """``count`` elastic modes of (``bc``, ``harmonic``) on the same operators.
+        """``count`` elastic modes of (``bc``, ``harmonic``) on the same operators (and the same
+        end spring, :meth:`support_system`).
 
         Returns the :class:`~cavityrom.fem.EigenSolution` (rigid modes first).
         """
         from .eigen import solve_modes
 
-        return solve_modes(self.system(harmonic), bc, count)
+        return solve_modes(self.support_system(harmonic, bc), bc, count)
 
     def select(self, bc: str | None = None, harmonic: int | None = None,
                family: str | None = None) -> list[Mode]:

@@ -27,7 +27,7 @@ from ..report import Figure, Section
 from ..stage import Stage, section_dict
 from .classify import FAMILIES
 from .modal import compute_modes
-from .springs import configured_spring
+from .springs import model_spring
 from .result import ModalResult
 
 __all__ = ["solve", "operators", "provenance", "load_modes", "save_outputs", "summary_markdown",
@@ -37,22 +37,13 @@ logger = logging.getLogger(__name__)
 
 
 def provenance(cavity: Any, config: Any) -> dict[str, Any]:
-    """The config sections behind a modal result of ``cavity``: geometry, mesh, material, modes."""
+    """The config sections behind a modal result of ``cavity``: geometry, mesh, material, modes,
+    supports (the end spring: :attr:`ModalResult.end_spring_n_per_m`)."""
     out = {"geometry": section_dict(cavity.geometry.config),
            "mesh": {"size_mm": cavity.mesh.size_mm},
-           "material": section_dict(config.material), "modes": section_dict(config.modes)}
-    spring = _end_spring(config)
-    if spring is not None:
-        out["end_spring_n_per_m"] = spring
+           "material": section_dict(config.material), "modes": section_dict(config.modes),
+           "supports": section_dict(config.supports)}
     return out
-
-
-def _end_spring(config: Any) -> float | None:
-    """``supports.end_spring_n_per_m`` when the elastic end support is on (None otherwise)."""
-    try:
-        return configured_spring(config)
-    except AttributeError:  # a config part without [supports]: ideal clamps
-        return None
 
 
 def operators(cavity: Any, config: Any) -> ModalResult:
@@ -105,7 +96,7 @@ def solve(cavity: Any, config: Any, workers: int | None = None) -> ModalResult:
     result = compute_modes(mesh, facets, config.material, m.harmonics, m.supports, m.count,
                            config=provenance(cavity, config),
                            end_mass_kg=tuple(cavity.geometry.config.end_mass_kg), workers=workers,
-                           end_spring_n_per_m=_end_spring(config))
+                           end_spring_n_per_m=model_spring(config))
     result.timings["assembly and eigen solves"] = time.perf_counter() - t0
     result.cavity = cavity
     return result
@@ -128,8 +119,8 @@ def summary_markdown(result: ModalResult, heading: bool = True) -> str:
         f"Mesh: {mesh_info.get('triangles')} P2 triangles, "
         f"{mesh_info.get('unknowns_per_harmonic')} unknowns per harmonic; material "
         + ", ".join(f"{k} = {v:g}" for k, v in result.config.get("material", {}).items()) + ".",
-        *([] if "end_spring_n_per_m" not in result.config else [
-            "", f"Elastic end support: an axial spring of {result.config['end_spring_n_per_m']:g} N/m "
+        *([] if result.end_spring_n_per_m is None else [
+            "", f"Elastic end support: an axial spring of {result.end_spring_n_per_m:g} N/m "
             "between the end face and ground replaces the axial clamp of the right end (fixed-free) "
             "and of the left end (fixed-fixed) at n = 0; the face's U_r, U_theta stay clamped."]),
         "", "| step | time (s) |", "|---|---|"]

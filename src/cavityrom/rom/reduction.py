@@ -116,7 +116,7 @@ def reduce(modal, config: Any, bc: str | None = None, solution=None, detuning=No
     from .build import build_rom
 
     opts = rom_options(config.rom, bc, **options)
-    system = modal.system(0)
+    system = modal.support_system(0, opts["bc"])
     with timed(logger, f"build ROM ({opts['bc']})"):
         return build_rom(system, solution, source={**_source(modal, system, config.rom),
                                                    **_detuning_source(detuning)},
@@ -130,7 +130,7 @@ def spillover_solution(modal, config: Any, bc: str | None = None):
     from .build import elastic_modes_below
 
     bc = check_rom_bc(config.rom.bc if bc is None else bc)
-    system = modal.system(0)
+    system = modal.support_system(0, bc)
     count = elastic_modes_below(system, bc, 1.05 * config.control.spillover_fmax_hz) + 4
     with timed(logger, f"n = 0 modes, {bc}: solving {count} (up to the spillover bound)"):
         return solve_modes(system, bc, count)
@@ -144,7 +144,7 @@ def spillover_model(modal, config: Any, bc: str | None = None, detuning=None,
 
     opts = rom_options(config.rom, bc)
     opts.update(modes=None, fmax_hz=config.control.spillover_fmax_hz, static_correction=False)
-    system = modal.system(0)
+    system = modal.support_system(0, opts["bc"])
     source = {**_source(modal, system, config.rom), **_detuning_source(detuning), "role": "spillover model",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
     with timed(logger, f"full ROM of {opts['bc']} up to {opts['fmax_hz']:g} Hz (spillover model)"):
@@ -170,7 +170,7 @@ def detuning_plant(modal, config: Any, bc: str | None = None, detuning=None,
     opts = rom_options(config.rom, bc, keep="all" if config.rom.keep == "all" else "driven",
                        normalisation="mass", static_correction=True)
     opts.update(modes=None, fmax_hz=config.control.spillover_fmax_hz)
-    system = modal.system(0)
+    system = modal.support_system(0, opts["bc"])
     source = {**_source(modal, system, config.rom), **_detuning_source(detuning),
               "role": "detuning plant (every driven longitudinal mode, seen by the sensor or not)",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
@@ -296,7 +296,7 @@ def analyse(modal, config: Any, bc: str | None = None, check_frequencies: int = 
     bc = opts["bc"]
     if check_frequencies < 0:
         raise InputError("--check-frequencies", f"must be >= 0, got {check_frequencies}")
-    system = modal.system(0)
+    system = modal.support_system(0, bc)
     count = _solved_count(modal)
     # fixed-free also needs mass_check_modes modes for the effective-mass check: one solve for both
     n_solve = max(count, mass_check_modes) if bc == "fixed-free" else count

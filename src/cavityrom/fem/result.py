@@ -66,7 +66,7 @@ class ModalResult:
         Ordered by support, harmonic, index.
     config : dict
         Provenance: the config sections the geometry and fem stages read (``geometry``, ``mesh``,
-        ``material``, ``modes``), as plain dicts, and the FE mesh facts (``fe_mesh``).
+        ``material``, ``modes``, ``supports``), as plain dicts, and the FE mesh facts (``fe_mesh``).
     shapes : dict
         (bc, harmonic) -> (ndof, k) mass-normalised shapes, in the order of that pair's modes.
     timings : dict

@@ -10,7 +10,7 @@ Examples
 >>> [m.family for m in modes.modes]
 ['torsional', 'longitudinal']
 >>> modes.system(0).harmonic, sorted(modes.config)
-(0, ['fe_mesh', 'geometry', 'material', 'mesh', 'modes'])
+(0, ['fe_mesh', 'geometry', 'material', 'mesh', 'modes', 'supports'])
 """
 
 from __future__ import annotations

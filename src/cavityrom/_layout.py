@@ -1,13 +1,36 @@
-"""Fixed figure margins, in inches.
+"""Fixed figure margins, in inches, and the rc settings every figure is made under.
 
 The figures of every stage have a known layout, so their margins are set once instead of by
 ``tight_layout``, which measured a quarter to a half of their drawing time (every tick label is
-laid out twice).
+laid out twice). For the same reason titles sit at a fixed height (:data:`FIGURE_RC`, applied by
+:func:`styled`): with matplotlib's default ``axes.titley = None`` every draw measures the tick
+labels of each titled axes to lift the title over them (5.8 of the 22 s of drawing in a profiled
+``cavityrom run``), although no cavityrom figure has tick labels above its axes.
 """
 
 from __future__ import annotations
 
-__all__ = ["fixed_margins"]
+import functools
+from collections.abc import Callable
+from typing import TypeVar
+
+__all__ = ["fixed_margins", "styled", "FIGURE_RC"]
+
+#: rc settings under which every cavityrom figure is made (see the module docstring)
+FIGURE_RC = {"axes.titley": 1.0}
+
+_F = TypeVar("_F", bound=Callable)
+
+
+def styled(fn: _F) -> _F:
+    """Decorator: run a figure function under :data:`FIGURE_RC` (its axes are made with it)."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        import matplotlib
+
+        with matplotlib.rc_context(FIGURE_RC):
+            return fn(*args, **kwargs)
+    return wrapper  # type: ignore[return-value]
 
 
 def fixed_margins(fig, left: float = 0.9, right: float = 0.2, bottom: float = 0.6,

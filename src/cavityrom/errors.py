@@ -45,6 +45,9 @@ class InputError(ValueError):
         self.message = _user_terms(message)
         super().__init__(f"{self.parameter}: {self.message}")
 
+    def __reduce__(self):  # pickled whole (a pipeline stage computed in a child process)
+        return type(self), (self.parameter, self.message)
+
 
 class SolverError(RuntimeError):
     """A numerical step failed (e.g. an eigen solve that did not converge)."""

@@ -7,6 +7,12 @@ marker matches and whose files all match their checksums, loading its artifact f
 damaged file makes the stage recompute, with a line saying so. A recomputed stage is built in a
 temporary folder and swapped in at the end, so a killed run leaves the old files intact. A lock
 on ``OUT`` keeps a second run from writing into the same folder at the same time.
+
+The run uses a second core where it can (``background``): a stage's files and figures are written
+by a child process while the next stage computes, and the side stages (:attr:`Stage.beside`: rf,
+which only modes' neighbour detuning needs, and table2, which nothing needs) compute in child
+processes beside the main chain geometry -> modes -> detuning -> rom -> control. Every number is
+the same as in a one-after-the-other run: each stage runs the same code on the same inputs.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._fork import BACKGROUND_NICENESS, ForkedTask, can_fork
 from ._io import read_json, write_json
 from .config import Config
 from .errors import InputError
@@ -105,32 +112,128 @@ def _cleanup(out: Path, name: str) -> None:
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _compute_stage(st: Stage, config: Config, inputs: dict[str, Any], out: Path,
-                   digest: str) -> Any:
-    folder = out / st.name
-    tmp = out / f".{st.name}.new-{os.getpid()}"
+def _new_folder(out: Path, name: str) -> Path:
+    """A fresh temporary folder for stage ``name`` (swapped in by :func:`_write_stage`)."""
+    tmp = out / f".{name}.new-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    t0 = time.perf_counter()
-    part = st.part(config)
-    artifact = st.compute({u: inputs[u] for u in st.upstream}, part)
+    return tmp
+
+
+def _write_stage(st: Stage, config: Config, artifact: Any, tmp: Path, out: Path, digest: str,
+                 t0: float) -> None:
+    """Save ``artifact`` into ``tmp``, write the marker last, and swap ``tmp`` in as the stage
+    folder (the old folder stays whole until that moment)."""
     st.save(artifact, tmp)
     files = {p.relative_to(tmp).as_posix(): _sha256(p) for p in sorted(tmp.rglob("*"))
              if p.is_file() and not p.name.startswith(".")}
+    elapsed = time.perf_counter() - t0
     write_json(tmp / MARKER, {"stage": st.name, "digest": digest, "code": source_digest(),
-                              "config": part.to_dict(), "upstream": list(st.upstream),
-                              "elapsed_s": time.perf_counter() - t0, "files": files,
+                              "config": st.part(config).to_dict(), "upstream": list(st.upstream),
+                              "elapsed_s": elapsed, "files": files,
                               "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
-    old = out / f".{st.name}.old-{os.getpid()}"
+    folder, old = out / st.name, out / f".{st.name}.old-{os.getpid()}"
     if folder.exists():
         os.replace(folder, old)
     os.replace(tmp, folder)
     shutil.rmtree(old, ignore_errors=True)
-    return artifact
+    logger.info("stage %s: done in %.1f s", st.name, elapsed)
+
+
+class _Run:
+    """One run of the stages: the artifacts in memory, and the child processes still writing
+    a stage's files or computing a side stage (:attr:`Stage.beside`)."""
+
+    def __init__(self, config: Config, out: Path, stages: Sequence[Stage], wanted: dict[str, str],
+                 problems: dict[str, str | None], fork: bool):
+        self.config, self.out, self.wanted, self.problems = config, out, wanted, problems
+        self.by_name = {st.name: st for st in stages}
+        self.fork = fork
+        self.artifacts: dict[str, Any] = {}
+        self.tasks: dict[str, ForkedTask] = {}
+        self.load_s: dict[str, float] = {}
+
+    def _can_fork(self) -> bool:
+        return self.fork and can_fork()
+
+    def need(self, name: str) -> Any:
+        """The artifact of stage ``name``, waiting for (and loading) a side stage's child."""
+        if name not in self.artifacts:
+            st = self.by_name[name]
+            if name not in self.tasks:
+                self.launch(st)
+            if name not in self.artifacts:
+                self.tasks[name].join()
+                t0 = time.perf_counter()
+                self.artifacts[name] = st.load(self.out / name, self.inputs(st))
+                self.load_s[name] = time.perf_counter() - t0
+        return self.artifacts[name]
+
+    def inputs(self, st: Stage) -> dict[str, Any]:
+        return {u: self.need(u) for u in st.upstream}
+
+    def reuse(self, st: Stage) -> None:
+        folder = self.out / st.name
+        logger.info("stage %s: unchanged (hash %s), reusing %s", st.name, self.wanted[st.name],
+                    folder)
+        t0 = time.perf_counter()
+        self.artifacts[st.name] = st.load(folder, self.inputs(st))
+        self.load_s[st.name] = time.perf_counter() - t0
+
+    def launch(self, st: Stage) -> None:
+        """Compute side stage ``st`` in a child process (or here, when forking is not safe)."""
+        if not self._can_fork():
+            self.compute(st)
+            return
+        inputs, part = self.inputs(st), st.part(self.config)
+        logger.info("stage %s: computing (%s) into %s, beside the next stages", st.name,
+                    self.problems[st.name], self.out / st.name)
+        tmp, t0 = _new_folder(self.out, st.name), time.perf_counter()
+        awaited = any(st.name in other.upstream for other in self.by_name.values())
+        self.tasks[st.name] = ForkedTask(
+            lambda: _write_stage(st, self.config, st.compute(inputs, part), tmp, self.out,
+                                 self.wanted[st.name], t0), f"stage {st.name}",
+            niceness=0 if awaited else BACKGROUND_NICENESS)
+
+    def compute(self, st: Stage) -> None:
+        """Compute ``st`` here; write its files in a child process while the next stage computes
+        (or here, when forking is not safe)."""
+        inputs, part = self.inputs(st), st.part(self.config)
+        logger.info("stage %s: computing (%s) into %s", st.name, self.problems[st.name],
+                    self.out / st.name)
+        tmp, t0 = _new_folder(self.out, st.name), time.perf_counter()
+        artifact = st.compute(inputs, part)
+        self.artifacts[st.name] = artifact
+        args = (st, self.config, artifact, tmp, self.out, self.wanted[st.name], t0)
+        if self._can_fork():
+            self.tasks[st.name] = ForkedTask(lambda: _write_stage(*args), f"stage {st.name}",
+                                             niceness=BACKGROUND_NICENESS)
+        else:
+            _write_stage(*args)
+
+    def join(self, quiet: bool = False) -> None:
+        """Wait for every child process; raise the first failure after all have ended (or,
+        ``quiet``, only log it: another failure is on its way up)."""
+        failure = None
+        for task in self.tasks.values():
+            try:
+                task.join()
+            except BaseException as exc:  # noqa: BLE001 -- re-raised below, after the others
+                if quiet:
+                    logger.warning("%s: %s", task.what, exc)
+                failure = failure or exc
+        if failure is not None and not quiet:
+            raise failure
+
+    def elapsed_s(self, name: str) -> float:
+        if self.problems[name] is None:
+            return self.load_s.get(name, 0.0)
+        return float(read_json(self.out / name / MARKER)["elapsed_s"])
 
 
 def run_pipeline(config: Config, out: str | Path, force: bool = False,
-                 stages: Sequence[Stage] | None = None) -> PipelineResult:
+                 stages: Sequence[Stage] | None = None,
+                 background: bool = True) -> PipelineResult:
     """Run every stage on ``config`` into ``out``, reusing unchanged stages; write the report.
 
     Parameters
@@ -143,6 +246,12 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
         Recompute every stage even when its marker matches.
     stages : sequence of Stage, optional
         The stages, upstream first (default: :data:`cavityrom.registry.STAGES`).
+    background : bool
+        Use the second core: write each stage's files and figures in a child process while the
+        next stage computes, and compute side stages (:attr:`Stage.beside`: rf, table2) in
+        child processes beside the others. Only on Linux and from a process without other Python
+        threads (:func:`cavityrom._fork.can_fork`); otherwise, or with ``False``, the stages run
+        one after the other. The files and numbers are the same either way.
 
     Returns
     -------
@@ -170,31 +279,44 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
     result = PipelineResult()
     t_total = time.perf_counter()
     with output_lock(out):
+        problems = {}
         for st in stages:
-            folder, digest = out / st.name, wanted[st.name]
             _cleanup(out, st.name)
-            t0 = time.perf_counter()
-            problem = "--force" if force else _marker_problem(folder, digest)
-            inputs = {u: result.artifacts[u] for u in st.upstream}
-            if problem is None:
-                logger.info("stage %s: unchanged (hash %s), reusing %s", st.name, digest, folder)
-                artifact = st.load(folder, inputs)
-            else:
-                logger.info("stage %s: computing (%s) into %s", st.name, problem, folder)
-                artifact = _compute_stage(st, config, inputs, out, digest)
-            elapsed = time.perf_counter() - t0
-            if problem is not None:
-                logger.info("stage %s: done in %.1f s", st.name, elapsed)
-            result.artifacts[st.name] = artifact
-            result.records.append(StageRecord(st.name, digest, problem is None, elapsed, folder))
+            problems[st.name] = "--force" if force else _marker_problem(out / st.name,
+                                                                         wanted[st.name])
+        run = _Run(config, out, stages, wanted, problems, background)
+        try:
+            for st in stages:
+                for side in stages:  # side stages start as soon as their inputs are here
+                    if side.beside and problems[side.name] is not None \
+                            and side.name not in run.tasks and side.name not in run.artifacts \
+                            and all(u in run.artifacts for u in side.upstream):
+                        run.launch(side)
+                if st.name in run.tasks or st.name in run.artifacts:
+                    continue
+                if problems[st.name] is None:
+                    run.reuse(st)
+                elif st.beside:
+                    run.launch(st)
+                else:
+                    run.compute(st)
+            for st in stages:
+                run.need(st.name)
+        except BaseException:
+            run.join(quiet=True)   # the finished stages' writers complete; then the failure
+            raise
+        run.join()
+        result.artifacts = {st.name: run.artifacts[st.name] for st in stages}
+        result.records = [StageRecord(st.name, wanted[st.name], problems[st.name] is None,
+                                      run.elapsed_s(st.name), out / st.name) for st in stages]
         t0 = time.perf_counter()
         report = build_report(config, out, stages, result)
         result.report_md, result.report_html = report.write(out)
     logger.info("report: %s (%.1f s)", result.report_html, time.perf_counter() - t0)
     lines = [f"  {r.name:<9} {'reused' if r.reused else 'computed':<9} {r.elapsed_s:7.1f} s"
              for r in result.records]
-    logger.info("timings:\n%s\n  %-19s %7.1f s", "\n".join(lines), "total",
-                time.perf_counter() - t_total)
+    logger.info("timings (a stage's own time, from its start to its files; stages overlap):\n"
+                "%s\n  %-19s %7.1f s", "\n".join(lines), "total", time.perf_counter() - t_total)
     return result
 
 

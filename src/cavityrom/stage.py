@@ -177,6 +177,11 @@ class Stage:
     check : callable, optional
         ``check(part)``: every input check of the stage that can fail, fast, run before any
         stage computes (raises :class:`~cavityrom.errors.InputError`).
+    beside : bool
+        A side branch of the data flow: the stages that follow do not wait for it (rf beside
+        modes, table2 beside detuning and rom), so the pipeline may compute it in a child
+        process beside them (:func:`cavityrom.pipeline.run_pipeline`). Its numbers are the same
+        either way.
     """
 
     name: str
@@ -188,6 +193,7 @@ class Stage:
     load: Callable[[Path, Mapping[str, Any]], Any]
     report: Callable[[Any, Path], list]
     check: Callable[[ConfigPart], None] | None = None
+    beside: bool = False
 
     def part(self, config: Config) -> ConfigPart:
         """The config part this stage declared."""

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .._io import save_figure, write_json, write_text
-from .._layout import fixed_margins
+from .._layout import fixed_margins, styled
 from .driver import CalibrationResult
 from .residuals import mean_errors_by_support
 
@@ -197,6 +197,7 @@ def summary_markdown(result: CalibrationResult, heading: bool = True) -> str:
     return "\n".join(out)
 
 
+@styled
 def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
     """Model frequency against target frequency, before and after, one marker per support."""
     import matplotlib

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .._layout import styled  # noqa: E402
 from .._io import save_figure  # noqa: E402
 from .comparison import Table2Comparison  # noqa: E402
 from .listing import distinct_elastic  # noqa: E402
@@ -38,6 +39,7 @@ def _band(cmp: Table2Comparison) -> tuple[float, float]:
     return 0.8 * min(lows + list(MEASURED_LINES_HZ)), 1.05 * max(highs)
 
 
+@styled
 def plot_table2(cmp: Table2Comparison, path: str | Path) -> Path:
     """Per support: the paper's entries (top row) and the computed 3-D listing (bottom row) on a
     log-frequency axis, computed modes marked by family, each paper entry joined to the mode
@@ -83,6 +85,7 @@ def plot_table2(cmp: Table2Comparison, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
+@styled
 def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
     """The measured microphonic lines (dashed) over the computed spectra of each support,
     elastic modes marked by family, with the line score of each support."""

@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from .._progress import timed
 from ..config import Config
 from ..errors import InputError
 
@@ -135,6 +136,7 @@ def solve_config_modes(
 
     from ..fem import compute_modes
     from ..fem.springs import model_spring
+    from ..fem.system import FourierOperators
     from ..geometry import build_geometry, mesh_geometry
 
     size = config.mesh.size_mm if size_mm is None else size_mm
@@ -150,10 +152,14 @@ def solve_config_modes(
     if not isinstance(count, dict):
         return compute_modes(mesh, facets, config.material, list(harmonics), list(supports), count,
                              **model)
+    # one assembly and one support plan serve every harmonic's call
+    with timed(logger, "assembling K0, K1, K2 and M (every harmonic)"):
+        operators = FourierOperators(mesh, facets, config.material,
+                                     end_mass_kg=model["end_mass_kg"])
     modes = []
     for n in harmonics:
         modes += compute_modes(mesh, facets, config.material, [n], list(supports), count[n],
-                               **model).modes
+                               operators=operators, **model).modes
     return SimpleNamespace(modes=modes)
 
 

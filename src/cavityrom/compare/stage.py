@@ -174,4 +174,5 @@ def _report(cmp: Table2Comparison, folder: Path) -> list[Section]:
 
 STAGE = Stage(name="table2", title="Table 2", reads=(), upstream=("modes",),
               compute=lambda inputs, part: table2(inputs["modes"]), save=save_outputs,
-              load=lambda folder, inputs: Table2Comparison.load(folder), report=_report)
+              load=lambda folder, inputs: Table2Comparison.load(folder), report=_report,
+              beside=True)

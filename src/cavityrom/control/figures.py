@@ -14,11 +14,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins  # noqa: E402
+from .._layout import fixed_margins, styled  # noqa: E402
 from .closed_loop import open_loop  # noqa: E402
 from .disturbance import MEASURED_LINES_HZ  # noqa: E402
 
-__all__ = ["write_figures"]
+__all__ = ["write_figures", "write_time_figures", "write_frequency_figures",
+           "plot_detuning_spectrum"]
 
 UM = 1e6
 
@@ -35,6 +36,12 @@ def _mode_share(rom, r, i):
 
 def write_figures(study, out: Path) -> list[Path]:
     """Write every figure of :data:`cavityrom.control.study.FIGURE_NAMES`; returns the paths."""
+    return write_time_figures(study, out) + write_frequency_figures(study, out)
+
+
+@styled
+def write_time_figures(study, out: Path) -> list[Path]:
+    """Figs. 9-13 of the paper: the time responses (disturbance and initial displacement)."""
     out = Path(out)
     rom = study.rom
     dist, init = study.disturbance, study.initial
@@ -93,7 +100,15 @@ def write_figures(study, out: Path) -> list[Path]:
     axs[-1, 0].set_xlabel("time (s)")
     fig.suptitle("Fig. 13: end displacement per mode, without (blue) and with (red) control", fontsize=10)
     paths.append(_save(fig, out / "fig13_modes.png", rows=k, top=0.6, hgap=0.35))
+    return paths
 
+
+@styled
+def write_frequency_figures(study, out: Path) -> list[Path]:
+    """Bode plots of the loop and the controller, root locus, spillover poles."""
+    out = Path(out)
+    rom = study.rom
+    paths = []
     fmax = float(rom.frequencies_hz.max())
     if study.full_rom is not None:
         fmax = max(fmax, float(study.full_rom.frequencies_hz.max()))
@@ -194,6 +209,7 @@ def write_figures(study, out: Path) -> list[Path]:
     return paths
 
 
+@styled
 def plot_detuning_spectrum(study, path: Path) -> Path:
     """|Δf/d| (Hz/N) open and closed loop, the measured lines' detuning, the half-bandwidth."""
     from .detuning import detuning_response

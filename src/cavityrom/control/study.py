@@ -176,18 +176,19 @@ class ControlStudy:
 
     def save(self, out: str | Path) -> list[Path]:
         """Write design.json, response.csv, summary.md and the figures into ``out``."""
-        from .figures import write_figures
+        from .._fork import in_parallel
+        from .figures import plot_detuning_spectrum, write_frequency_figures, write_time_figures
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         paths = [self.design.save(out / "design.json", extra=self.analysis),
                  write_text(out / "response.csv", self.response_csv())]
-        with timed(logger, "control figures"):
-            paths += write_figures(self, out)
-            if self.detuning is not None:
-                from .figures import plot_detuning_spectrum
-
-                paths.append(plot_detuning_spectrum(self, out / DETUNING_FIGURE[1]))
+        jobs = [lambda: write_time_figures(self, out), lambda: write_frequency_figures(self, out)]
+        if self.detuning is not None:
+            jobs.append(lambda: [plot_detuning_spectrum(self, out / DETUNING_FIGURE[1])])
+        with timed(logger, "control figures"):   # independent figures: one process each
+            for part in in_parallel(jobs, "control figures"):
+                paths += part
         paths.append(write_text(out / "summary.md", summary_markdown(self)))
         return paths
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._layout import styled
 from .._io import save_figure
 from .analysis import DetuningResult
 
@@ -13,6 +14,7 @@ __all__ = ["plot_wall", "plot_end_stiffness", "plot_mode_detuning", "plot_slater
            "write_figures", "figure_captions"]
 
 
+@styled
 def _subplots(*args, **kwargs):
     import matplotlib
 

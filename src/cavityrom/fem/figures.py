@@ -16,7 +16,7 @@ import skfem  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins  # noqa: E402
+from .._layout import fixed_margins, styled  # noqa: E402
 from .classify import FAMILIES  # noqa: E402
 from .export import P2Nodes  # noqa: E402
 from .result import ModalResult, Mode  # noqa: E402
@@ -29,6 +29,7 @@ FAMILY_COLOURS = {"rigid": "0.5", "longitudinal": "tab:blue", "torsional": "tab:
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
 
+@styled
 def frequency_chart(result: ModalResult, path: str | Path) -> Path:
     """Frequencies of every mode: one row per support, one line per family, marker = harmonic.
 
@@ -70,6 +71,7 @@ def first_of_each_family(result: ModalResult, bc: str, per_family: int = 1) -> l
     return out
 
 
+@styled
 def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str | Path,
                    per_family: int = 1) -> Path:
     """Deformed r-z sections of the first mode(s) of each family under support ``bc``.
@@ -137,6 +139,7 @@ def _outer_chain(mesh: skfem.Mesh, facets: dict[str, np.ndarray]) -> np.ndarray:
     return np.array(chain)
 
 
+@styled
 def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.ndarray],
                path: str | Path, n_theta: int = 24, max_points: int = 90) -> Path:
     """3-D view of the outer surface in the first n = 1 (bending) mode of every support.

@@ -169,4 +169,5 @@ def compute_modes(
         modes.extend(by_support[bc])
     info = dict(config or {})
     info["fe_mesh"] = {"triangles": int(mesh.t.shape[1]), "unknowns_per_harmonic": ndof}
-    return ModalResult(modes=modes, config=info, shapes=shapes, systems=systems)
+    return ModalResult(modes=modes, config=info, shapes=shapes, systems=systems,
+                       operators=operators)

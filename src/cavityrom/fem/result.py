@@ -76,6 +76,9 @@ class ModalResult:
     systems : dict
         Harmonic -> assembled :class:`~cavityrom.fem.HarmonicSystem` (not saved; see
         :meth:`system`).
+    operators : FourierOperators, optional
+        The operators the systems came from (not saved): :meth:`system` takes a further
+        harmonic from them instead of assembling the mesh again.
 
     Examples
     --------
@@ -91,6 +94,7 @@ class ModalResult:
     timings: dict[str, float] = field(default_factory=dict)
     cavity: Any = field(default=None, repr=False, compare=False)
     systems: dict[int, Any] = field(default_factory=dict, repr=False, compare=False)
+    operators: Any = field(default=None, repr=False, compare=False)
 
     # ------------------------------------------------------------------ operators
     @property
@@ -108,6 +112,8 @@ class ModalResult:
         A result loaded from files reassembles it from :attr:`cavity` (the mesh the shapes live
         on) and :attr:`material`, so later stages solve further modes without re-meshing.
         """
+        if harmonic not in self.systems and self.operators is not None:
+            self.systems[harmonic] = self.operators.system(harmonic)
         if harmonic not in self.systems:
             from .system import assemble
 

@@ -145,6 +145,7 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
 
     ``result.cavity`` (the mesh the shapes live on) must be attached.
     """
+    from .._fork import in_parallel
     from . import figures as figs
     from .export import write_vtu
     from .system import harmonic_basis
@@ -157,16 +158,30 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
     basis = harmonic_basis(mesh)  # the same dof layout for every harmonic
     paths.append(write_vtu(folder / "modes.vtu", result, basis))
     captions = figure_captions(result) if figures else []
-    if figures:
-        with timed(logger, "figures"):
-            for _, name in captions:
+
+    def draw(names: list[str]):
+        def job() -> list[Path]:
+            drawn = []
+            for name in names:
                 if name == "frequencies.png":
-                    paths.append(figs.frequency_chart(result, folder / name))
+                    drawn.append(figs.frequency_chart(result, folder / name))
                 elif name == "bending_3d.png":
-                    paths.append(figs.bending_3d(result, basis, facets, folder / name))
+                    drawn.append(figs.bending_3d(result, basis, facets, folder / name))
                 else:
                     bc = name[len("shapes_"):-len(".png")]
-                    paths.append(figs.section_shapes(result, basis, bc, folder / name))
+                    drawn.append(figs.section_shapes(result, basis, bc, folder / name))
+            return drawn
+        return job
+
+    if figures:
+        # two processes of about equal work (measured: 3-D view 1.5 s + chart 0.4 s, against
+        # 0.6 s for each support's section shapes)
+        names = [name for _, name in captions]
+        first = [n for n in names if n in ("bending_3d.png", "frequencies.png")]
+        with timed(logger, "figures"):
+            for part in in_parallel([draw(first), draw([n for n in names if n not in first])],
+                                    "modes figures"):
+                paths += part
     result.timings["files and figures"] = time.perf_counter() - t
     text = summary_markdown(result)
     text += "".join(f"\n{caption}\n\n![{caption}]({name})\n" for caption, name in captions)

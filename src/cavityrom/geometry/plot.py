@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._layout import styled
 from .._io import save_figure
 from .cavity import CavityGeometry
 from .mesh import CavityMesh
@@ -42,6 +43,7 @@ def _draw_mesh(ax, mesh: CavityMesh, window: tuple[float, float, float, float]) 
     ax.set_ylabel("r (mm)")
 
 
+@styled
 def plot_profile(geom: CavityGeometry, mesh: CavityMesh, path: str | Path) -> Path:
     """Write a PNG: the whole wall profile, and zooms (with the mesh) on the mid-plane and an iris.
 

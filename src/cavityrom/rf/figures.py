@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._layout import styled
 from .._io import save_figure
 from .result import RFResult
 
@@ -21,6 +22,7 @@ __all__ = ["plot_field_map", "plot_axis_field", "plot_surface_fields", "plot_dis
 FIGURES = ("field_map.png", "axis_field.png", "surface_fields.png", "dispersion.png")
 
 
+@styled
 def _figure(*args, **kwargs):
     import matplotlib
 

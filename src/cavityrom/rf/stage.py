@@ -63,4 +63,5 @@ def _check(part) -> None:
 
 STAGE = Stage(name="rf", title="Accelerating mode", reads=("rf",), upstream=("geometry",),
               compute=lambda inputs, part: analyse(inputs["geometry"], part), save=save_outputs,
-              load=lambda folder, inputs: RFResult.load(folder), report=_report, check=_check)
+              load=lambda folder, inputs: RFResult.load(folder), report=_report, check=_check,
+              beside=True)

@@ -12,13 +12,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins  # noqa: E402
+from .._layout import fixed_margins, styled  # noqa: E402
 from .model import ModalROM  # noqa: E402
 
 __all__ = ["plot_bode", "plot_couplings"]
 
 
 
+@styled
 def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> Path:
     """Magnitude and phase of y/u: full FE (direct solve), ROM (eq. 33 + static correction), rod.
 
@@ -56,6 +57,7 @@ def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> 
     return save_figure(fig, path, dpi=120)
 
 
+@styled
 def plot_couplings(path, rom: ModalROM, title: str = "") -> Path:
     """Bar chart of |b_i| and |c_i| per mode (mode frequency on the axis)."""
     k = rom.n_modes

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._layout import styled
 from .._io import save_figure
 from .summary import SweepSummary, unit_of
 
@@ -26,6 +27,7 @@ def _label(name: str) -> str:
     return f"{name} ({unit})" if unit else f"{name} (-)"
 
 
+@styled
 def _grid(n: int, figsize_per=(3.6, 2.8)):
     import matplotlib
 

@@ -1,0 +1,149 @@
+"""Work in a forked child process, with its exception carried back to the parent.
+
+The pipeline (:func:`cavityrom.pipeline.run_pipeline`) uses this to write a stage's files and
+figures while the next stage computes, and to compute a side stage (one the next stages do not
+wait for) beside them. A forked child starts with the parent's memory, so it takes the artifacts
+as they are, without pickling or reloading them.
+
+Forking is used only where it is safe: on Linux, from a process whose only Python thread is the
+main one (:func:`can_fork`); a child dies with its parent (``PR_SET_PDEATHSIG``), so a killed run
+leaves no writer behind.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import os
+import pickle
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+__all__ = ["can_fork", "ForkedTask", "in_parallel", "BACKGROUND_NICENESS"]
+
+T = TypeVar("T")
+
+logger = logging.getLogger(__name__)
+
+_PR_SET_PDEATHSIG = 1
+#: niceness of work nothing waits for until the end (files and figures, a stage no other needs):
+#: it yields the cores to the chain of stages that every later one waits for
+BACKGROUND_NICENESS = 10
+
+
+def can_fork() -> bool:
+    """True when work may be forked here: Linux, and no Python thread but the main one (a fork
+    from a multi-threaded process, a Dask worker say, can deadlock in the child)."""
+    return sys.platform.startswith("linux") and hasattr(os, "fork") \
+        and threading.active_count() == 1
+
+
+def _die_with_parent(parent: int) -> None:
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # no prctl: the child may outlive a killed parent
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+class ForkedTask:
+    """Run ``fn()`` in a forked child process; :meth:`join` waits, and returns its (picklable)
+    result or re-raises its exception.
+
+    Parameters
+    ----------
+    fn : callable
+        Work without arguments.
+    what : str
+        Name of the work for messages (``"stage rf"``).
+    niceness : int
+        Added to the child's nice value: work nobody waits for yields the cores to the work
+        that the next steps wait for (:data:`BACKGROUND_NICENESS`).
+    """
+
+    def __init__(self, fn: Callable[[], object], what: str, niceness: int = 0):
+        self.what = what
+        parent = os.getpid()
+        read, write = os.pipe()
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        self.pid = os.fork()
+        if self.pid == 0:  # the child
+            os.close(read)
+            code = 0
+            try:
+                _die_with_parent(parent)
+                if niceness:
+                    os.nice(niceness)
+                payload = pickle.dumps((True, fn()))
+            except BaseException as exc:  # noqa: BLE001 -- carried to the parent, which raises it
+                code = 1
+                try:
+                    payload = pickle.dumps((False, exc))
+                    pickle.loads(payload)
+                except Exception:  # an exception that does not survive pickling
+                    payload = pickle.dumps(
+                        (False, RuntimeError(f"{self.what}: {type(exc).__name__}: {exc}")))
+            try:
+                with os.fdopen(write, "wb") as fh:
+                    fh.write(payload)
+            finally:
+                for stream in (sys.stdout, sys.stderr):
+                    try:
+                        stream.flush()
+                    except Exception:  # noqa: BLE001
+                        pass
+                os._exit(code)
+        os.close(write)
+        self._read = read
+        self._joined = False
+        self._value: object = None
+
+    def join(self) -> object:
+        """Wait for the child; return its result, or raise its exception (the first call; later
+        calls return the result again, or None after a failure)."""
+        if self._joined:
+            return self._value
+        self._joined = True
+        with os.fdopen(self._read, "rb") as fh:
+            payload = fh.read()   # EOF when the child exits
+        _, status = os.waitpid(self.pid, 0)
+        if payload:
+            ok, value = pickle.loads(payload)
+            if not ok:
+                raise value
+            self._value = value
+            return value
+        code = os.waitstatus_to_exitcode(status)
+        raise RuntimeError(f"{self.what}: its process ended with "
+                           + (f"signal {-code}" if code < 0 else f"exit code {code}"))
+
+
+def in_parallel(jobs: Sequence[Callable[[], T]], what: str = "work") -> list[T]:
+    """Results of ``jobs`` (callables without arguments), the first here and each other in a
+    forked child, all at once; in turn here when :func:`can_fork` is False or there is one core.
+
+    Meant for independent work that writes files, such as the figures of one stage. A failed job
+    raises its exception after every job has ended.
+    """
+    if len(jobs) < 2 or (os.cpu_count() or 1) < 2 or not can_fork():
+        return [job() for job in jobs]
+    tasks = [ForkedTask(job, f"{what} {i + 1}") for i, job in enumerate(jobs[1:], start=1)]
+    results: list = [None] * len(jobs)
+    failure: BaseException | None = None
+    try:
+        results[0] = jobs[0]()
+    except BaseException as exc:  # noqa: BLE001 -- raised below, after the children
+        failure = exc
+    for i, task in enumerate(tasks, start=1):
+        try:
+            results[i] = task.join()
+        except BaseException as exc:  # noqa: BLE001
+            failure = failure or exc
+    if failure is not None:
+        raise failure
+    return results

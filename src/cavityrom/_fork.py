@@ -123,27 +123,38 @@ class ForkedTask:
                            + (f"signal {-code}" if code < 0 else f"exit code {code}"))
 
 
-def in_parallel(jobs: Sequence[Callable[[], T]], what: str = "work") -> list[T]:
-    """Results of ``jobs`` (callables without arguments), the first here and each other in a
-    forked child, all at once; in turn here when :func:`can_fork` is False or there is one core.
+def in_parallel(jobs: Sequence[Callable[[], T]], what: str = "work",
+                processes: int | None = None) -> list[T]:
+    """Results of ``jobs`` (callables without arguments), in order, from ``processes`` processes
+    at once: this one and forked children, each taking every ``processes``-th job in turn
+    (default: one process per core, at most one per job). In turn here when :func:`can_fork` is
+    False or there is one core.
 
-    Meant for independent work that writes files, such as the figures of one stage. A failed job
-    raises its exception after every job has ended.
+    Meant for independent work, such as the figures or the supports of one stage: more
+    processes than cores only make memory-bound solves wait for each other. A failed job raises
+    its exception after every process has ended.
     """
-    if len(jobs) < 2 or (os.cpu_count() or 1) < 2 or not can_fork():
+    cores = os.cpu_count() or 1
+    processes = min(len(jobs), cores if processes is None else max(1, int(processes)))
+    if processes < 2 or not can_fork():
         return [job() for job in jobs]
-    tasks = [ForkedTask(job, f"{what} {i + 1}") for i, job in enumerate(jobs[1:], start=1)]
-    results: list = [None] * len(jobs)
+    groups = [list(jobs[i::processes]) for i in range(processes)]
+    tasks = [ForkedTask(lambda group=group: [job() for job in group], f"{what} ({i + 1})")
+             for i, group in enumerate(groups[1:], start=1)]
+    parts: list = [None] * processes
     failure: BaseException | None = None
     try:
-        results[0] = jobs[0]()
+        parts[0] = [job() for job in groups[0]]
     except BaseException as exc:  # noqa: BLE001 -- raised below, after the children
         failure = exc
     for i, task in enumerate(tasks, start=1):
         try:
-            results[i] = task.join()
+            parts[i] = task.join()
         except BaseException as exc:  # noqa: BLE001
             failure = failure or exc
     if failure is not None:
         raise failure
+    results: list = [None] * len(jobs)
+    for i, part in enumerate(parts):
+        results[i::processes] = part
     return results

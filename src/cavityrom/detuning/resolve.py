@@ -17,6 +17,7 @@ moves smoothly with a and cancels in the differences.
 
 from __future__ import annotations
 
+import functools
 import logging
 from collections.abc import Callable
 
@@ -24,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .._fork import in_parallel
 from ..geometry.mesh import CavityMesh
 from ..rf.fields import ModeField
 from ..rf.solve import solve_tm0
@@ -158,15 +160,23 @@ def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh
     f0 = float(field.frequency_hz)
     out = {"rf_stage_hz": f0, "cases": {}}
     extend = VacuumExtension(field)
+    moved = {}
     for name, x in cases.items():
         wall_u = fe_wall_displacement(cavity_mesh, system, x)(pts)
         peak = float(np.abs(wall_u).max())
-        node_u = extend(wall_u / peak)
-        slater = float(ops.g @ x) / peak          # Hz per m of peak wall displacement
+        moved[name] = (extend(wall_u / peak), peak, float(ops.g @ x) / peak)
+    # the re-solves are independent: all at once, one process each (cavityrom._fork)
+    shifts = [(name, a, sign) for name in cases for a in amplitudes
+              for sign in ((1.0, -1.0) if central else (1.0,))]
+    solved = dict(zip(shifts, in_parallel(
+        [functools.partial(resolved_frequency, field, sign * a * moved[name][0], rf.end_closure)
+         for name, a, sign in shifts], "RF re-solves")))
+    for name in cases:
+        node_u, peak, slater = moved[name]        # slater: Hz per m of peak wall displacement
         rows = []
         for a in amplitudes:
-            fp = resolved_frequency(field, a * node_u, rf.end_closure)
-            fm = resolved_frequency(field, -a * node_u, rf.end_closure) if central else None
+            fp = solved[(name, a, 1.0)]
+            fm = solved[(name, a, -1.0)] if central else None
             estimate = (fp - fm) / (2 * a) if central else (fp - f0) / a
             rows.append({"amplitude_m": a, "f_plus_hz": fp, "f_minus_hz": fm,
                          "central_hz_per_m": (fp - fm) / (2 * a) if central else None,

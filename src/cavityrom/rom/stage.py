@@ -10,9 +10,11 @@ not: ``rom/detuning_plant_<bc>.json``) is what the control stage judges its loop
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._fork import in_parallel
 from ..report import Figure, Section
 from ..stage import Stage
 from ..supports import ACTUATED_SUPPORTS
@@ -64,14 +66,21 @@ class RomSet:
 def _compute(inputs, part) -> RomSet:
     modes, detuning = inputs["modes"], inputs.get("detuning")
     bc = part.rom.bc
-    analyses = {s: analyse(modes, part, bc=s,
-                           check_frequencies=CHECK_FREQUENCIES if s == bc else OTHER_CHECK_FREQUENCIES,
-                           mass_check_modes=MASS_CHECK_MODES, detuning=detuning)
-                for s in ACTUATED_SUPPORTS}
-    solution = spillover_solution(modes, part, bc)
-    return RomSet(bc=bc, analyses=analyses,
-                  full=spillover_model(modes, part, bc, detuning=detuning, solution=solution),
-                  detuning_plant=detuning_plant(modes, part, bc, detuning=detuning, solution=solution))
+
+    def spillover():
+        solution = spillover_solution(modes, part, bc)
+        return (spillover_model(modes, part, bc, detuning=detuning, solution=solution),
+                detuning_plant(modes, part, bc, detuning=detuning, solution=solution))
+
+    # each support's ROM and checks, and the spillover models, are independent: one process each
+    # (cavityrom._fork; in turn where forking is not safe), the same numbers either way
+    jobs = [functools.partial(analyse, modes, part, bc=s,
+                              check_frequencies=CHECK_FREQUENCIES if s == bc else OTHER_CHECK_FREQUENCIES,
+                              mass_check_modes=MASS_CHECK_MODES, detuning=detuning)
+            for s in ACTUATED_SUPPORTS]
+    *analyses, (full, plant) = in_parallel(jobs + [spillover], "ROM of each support")
+    return RomSet(bc=bc, analyses=dict(zip(ACTUATED_SUPPORTS, analyses)), full=full,
+                  detuning_plant=plant)
 
 
 def _load(folder: Path, inputs) -> RomSet:

@@ -1,0 +1,97 @@
+"""Work in forked child processes (`cavityrom._fork`) and the pipeline that uses them.
+
+Oracles: the child's return value and exception arrive as they were raised (type, parameter,
+message); a child killed by a signal is reported with that signal; and a run that uses the second
+core (files written by children, rf and table2 computed beside the main chain) writes exactly the
+files of a run that does one stage after the other: every byte of every JSON and CSV file except
+timings.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import pytest
+
+from cavityrom._fork import ForkedTask, can_fork, in_parallel
+from cavityrom.errors import InputError
+from cavityrom.pipeline import MARKER, run_pipeline
+
+pytestmark = pytest.mark.skipif(not can_fork(), reason="forking is used on Linux only")
+
+
+def test_child_result_and_exception_reach_the_parent():
+    assert ForkedTask(lambda: {"pid": os.getpid(), "x": [1.5, 2]}, "job").join()["x"] == [1.5, 2]
+    assert ForkedTask(lambda: os.getpid(), "job").join() != os.getpid()
+
+    def bad():
+        raise InputError("rf.mesh_size_mm", "must be > 0, got -1")
+
+    with pytest.raises(InputError) as info:
+        ForkedTask(bad, "job").join()
+    assert info.value.parameter == "rf.mesh_size_mm"
+    assert str(info.value) == "rf.mesh_size_mm: must be > 0, got -1"
+
+
+def test_a_killed_child_is_reported_with_its_signal():
+    task = ForkedTask(lambda: os.kill(os.getpid(), signal.SIGKILL), "stage rf")
+    with pytest.raises(RuntimeError, match="stage rf: its process ended with signal 9"):
+        task.join()
+
+
+def test_in_parallel_keeps_the_order_and_raises_after_every_job(tmp_path):
+    def write(i):
+        def job():
+            (tmp_path / f"{i}.txt").write_text(str(os.getpid()))
+            if i == 2:
+                raise ValueError("job 2 failed")
+            return i * i
+        return job
+
+    assert in_parallel([write(i) for i in (0, 1, 3)], processes=3) == [0, 1, 9]
+    pids = [(tmp_path / f"{i}.txt").read_text() for i in (0, 1, 3)]
+    assert pids[0] == str(os.getpid()) and len(set(pids)) == 3  # the first here, one child each
+    # two processes: every second job in the child, the results still in the jobs' order
+    assert in_parallel([write(i) for i in (6, 7, 8)], processes=2) == [36, 49, 64]
+    pids = [(tmp_path / f"{i}.txt").read_text() for i in (6, 7, 8)]
+    assert pids[0] == pids[2] == str(os.getpid()) != pids[1]
+    with pytest.raises(ValueError, match="job 2 failed"):
+        in_parallel([write(i) for i in (4, 2, 5)], processes=3)
+    assert all((tmp_path / f"{i}.txt").exists() for i in (4, 2, 5))   # the others still ran
+
+
+def _numbers(folder):
+    """Every JSON and CSV file of a run, timings and provenance of the run dropped."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        rel = path.relative_to(folder).as_posix()
+        if path.suffix == ".csv":
+            out[rel] = path.read_text()
+        elif path.suffix == ".json" and path.name != MARKER:
+            data = json.loads(path.read_text())
+            if isinstance(data, dict):
+                for key in ("timings_s", "elapsed_s", "finished_utc"):
+                    data.pop(key, None)
+            out[rel] = data
+    return out
+
+
+@pytest.mark.slow
+def test_background_run_writes_the_files_of_a_one_after_the_other_run(small_run, tmp_path,
+                                                                       monkeypatch):
+    """Oracle: the same stages run one after the other in this process, forking switched off
+    everywhere (the pipeline's children, and the supports, figures and RF re-solves of a stage
+    that ``in_parallel`` spreads over processes)."""
+    config, out, result = small_run
+    serial = tmp_path / "serial"
+    with monkeypatch.context() as m:
+        m.setattr("cavityrom._fork.can_fork", lambda: False)
+        m.setattr("cavityrom.pipeline.can_fork", lambda: False)
+        run_pipeline(config, serial, background=False)
+    assert _numbers(serial) == _numbers(out)
+    assert {p.relative_to(serial).as_posix() for p in serial.rglob("*.png")} == \
+        {p.relative_to(out).as_posix() for p in out.rglob("*.png")}
+    assert [r.name for r in result.records] == [r.name for r in
+                                                 run_pipeline(config, serial).records]

@@ -40,21 +40,27 @@ def band_ordering(A: sp.csr_matrix) -> np.ndarray:
     SciPy's RCM starts at a node of least degree, which on a thin wall may lie anywhere
     (measured bandwidths 79..98 on the free TESLA wall, 37..56 once an end is clamped); two
     breadth-first sweeps find a node at one end of the wall, and the levels from there follow
-    the wall (each connected component separately).
+    the wall (each connected component separately, in the order of their first node).
+
+    ``A``'s sparsity pattern must be symmetric (as that of every K − σM): the sweeps then walk
+    the graph as a directed one, which visits the nodes in the same order as the undirected walk
+    without building the transposed graph each time.
     """
     from scipy.sparse.csgraph import breadth_first_order, connected_components
 
     A = sp.csr_matrix(A)
-    best = reverse_cuthill_mckee(A, symmetric_mode=True)
+    graph = sp.csr_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=A.shape)  # the pattern
+    best = reverse_cuthill_mckee(graph, symmetric_mode=True)
     width = _bandwidth(A, best)
-    ncomp, labels = connected_components(A, directed=False)
+    ncomp, labels = connected_components(graph, directed=False)
+    by_label = np.argsort(labels, kind="stable")
+    firsts = by_label[np.searchsorted(labels[by_label], np.arange(ncomp))]
     parts = []
-    for c in range(ncomp):
-        start = int(np.flatnonzero(labels == c)[0])
+    for start in map(int, firsts):
         for _ in range(2):   # go to the far end twice: a pseudo-peripheral start
-            start = int(breadth_first_order(A, start, directed=False,
+            start = int(breadth_first_order(graph, start, directed=True,
                                             return_predecessors=False)[-1])
-        parts.append(breadth_first_order(A, start, directed=False, return_predecessors=False))
+        parts.append(breadth_first_order(graph, start, directed=True, return_predecessors=False))
     bfs = np.concatenate(parts)
     if _bandwidth(A, bfs) < width:
         best = bfs

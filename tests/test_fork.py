@@ -12,6 +12,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 
 import pytest
 
@@ -19,10 +21,26 @@ from cavityrom._fork import ForkedTask, can_fork, in_parallel
 from cavityrom.errors import InputError
 from cavityrom.pipeline import MARKER, run_pipeline
 
-pytestmark = pytest.mark.skipif(not can_fork(), reason="forking is used on Linux only")
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
+                                reason="forking is used on Linux only")
 
 
-def test_child_result_and_exception_reach_the_parent():
+def _ran_afresh(request) -> bool:
+    """Run this test in a fresh interpreter when this one may not fork (an earlier test left a
+    thread behind, e.g. Dask's offload thread), so that the forking path is what it tests."""
+    if can_fork():
+        return False
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           f"{__file__}::{request.node.name}"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    assert "1 passed" in proc.stdout
+    return True
+
+
+def test_child_result_and_exception_reach_the_parent(request):
+    if _ran_afresh(request):
+        return
     assert ForkedTask(lambda: {"pid": os.getpid(), "x": [1.5, 2]}, "job").join()["x"] == [1.5, 2]
     assert ForkedTask(lambda: os.getpid(), "job").join() != os.getpid()
 
@@ -35,13 +53,17 @@ def test_child_result_and_exception_reach_the_parent():
     assert str(info.value) == "rf.mesh_size_mm: must be > 0, got -1"
 
 
-def test_a_killed_child_is_reported_with_its_signal():
+def test_a_killed_child_is_reported_with_its_signal(request):
+    if _ran_afresh(request):
+        return
     task = ForkedTask(lambda: os.kill(os.getpid(), signal.SIGKILL), "stage rf")
     with pytest.raises(RuntimeError, match="stage rf: its process ended with signal 9"):
         task.join()
 
 
-def test_in_parallel_keeps_the_order_and_raises_after_every_job(tmp_path):
+def test_in_parallel_keeps_the_order_and_raises_after_every_job(tmp_path, request):
+    if _ran_afresh(request):
+        return
     def write(i):
         def job():
             (tmp_path / f"{i}.txt").write_text(str(os.getpid()))
@@ -80,10 +102,12 @@ def _numbers(folder):
 
 @pytest.mark.slow
 def test_background_run_writes_the_files_of_a_one_after_the_other_run(small_run, tmp_path,
-                                                                       monkeypatch):
+                                                                       monkeypatch, request):
     """Oracle: the same stages run one after the other in this process, forking switched off
     everywhere (the pipeline's children, and the supports, figures and RF re-solves of a stage
     that ``in_parallel`` spreads over processes)."""
+    if _ran_afresh(request):
+        return
     config, out, result = small_run
     serial = tmp_path / "serial"
     with monkeypatch.context() as m:

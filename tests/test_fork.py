@@ -119,3 +119,44 @@ def test_background_run_writes_the_files_of_a_one_after_the_other_run(small_run,
         {p.relative_to(out).as_posix() for p in out.rglob("*.png")}
     assert [r.name for r in result.records] == [r.name for r in
                                                  run_pipeline(config, serial).records]
+
+
+def test_a_failed_stage_stops_the_side_stages_and_keeps_the_finished_ones(tmp_path, request):
+    """Oracle: the markers. Stand-in stages (instant, except table2, a side stage that would
+    take 60 s); rom fails: the run raises at once, the stages before rom are complete and
+    marked, and table2 (stopped) and rom have no marker."""
+    if _ran_afresh(request):
+        return
+    import dataclasses
+    import time
+
+    from cavityrom import load_config
+    from cavityrom.registry import STAGES
+    from cavityrom.report import Section
+    from cavityrom.stage import Stage
+
+    def make(real: Stage) -> Stage:
+        def compute(inputs, part):
+            if real.name == "table2":
+                time.sleep(60)
+            if real.name == "rom":
+                raise RuntimeError("rom failed")
+            return {"stage": real.name}
+
+        def save(artifact, folder):
+            (folder / "out.json").write_text(json.dumps(artifact))
+
+        return dataclasses.replace(
+            real, compute=compute, save=save, check=None,
+            load=lambda folder, inputs: json.loads((folder / "out.json").read_text()),
+            report=lambda artifact, folder: [Section(real.title, "")])
+
+    out = tmp_path / "out"
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match="rom failed"):
+        run_pipeline(load_config(), out, stages=tuple(make(st) for st in STAGES))
+    assert time.perf_counter() - t0 < 30
+    for name in ("geometry", "modes", "rf", "detuning"):
+        assert json.loads((out / name / MARKER).read_text())["stage"] == name
+    assert not (out / "table2" / MARKER).exists() and not (out / "rom" / MARKER).exists()
+    assert [st.name for st in STAGES if st.beside] == ["table2", "rf"]

@@ -103,6 +103,14 @@ class ForkedTask:
         self._joined = False
         self._value: object = None
 
+    def terminate(self) -> None:
+        """Stop the child (SIGTERM) if it is still running; :meth:`join` then reports it."""
+        if not self._joined:
+            try:
+                os.kill(self.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+
     def join(self) -> object:
         """Wait for the child; return its result, or raise its exception (the first call; later
         calls return the result again, or None after a failure)."""

@@ -161,7 +161,10 @@ class _Run:
         if name not in self.artifacts:
             st = self.by_name[name]
             if name not in self.tasks:
-                self.launch(st)
+                if self.problems[name] is None:
+                    self.reuse(st)
+                else:
+                    self.launch(st)
             if name not in self.artifacts:
                 self.tasks[name].join()
                 t0 = time.perf_counter()
@@ -213,8 +216,13 @@ class _Run:
 
     def join(self, quiet: bool = False) -> None:
         """Wait for every child process; raise the first failure after all have ended (or,
-        ``quiet``, only log it: another failure is on its way up)."""
+        ``quiet``, only log it: another failure is on its way up, and the side stages still
+        computing are stopped, while the writers of finished stages complete)."""
         failure = None
+        if quiet:
+            for name, task in self.tasks.items():
+                if self.by_name[name].beside and name not in self.artifacts:
+                    task.terminate()
         for task in self.tasks.values():
             try:
                 task.join()

@@ -5,6 +5,10 @@ Usage::
     python bench/bench_run.py                      # this tree, cold then warm
     python bench/bench_run.py --before d352ad2     # ... and the same command at a git revision
     python bench/bench_run.py --set mesh.size_mm=2.8
+    python bench/bench_run.py --repeat 3           # median and range of 3 cold runs
+
+Each figure is wall seconds and, beside it, the CPU seconds of the command and its child
+processes (the run uses the second core: stage files, figures and side stages in children).
 
 Each run is the real command in a fresh process (interpreter, imports, every stage, figures and
 report), timed by wall clock; the warm rerun reuses every stage from its files. With
@@ -19,6 +23,8 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -28,25 +34,36 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _time_run(src: Path, out: Path, sets: list[str]) -> tuple[float, str]:
+def _time_run(src: Path, out: Path, sets: list[str]) -> tuple[float, float, str]:
     cmd = [sys.executable, "-m", "cavityrom.cli", "run", "--out", str(out)]
     for item in sets:
         cmd += ["--set", item]
     env = {**os.environ, "PYTHONPATH": str(src)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"run failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
-    table = proc.stderr[proc.stderr.rfind("timings:"):] if "timings:" in proc.stderr else ""
-    return elapsed, re.sub(r"^timings:\n", "", table).rstrip()
+    match = list(re.finditer(r"timings[^\n]*:\n", proc.stderr))
+    table = proc.stderr[match[-1].start():] if match else ""
+    return elapsed, cpu, table.rstrip()
 
 
-def _report(label: str, src: Path, sets: list[str]) -> float:
+def _report(label: str, src: Path, sets: list[str], repeat: int = 1) -> float:
+    colds, cpus = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        cold, stages = _time_run(src, Path(tmp) / "out", sets)
-        warm, _ = _time_run(src, Path(tmp) / "out", sets)
-    print(f"\n{label}: cold {cold:.1f} s, warm rerun {warm:.1f} s (whole command, wall)")
+        for i in range(repeat):
+            cold, cpu, stages = _time_run(src, Path(tmp) / f"out{i}", sets)
+            colds.append(cold)
+            cpus.append(cpu)
+        warm, _, _ = _time_run(src, Path(tmp) / "out0", sets)
+    cold = float(statistics.median(colds))
+    spread = f" (median of {repeat}: {min(colds):.1f}..{max(colds):.1f} s)" if repeat > 1 else ""
+    print(f"\n{label}: cold {cold:.1f} s{spread}, CPU {statistics.median(cpus):.1f} s, warm rerun "
+          f"{warm:.1f} s (whole command, wall)")
     print(stages)
     return cold
 
@@ -55,16 +72,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--before", metavar="REV", help="also time this git revision")
+    parser.add_argument("--repeat", type=int, default=1, help="cold runs of each tree (median)")
     args = parser.parse_args()
     print(f"cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
-    now = _report("this tree", ROOT / "src", args.set)
+    now = _report("this tree", ROOT / "src", args.set, args.repeat)
     if args.before:
         with tempfile.TemporaryDirectory() as tmp:
             wt = Path(tmp) / "before"
             subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
                             args.before], check=True, capture_output=True)
             try:
-                then = _report(f"revision {args.before}", wt / "src", args.set)
+                then = _report(f"revision {args.before}", wt / "src", args.set, args.repeat)
             finally:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)],
                                capture_output=True)

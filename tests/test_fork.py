@@ -53,6 +53,35 @@ def test_child_result_and_exception_reach_the_parent(request):
     assert str(info.value) == "rf.mesh_size_mm: must be > 0, got -1"
 
 
+def test_early_result_arrives_before_the_child_ends(tmp_path, request):
+    """Oracle: the child writes a file only after handing its first result over; the parent
+    holds that result while the file does not exist yet, then join gives the final one."""
+    if _ran_afresh(request):
+        return
+    import time
+
+    gate = tmp_path / "go"
+
+    def work(send):
+        send({"artifact": [1.0, 2.0]})
+        while not gate.exists():   # the parent has the early result before this ends
+            time.sleep(0.01)
+        (tmp_path / "files").write_text("written")
+        return "files written"
+
+    task = ForkedTask(work, "stage rf", early=True)
+    assert task.early_result() == {"artifact": [1.0, 2.0]}
+    assert not (tmp_path / "files").exists()
+    gate.write_text("")
+    assert task.join() == "files written" and (tmp_path / "files").read_text() == "written"
+
+    def fails(send):
+        raise InputError("rf.mesh_size_mm", "must be > 0, got 0")
+
+    with pytest.raises(InputError, match="rf.mesh_size_mm"):
+        ForkedTask(fails, "stage rf", early=True).early_result()
+
+
 def test_a_killed_child_is_reported_with_its_signal(request):
     if _ran_afresh(request):
         return

@@ -17,6 +17,7 @@ import logging
 import os
 import pickle
 import signal
+import struct
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -50,6 +51,17 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
+def _frame(kind: str, value: object, what: str) -> bytes:
+    """One message of a child: its length, then the pickled (kind, value)."""
+    try:
+        payload = pickle.dumps((kind, value))
+        if kind == "error":
+            pickle.loads(payload)
+    except Exception:  # an exception (or value) that does not survive pickling
+        payload = pickle.dumps(("error", RuntimeError(f"{what}: {type(value).__name__}: {value}")))
+    return struct.pack("<Q", len(payload)) + payload
+
+
 class ForkedTask:
     """Run ``fn()`` in a forked child process; :meth:`join` waits, and returns its (picklable)
     result or re-raises its exception.
@@ -57,15 +69,19 @@ class ForkedTask:
     Parameters
     ----------
     fn : callable
-        Work without arguments.
+        Work without arguments; with ``early``, it takes one: a function ``send(value)`` that
+        hands ``value`` to the parent before the work ends (:meth:`early_result`).
     what : str
         Name of the work for messages (``"stage rf"``).
     niceness : int
         Added to the child's nice value: work nobody waits for yields the cores to the work
         that the next steps wait for (:data:`BACKGROUND_NICENESS`).
+    early : bool
+        ``fn`` sends a first result early (see ``fn``).
     """
 
-    def __init__(self, fn: Callable[[], object], what: str, niceness: int = 0):
+    def __init__(self, fn: Callable[..., object], what: str, niceness: int = 0,
+                 early: bool = False):
         self.what = what
         parent = os.getpid()
         read, write = os.pipe()
@@ -75,22 +91,23 @@ class ForkedTask:
         if self.pid == 0:  # the child
             os.close(read)
             code = 0
+            out = os.fdopen(write, "wb")
+
+            def send(value: object) -> None:
+                out.write(_frame("early", value, what))
+                out.flush()
+
             try:
                 _die_with_parent(parent)
                 if niceness:
                     os.nice(niceness)
-                payload = pickle.dumps((True, fn()))
+                message = _frame("done", fn(send) if early else fn(), what)
             except BaseException as exc:  # noqa: BLE001 -- carried to the parent, which raises it
                 code = 1
-                try:
-                    payload = pickle.dumps((False, exc))
-                    pickle.loads(payload)
-                except Exception:  # an exception that does not survive pickling
-                    payload = pickle.dumps(
-                        (False, RuntimeError(f"{self.what}: {type(exc).__name__}: {exc}")))
+                message = _frame("error", exc, what)
             try:
-                with os.fdopen(write, "wb") as fh:
-                    fh.write(payload)
+                out.write(message)
+                out.close()
             finally:
                 for stream in (sys.stdout, sys.stderr):
                     try:
@@ -99,9 +116,28 @@ class ForkedTask:
                         pass
                 os._exit(code)
         os.close(write)
-        self._read = read
+        self._pipe = os.fdopen(read, "rb")
         self._joined = False
+        self._early: list = []
         self._value: object = None
+
+    def _next(self) -> tuple[str, object] | None:
+        head = self._pipe.read(8)
+        if len(head) < 8:
+            return None
+        return pickle.loads(self._pipe.read(struct.unpack("<Q", head)[0]))
+
+    def early_result(self) -> object:
+        """The value the child sent early (waiting for it); its exception if it failed first."""
+        if not self._early:
+            message = self._next() if not self._joined else None
+            if message is not None and message[0] == "early":
+                self._early.append(message[1])
+            else:   # it ended (or failed) without sending one: join reports how
+                self._final = message
+                self.join()
+                raise RuntimeError(f"{self.what}: ended without an early result")
+        return self._early[0]
 
     def terminate(self) -> None:
         """Stop the child (SIGTERM) if it is still running; :meth:`join` then reports it."""
@@ -117,12 +153,18 @@ class ForkedTask:
         if self._joined:
             return self._value
         self._joined = True
-        with os.fdopen(self._read, "rb") as fh:
-            payload = fh.read()   # EOF when the child exits
+        message = getattr(self, "_final", None)
+        while message is None or message[0] == "early":
+            if message is not None:
+                self._early.append(message[1])
+            message = self._next()
+            if message is None:
+                break
+        self._pipe.close()
         _, status = os.waitpid(self.pid, 0)
-        if payload:
-            ok, value = pickle.loads(payload)
-            if not ok:
+        if message is not None:
+            kind, value = message
+            if kind == "error":
                 raise value
             self._value = value
             return value

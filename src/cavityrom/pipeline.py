@@ -151,6 +151,7 @@ class _Run:
         self.fork = fork
         self.artifacts: dict[str, Any] = {}
         self.tasks: dict[str, ForkedTask] = {}
+        self.early: set[str] = set()   # side stages whose child hands the artifact over first
         self.load_s: dict[str, float] = {}
 
     def _can_fork(self) -> bool:
@@ -165,6 +166,8 @@ class _Run:
                     self.reuse(st)
                 else:
                     self.launch(st)
+            if name not in self.artifacts and name in self.early:
+                self.artifacts[name] = self.tasks[name].early_result()   # as computed
             if name not in self.artifacts:
                 self.tasks[name].join()
                 t0 = time.perf_counter()
@@ -193,10 +196,18 @@ class _Run:
                     self.problems[st.name], self.out / st.name)
         tmp, t0 = _new_folder(self.out, st.name), time.perf_counter()
         awaited = any(st.name in other.upstream for other in self.by_name.values())
-        self.tasks[st.name] = ForkedTask(
-            lambda: _write_stage(st, self.config, st.compute(inputs, part), tmp, self.out,
-                                 self.wanted[st.name], t0), f"stage {st.name}",
-            niceness=0 if awaited else BACKGROUND_NICENESS)
+
+        def work(send=None) -> None:
+            artifact = st.compute(inputs, part)
+            if send is not None:   # a later stage waits for it: hand it over, then write
+                send(artifact)
+                os.nice(BACKGROUND_NICENESS)
+            _write_stage(st, self.config, artifact, tmp, self.out, self.wanted[st.name], t0)
+
+        self.tasks[st.name] = ForkedTask(work, f"stage {st.name}", early=awaited,
+                                         niceness=0 if awaited else BACKGROUND_NICENESS)
+        if awaited:
+            self.early.add(st.name)
 
     def compute(self, st: Stage) -> None:
         """Compute ``st`` here; write its files in a child process while the next stage computes

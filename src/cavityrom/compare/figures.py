@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .._layout import styled  # noqa: E402
+from .._layout import fixed_margins, styled  # noqa: E402
 from .._io import save_figure  # noqa: E402
 from .comparison import Table2Comparison  # noqa: E402
 from .listing import distinct_elastic  # noqa: E402
@@ -78,7 +78,10 @@ def plot_table2(cmp: Table2Comparison, path: str | Path) -> Path:
     axes[-1, 0].set_xlabel("frequency (Hz)")
     fig.suptitle("Table 2: paper (ANSYS, black) vs computed modes, joined by the one-to-one "
                  "assignment", x=0.01, ha="left", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.91))
+    # fixed margins (inches) instead of tight_layout, which took half of this figure's time;
+    # the top one holds the title and the legend
+    fixed_margins(fig, left=0.9, right=0.2, bottom=0.55, top=0.09 * fig.get_figheight() + 0.2,
+                  rows=len(supports), hgap=0.35)
     fig.legend(loc="upper center", bbox_to_anchor=(0.5, 0.96), fontsize=8, ncol=max(1, len(used)),
                frameon=False, title="computed family (filled: n = 1, a 3-D pair; open: n = 0)",
                title_fontsize=8)
@@ -124,7 +127,8 @@ def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
     labels.append("measured line (TRIUMF)")
     fig.suptitle("Measured microphonic lines over the computed spectra (score: < 1 = closer than chance)",
                  x=0.01, ha="left", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.90))
+    fixed_margins(fig, left=0.55, right=0.2, bottom=0.55, top=0.10 * fig.get_figheight() + 0.2,
+                  rows=len(supports), hgap=0.3)
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.955), fontsize=8,
                ncol=len(labels), frameon=False)
     return save_figure(fig, path)

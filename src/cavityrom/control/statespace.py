@@ -94,7 +94,14 @@ def frequency_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarra
     b = np.asarray(B, dtype=float).reshape(n, -1)[:, 0]
     c = np.asarray(C, dtype=float).reshape(-1, n)[0]
     d = float(np.asarray(D).reshape(-1)[0])
+    try:   # every frequency in one batched call (the same LAPACK solve per frequency)
+        x = np.linalg.solve(2j * np.pi * f[:, None, None] * eye - A, b[None, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:          # a frequency exactly on an undamped pole
+        x = None
     for i, fi in enumerate(f):
+        if x is not None:
+            out[i] = c @ x[i] + d
+            continue
         try:
             out[i] = c @ np.linalg.solve(2j * np.pi * fi * eye - A, b) + d
         except np.linalg.LinAlgError:      # exactly on an undamped pole: infinite response

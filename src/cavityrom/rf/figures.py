@@ -1,6 +1,7 @@
 """Figures of the rf stage, made from an :class:`~cavityrom.rf.RFResult` (fields at Eacc = 1 MV/m).
 
-Each function draws one figure and writes it as PNG (``save_figure``): the field map |E|, |H| in
+Each function draws one figure and writes it as PNG (``save_figure``), with fixed margins
+(:func:`~cavityrom._layout.fixed_margins`): the field map |E|, |H| in
 the r-z plane, on-axis E_z with the cell boundaries, the surface fields along the wall, and the
 passband dispersion plot with the fitted coupled-cell curve.
 """
@@ -11,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._layout import styled
+from .._layout import fixed_margins, styled
 from .._io import save_figure
 from .result import RFResult
 
@@ -51,7 +52,7 @@ def plot_field_map(result: RFResult, path: str | Path) -> Path:
     axes[1].set_xlabel("z (mm)")
     axes[0].set_title(f"pi mode {result.pi_mode_frequency_hz / 1e6:.4f} MHz, Eacc = 1 MV/m "
                       f"({result.end_closure} end closures)")
-    fig.tight_layout()
+    fixed_margins(fig, left=0.7, right=0.1, bottom=0.55, top=0.35, rows=2, hgap=0.25)
     return save_figure(fig, path)
 
 
@@ -66,7 +67,7 @@ def plot_axis_field(result: RFResult, path: str | Path) -> Path:
     ax.set_ylabel("E_z on axis (MV/m)")
     ax.set_title(f"pi mode on axis, Eacc = 1 MV/m; field flatness {100 * result.field_flatness:.1f} % "
                  "(dashed: iris planes)")
-    fig.tight_layout()
+    fixed_margins(fig, left=0.75, right=0.2, bottom=0.55, top=0.35)
     return save_figure(fig, path)
 
 
@@ -84,7 +85,7 @@ def plot_surface_fields(result: RFResult, path: str | Path) -> Path:
     ax2.set_ylabel("B = mu0 |H| (mT)", color="tab:blue")
     ax.set_title(f"surface fields at Eacc = 1 MV/m: Epk/Eacc = {result.epk_over_eacc:.3f}, "
                  f"Bpk/Eacc = {result.bpk_over_eacc_mt_per_mv_m:.3f} mT/(MV/m)")
-    fig.tight_layout()
+    fixed_margins(fig, left=0.75, right=0.75, bottom=0.55, top=0.35)
     return save_figure(fig, path)
 
 
@@ -105,7 +106,7 @@ def plot_dispersion(result: RFResult, path: str | Path) -> Path:
     ax.set_ylabel("frequency (MHz)")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fixed_margins(fig, left=0.8, right=0.2, bottom=0.55, top=0.2)
     return save_figure(fig, path)
 
 

@@ -152,12 +152,13 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
 
     folder = Path(folder)
     t = time.perf_counter()
-    paths = list(result.save(folder))
-    paths.append(result.cavity.mesh.save(folder / "mesh.msh"))
     mesh, facets = result.cavity.to_skfem()
     basis = harmonic_basis(mesh)  # the same dof layout for every harmonic
-    paths.append(write_vtu(folder / "modes.vtu", result, basis))
     captions = figure_captions(result) if figures else []
+
+    def files() -> list[Path]:
+        return [*result.save(folder), result.cavity.mesh.save(folder / "mesh.msh"),
+                write_vtu(folder / "modes.vtu", result, basis)]
 
     def draw(names: list[str]):
         def job() -> list[Path]:
@@ -173,15 +174,18 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
             return drawn
         return job
 
+    paths: list[Path] = []
     if figures:
-        # two processes of about equal work (measured: 3-D view 1.5 s + chart 0.4 s, against
-        # 0.6 s for each support's section shapes)
+        # two processes of about equal work (measured: files 1.0 s, 3-D view 1.5 s and chart
+        # 0.4 s, against 0.6 s for each support's section shapes)
         names = [name for _, name in captions]
         first = [n for n in names if n in ("bending_3d.png", "frequencies.png")]
-        with timed(logger, "figures"):
-            for part in in_parallel([draw(first), draw([n for n in names if n not in first])],
-                                    "modes figures"):
+        jobs = [lambda: files() + draw(first)(), draw([n for n in names if n not in first])]
+        with timed(logger, "files and figures"):
+            for part in in_parallel(jobs, "modes files and figures"):
                 paths += part
+    else:
+        paths += files()
     result.timings["files and figures"] = time.perf_counter() - t
     text = summary_markdown(result)
     text += "".join(f"\n{caption}\n\n![{caption}]({name})\n" for caption, name in captions)

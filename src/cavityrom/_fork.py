@@ -23,7 +23,7 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import TypeVar
 
-__all__ = ["can_fork", "ForkedTask", "in_parallel", "BACKGROUND_NICENESS"]
+__all__ = ["can_fork", "ForkedTask", "join_all", "in_parallel", "BACKGROUND_NICENESS"]
 
 T = TypeVar("T")
 
@@ -82,7 +82,7 @@ class ForkedTask:
 
     def __init__(self, fn: Callable[..., object], what: str, niceness: int = 0,
                  early: bool = False):
-        self.what = what
+        self.what, self.early = what, early
         parent = os.getpid()
         read, write = os.pipe()
         for stream in (sys.stdout, sys.stderr):
@@ -119,6 +119,7 @@ class ForkedTask:
         self._pipe = os.fdopen(read, "rb")
         self._joined = False
         self._early: list = []
+        self._final: tuple[str, object] | None = None   # a last message read by early_result
         self._value: object = None
 
     def _next(self) -> tuple[str, object] | None:
@@ -153,13 +154,10 @@ class ForkedTask:
         if self._joined:
             return self._value
         self._joined = True
-        message = getattr(self, "_final", None)
-        while message is None or message[0] == "early":
-            if message is not None:
-                self._early.append(message[1])
+        message = self._final or self._next()
+        while message is not None and message[0] == "early":
+            self._early.append(message[1])
             message = self._next()
-            if message is None:
-                break
         self._pipe.close()
         _, status = os.waitpid(self.pid, 0)
         if message is not None:
@@ -171,6 +169,25 @@ class ForkedTask:
         code = os.waitstatus_to_exitcode(status)
         raise RuntimeError(f"{self.what}: its process ended with "
                            + (f"signal {-code}" if code < 0 else f"exit code {code}"))
+
+
+def join_all(tasks: Sequence[ForkedTask], failure: BaseException | None = None,
+             quiet: bool = False) -> list:
+    """Join every task, in order, and return their results; then raise ``failure`` or else the
+    first task's exception, once all have ended (``quiet``: log each failure instead of raising,
+    when another failure is already on its way up)."""
+    results = []
+    for task in tasks:
+        try:
+            results.append(task.join())
+        except BaseException as exc:  # noqa: BLE001 -- raised below, after the others
+            if quiet:
+                logger.warning("%s: %s", task.what, exc)
+            failure = failure or exc
+            results.append(None)
+    if failure is not None and not quiet:
+        raise failure
+    return results
 
 
 def in_parallel(jobs: Sequence[Callable[[], T]], what: str = "work",
@@ -191,19 +208,12 @@ def in_parallel(jobs: Sequence[Callable[[], T]], what: str = "work",
     groups = [list(jobs[i::processes]) for i in range(processes)]
     tasks = [ForkedTask(lambda group=group: [job() for job in group], f"{what} ({i + 1})")
              for i, group in enumerate(groups[1:], start=1)]
-    parts: list = [None] * processes
-    failure: BaseException | None = None
+    here, failure = None, None
     try:
-        parts[0] = [job() for job in groups[0]]
-    except BaseException as exc:  # noqa: BLE001 -- raised below, after the children
+        here = [job() for job in groups[0]]
+    except BaseException as exc:  # noqa: BLE001 -- raised by join_all, after the children
         failure = exc
-    for i, task in enumerate(tasks, start=1):
-        try:
-            parts[i] = task.join()
-        except BaseException as exc:  # noqa: BLE001
-            failure = failure or exc
-    if failure is not None:
-        raise failure
+    parts = [here, *join_all(tasks, failure)]
     results: list = [None] * len(jobs)
     for i, part in enumerate(parts):
         results[i::processes] = part

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._fork import BACKGROUND_NICENESS, ForkedTask, can_fork
+from ._fork import BACKGROUND_NICENESS, ForkedTask, can_fork, join_all
 from ._io import read_json, write_json
 from .config import Config
 from .errors import InputError
@@ -151,7 +151,6 @@ class _Run:
         self.fork = fork
         self.artifacts: dict[str, Any] = {}
         self.tasks: dict[str, ForkedTask] = {}
-        self.early: set[str] = set()   # side stages whose child hands the artifact over first
         self.load_s: dict[str, float] = {}
 
     def _can_fork(self) -> bool:
@@ -166,7 +165,7 @@ class _Run:
                     self.reuse(st)
                 else:
                     self.launch(st)
-            if name not in self.artifacts and name in self.early:
+            if name not in self.artifacts and self.tasks[name].early:
                 self.artifacts[name] = self.tasks[name].early_result()   # as computed
             if name not in self.artifacts:
                 self.tasks[name].join()
@@ -206,8 +205,6 @@ class _Run:
 
         self.tasks[st.name] = ForkedTask(work, f"stage {st.name}", early=awaited,
                                          niceness=0 if awaited else BACKGROUND_NICENESS)
-        if awaited:
-            self.early.add(st.name)
 
     def compute(self, st: Stage) -> None:
         """Compute ``st`` here; write its files in a child process while the next stage computes
@@ -229,20 +226,11 @@ class _Run:
         """Wait for every child process; raise the first failure after all have ended (or,
         ``quiet``, only log it: another failure is on its way up, and the side stages still
         computing are stopped, while the writers of finished stages complete)."""
-        failure = None
         if quiet:
             for name, task in self.tasks.items():
                 if self.by_name[name].beside and name not in self.artifacts:
                     task.terminate()
-        for task in self.tasks.values():
-            try:
-                task.join()
-            except BaseException as exc:  # noqa: BLE001 -- re-raised below, after the others
-                if quiet:
-                    logger.warning("%s: %s", task.what, exc)
-                failure = failure or exc
-        if failure is not None and not quiet:
-            raise failure
+        join_all(list(self.tasks.values()), quiet=quiet)
 
     def elapsed_s(self, name: str) -> float:
         if self.problems[name] is None:

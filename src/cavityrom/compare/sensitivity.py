@@ -29,7 +29,6 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .._progress import timed
 from ..config import Config
 from ..errors import InputError
 
@@ -135,8 +134,8 @@ def solve_config_modes(
     from types import SimpleNamespace
 
     from ..fem import compute_modes
+    from ..fem.modal import assemble_operators
     from ..fem.springs import model_spring
-    from ..fem.system import FourierOperators
     from ..geometry import build_geometry, mesh_geometry
 
     size = config.mesh.size_mm if size_mm is None else size_mm
@@ -153,9 +152,7 @@ def solve_config_modes(
         return compute_modes(mesh, facets, config.material, list(harmonics), list(supports), count,
                              **model)
     # one assembly and one support plan serve every harmonic's call
-    with timed(logger, "assembling K0, K1, K2 and M (every harmonic)"):
-        operators = FourierOperators(mesh, facets, config.material,
-                                     end_mass_kg=model["end_mass_kg"])
+    operators = assemble_operators(mesh, facets, config.material, model["end_mass_kg"])
     modes = []
     for n in harmonics:
         modes += compute_modes(mesh, facets, config.material, [n], list(supports), count[n],

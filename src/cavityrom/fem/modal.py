@@ -27,7 +27,7 @@ from .springs import with_end_spring
 from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, FourierOperators, HarmonicSystem
 
-__all__ = ["compute_modes", "modes_of", "available_cores"]
+__all__ = ["compute_modes", "assemble_operators", "modes_of", "available_cores"]
 
 logger = logging.getLogger(__name__)
 
@@ -60,6 +60,15 @@ def modes_of(system: HarmonicSystem, bc: str, count: int, **solver) -> tuple[lis
             effective_axial_mass_kg=None if m_eff is None else float(m_eff),
             residual=float(res)))
     return rows, sol.shapes
+
+
+def assemble_operators(mesh: skfem.MeshTri2, facets: dict[str, np.ndarray],
+                       material: MaterialConfig,
+                       end_mass_kg: tuple[float, float] | None = None) -> FourierOperators:
+    """K0, K1, K2 and M of every harmonic of one mesh and material (logged with its time), for
+    :func:`compute_modes` to share between calls."""
+    with timed(logger, "assembling K0, K1, K2 and M (every harmonic)"):
+        return FourierOperators(mesh, facets, material, end_mass_kg=end_mass_kg or (0.0, 0.0))
 
 
 def compute_modes(
@@ -126,9 +135,7 @@ def compute_modes(
         raise InputError("bc", "must list at least one support")
     count = check_count(count)
     if operators is None:
-        with timed(logger, "assembling K0, K1, K2 and M (every harmonic)"):
-            operators = FourierOperators(mesh, facets, material,
-                                         end_mass_kg=end_mass_kg or (0.0, 0.0))
+        operators = assemble_operators(mesh, facets, material, end_mass_kg)
     elif end_mass_kg is not None and tuple(operators.end_mass_kg) != tuple(map(float, end_mass_kg)):
         raise InputError("end_mass_kg", f"the given operators carry end masses "
                                         f"{list(operators.end_mass_kg)} kg, not {list(end_mass_kg)}")

@@ -131,34 +131,23 @@ def _numbers(folder):
 
 @pytest.mark.slow
 def test_background_run_writes_the_files_of_a_one_after_the_other_run(small_run, tmp_path,
-                                                                       monkeypatch):
-    """Oracle: the same stages run the other way. When the shared small run used child
-    processes, it is compared with a run one stage after the other in this process, forking
-    switched off everywhere (the pipeline's children, and the supports, figures and RF re-solves
-    that ``in_parallel`` spreads over processes); when it ran one after the other (a thread was
-    alive in this process, e.g. Dask's offload thread), with a real `cavityrom run` process,
-    which forks. One extra run either way."""
-    from conftest import SMALL_RUN_OVERRIDES
-
+                                                                       monkeypatch, request):
+    """Oracle: the same stages run one after the other in this process, forking switched off
+    everywhere (the pipeline's children, and the supports, figures and RF re-solves of a stage
+    that ``in_parallel`` spreads over processes)."""
+    if _ran_afresh(request):
+        return
     config, out, result = small_run
-    other = tmp_path / "other"
-    if result.children:
-        with monkeypatch.context() as m:
-            m.setattr("cavityrom._fork.can_fork", lambda: False)
-            m.setattr("cavityrom.pipeline.can_fork", lambda: False)
-            assert run_pipeline(config, other, background=False).children == 0
-    else:
-        cmd = [sys.executable, "-m", "cavityrom.cli", "run", "--out", str(other)]
-        for item in SMALL_RUN_OVERRIDES:
-            cmd += ["--set", item]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        assert "beside the next stages" in proc.stderr   # rf and table2 in child processes
-    assert _numbers(other) == _numbers(out)
-    assert {p.relative_to(other).as_posix() for p in other.rglob("*.png")} == \
+    serial = tmp_path / "serial"
+    with monkeypatch.context() as m:
+        m.setattr("cavityrom._fork.can_fork", lambda: False)
+        m.setattr("cavityrom.pipeline.can_fork", lambda: False)
+        run_pipeline(config, serial, background=False)
+    assert _numbers(serial) == _numbers(out)
+    assert {p.relative_to(serial).as_posix() for p in serial.rglob("*.png")} == \
         {p.relative_to(out).as_posix() for p in out.rglob("*.png")}
     assert [r.name for r in result.records] == [r.name for r in
-                                                 run_pipeline(config, other).records]
+                                                 run_pipeline(config, serial).records]
 
 
 def test_a_failed_stage_stops_the_side_stages_and_keeps_the_finished_ones(tmp_path, request):

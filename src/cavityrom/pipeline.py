@@ -62,8 +62,6 @@ class PipelineResult:
     records: list[StageRecord] = field(default_factory=list)
     report_md: Path | None = None
     report_html: Path | None = None
-    #: child processes the run used for its stages (0: one stage after the other, in-process)
-    children: int = 0
 
 
 def digests(config: Config, stages: Sequence[Stage]) -> dict[str, str]:
@@ -316,7 +314,6 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
             raise
         run.join()
         result.artifacts = {st.name: run.artifacts[st.name] for st in stages}
-        result.children = len(run.tasks)
         result.records = [StageRecord(st.name, wanted[st.name], problems[st.name] is None,
                                       run.elapsed_s(st.name), out / st.name) for st in stages]
         t0 = time.perf_counter()

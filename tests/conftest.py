@@ -18,7 +18,19 @@ else:
     os.environ.setdefault("CAVITYROM_REDUCED", "1")
 
 
+import tempfile  # noqa: E402
+
 import pytest  # noqa: E402
+
+# the shared stage cache (cavityrom.cache) of the whole session lives in a temporary folder, never
+# in the user's cache folder; each test gets a cache of its own (below), so that a test that
+# expects a stage to compute does not find it computed by another test
+os.environ["CAVITYROM_CACHE"] = tempfile.mkdtemp(prefix="cavityrom-test-cache-")
+
+
+@pytest.fixture(autouse=True)
+def _own_stage_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("CAVITYROM_CACHE", str(tmp_path_factory.mktemp("cache")))
 
 #: the small cavity of the pipeline tests: one cell on a coarse mesh
 SMALL_RUN_OVERRIDES = ["geometry.cells=1", "mesh.size_mm=2.8"]

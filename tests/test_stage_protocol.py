@@ -29,7 +29,7 @@ from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 ALTERNATIVES = {
     "rom.bc": "fixed-free", "rom.normalisation": "sensor", "rom.keep": "all",
     "control.observer": "kalman", "rf.end_closure": "magnetic", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
-    "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0]],
+    "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0], [-200.0, 2000.0], [-300.0, 3000.0]],
     "geometry.end_mass_kg": [0.5, 0.0],
 }
 
@@ -92,7 +92,7 @@ def test_every_key_recomputes_exactly_its_readers_and_their_downstream(key):
     changed = config_from_dict(_nested(COMPANIONS.get(key, {key: _changed(key, DEFAULTS[key])})))
     for st in STAGES:  # the changed value is valid for every stage's own checks too
         if st.check is not None:
-            st.check(st.part(changed))
+            st.check(changed, {})
     readers = {st.name for st in STAGES if _declares(st, key)}
     assert readers, f"no stage declares {key}: a dead key, or one read without being hashed"
     before, after = digests(base, STAGES), digests(changed, STAGES)

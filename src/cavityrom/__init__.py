@@ -20,7 +20,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402
 
 import logging as _logging  # noqa: E402
 
@@ -52,6 +52,8 @@ _LAZY = {
     "design_controller": ("cavityrom.control", "design_controller"),
     "run_control_study": ("cavityrom.control", "run_control_study"),
     "run_pipeline": ("cavityrom.pipeline", "run_pipeline"),
+    "run_command": ("cavityrom.graph", "run_command"),
+    "Cache": ("cavityrom.cache", "Cache"),
     "STAGES": ("cavityrom.registry", "STAGES"),
 }
 

@@ -23,10 +23,11 @@ estimated FE time; ``[limits]`` raises them (``--set limits.memory_gb=64``).
 Examples
 --------
 >>> from cavityrom.config import load_config
->>> est = estimate_work(load_config(), "modes")
+>>> est = estimate_work(load_config(), harmonics=None)
 >>> 6000 < est.elements < 9000, 45000 < est.unknowns < 65000     # measured: 7556, 54117
 (True, True)
->>> check_budget(load_config(overrides=["geometry.cells=1000"]), "geometry")
+>>> check_budget(load_config(overrides=["geometry.cells=1000"]), "geometry",
+...              lambda cfg: [estimate_work(cfg, extra=("mesh", "smallest analysis"))])
 Traceback (most recent call last):
 ...
 cavityrom.errors.InputError: geometry.cells: ...
@@ -45,8 +46,13 @@ from .config import Config, GeometryConfig, ModesConfig
 from .errors import InputError
 
 __all__ = ["WorkEstimate", "contour_length_mm", "smallest_radius_mm", "max_resolved_harmonic",
-           "check_harmonics", "check_mesh_harmonics", "estimate_work", "check_budget", "memory_budget_gb",
-           "time_budget_s", "available_memory_gb", "COMMAND_PLANS"]
+           "check_harmonics", "check_mesh_harmonics", "estimate_work", "combine", "check_budget",
+           "memory_budget_gb", "time_budget_s", "available_memory_gb", "check_mode_count",
+           "EXTRA_WORK"]
+
+#: kinds of work besides the eigen solves of ``harmonics`` that :func:`estimate_work` counts
+EXTRA_WORK = ("mesh", "smallest analysis", "sensitivity", "n = 2 probe", "support ROMs",
+              "response check")
 
 logger = logging.getLogger(__name__)
 
@@ -58,30 +64,6 @@ DEFAULT_TIME_BUDGET_S = 3600.0
 MEMORY_FRACTION = 0.8
 #: jobs estimated below this (GB) always fit the automatic budget
 SMALL_JOB_GB = 2.0
-
-#: command -> what it solves: harmonics assembled ("config" = modes.harmonics) and eigen solves
-#: per (harmonic, support) with their mode count (at least modes.count), plus extra work. The
-#: ``geometry`` command counts the memory of the smallest analysis of its mesh (one harmonic):
-#: a mesh that no analysis on this machine could use is refused before it is made.
-COMMAND_PLANS = {
-    "geometry": {"harmonics": (), "extra": ("smallest analysis",)},
-    "modes": {"harmonics": "config", "extra": ()},
-    "table2": {"harmonics": (0, 1, 2), "extra": ("sensitivity",)},
-    "rom": {"harmonics": (0,), "supports": 1, "count": 150, "extra": ("response check",)},
-    "control": {"harmonics": (0,), "supports": 1, "count": 40, "extra": ()},
-    "run": {"harmonics": "config", "extra": ("table2 n = 2", "rom", "response check",
-                                             "sensitivity")},
-    # the vacuum mesh of the RF stage is bounded by its own keys; the wall is not meshed
-    "rf": {"harmonics": (), "extra": ()},
-    # the modes of the config (unless --modes DIR) and a few n = 0 static solves; the rf stage's
-    # vacuum mesh is bounded by its own keys
-    "detuning": {"harmonics": "config", "extra": ()},
-    # each sample is a `modes`-sized job at most; its points are checked by the sweep itself
-    "sweep": {"harmonics": "config", "extra": ()},
-    # each model evaluation of a calibration is a `modes`-sized job
-    "calibrate": {"harmonics": "config", "extra": ()},
-}
-
 
 # ---------------------------------------------------------------------------- geometry sizes
 def _half_cells(cfg: GeometryConfig) -> list:
@@ -215,20 +197,28 @@ def _solver_gb(n: float, k: int) -> float:
     return lu + 8e-9 * n * (2 * k + 2)
 
 
-def estimate_work(config: Config, command: str, modes: ModesConfig | None = None,
-                  unknowns: float | None = None) -> WorkEstimate:
-    """Estimate triangles, unknowns, peak memory and time of ``command`` on ``config``.
+def estimate_work(config: Config, harmonics: tuple[int, ...] | None = (), supports: int | None = None,
+                  count: int = 0, extra: tuple[str, ...] = (), modes: ModesConfig | None = None,
+                  unknowns: float | None = None, label: str = "") -> WorkEstimate:
+    """Estimate triangles, unknowns, peak memory and time of some FE work on ``config``'s mesh.
 
     Parameters
     ----------
     config : Config
-    command : str
-        A key of :data:`COMMAND_PLANS` (``geometry``, ``modes``, ``table2``, ``rom``, ``control``,
-        ``run``).
+    harmonics : tuple of int or None
+        Harmonics assembled and solved (None: ``modes.harmonics``; empty: none).
+    supports : int, optional
+        Eigen solves per harmonic (default: the number of ``modes.supports``).
+    count : int
+        Modes per solve, at least (``modes.count`` when larger).
+    extra : tuple of str
+        Other work, from :data:`EXTRA_WORK` (``"mesh"``: meshing the geometry).
     modes : ModesConfig, optional
-        The ``[modes]`` section with the command's options applied (default: ``config.modes``).
+        The ``[modes]`` section to use (default: ``config.modes``).
     unknowns : float, optional
         Unknowns per harmonic of a given mesh (``modes --mesh FILE``): no meshing is estimated.
+    label : str
+        What the estimate is of, for messages.
 
     Returns
     -------
@@ -236,46 +226,64 @@ def estimate_work(config: Config, command: str, modes: ModesConfig | None = None
     """
     g, h = config.geometry, config.mesh.size_mm
     modes = config.modes if modes is None else modes
-    plan = COMMAND_PLANS[command]
     length = contour_length_mm(g)
     t = g.wall_thickness_mm
     rc = g.stiffening_rings
     ring_area = 0.0
     if rc.enabled and g.cells >= 2:
         ring_area = (g.cells - 1) * max(rc.outer_radius_mm - g.mid_cell.Ri, 0.0) * rc.thickness_mm
+    time_s, memory_gb, solves = 0.0, 0.0, 0
     if unknowns is None:
         elements = _elements(length, t, h, ring_area)
         n = 3 * (2 * elements + 2 * length / h)
-        mesh_s, mesh_gb = 0.3 + 5e-5 * elements, 0.15 + 1.5e-6 * elements
+        if "mesh" in extra:
+            time_s, memory_gb = 0.3 + 5e-5 * elements, 0.15 + 1.5e-6 * elements
     else:
         n = float(unknowns)
         elements = n / 6.4
-        mesh_s, mesh_gb = 0.5, 0.15
-    harmonics = modes.harmonics if plan["harmonics"] == "config" else plan["harmonics"]
-    supports = plan.get("supports", len(modes.supports))
-    count = max(modes.count, plan.get("count", 0))
-    time_s, memory_gb, solves = mesh_s, mesh_gb, 0
+        if "mesh" in extra:
+            time_s, memory_gb = 0.5, 0.15
+    harmonics = modes.harmonics if harmonics is None else harmonics
+    supports = len(modes.supports) if supports is None else supports
+    count = max(modes.count, count)
     if harmonics:
         time_s += len(harmonics) * (_assembly_s(n) + supports * _eigen_s(n, count))
         solves = len(harmonics) * supports
         shapes_gb = 8e-9 * n * (count + 2) * len(harmonics) * supports
         memory_gb = max(memory_gb, 0.3 + _solver_gb(n, count) + shapes_gb)
-    for extra in plan["extra"]:
-        if extra == "sensitivity":  # 8 re-solves on a mesh 3 times coarser: 1/9 of the unknowns
+    for kind in extra:
+        if kind == "sensitivity":  # 8 re-solves on a mesh 3 times coarser: 1/9 of the unknowns
             time_s += 8 * (_assembly_s(n / 9) * 2 + 4 * _eigen_s(n / 9, modes.count))
             solves += 64
-        elif extra == "table2 n = 2":
+        elif kind == "n = 2 probe":
             time_s += _assembly_s(n) + 4 * _eigen_s(n, modes.count)
             solves += 4
-        elif extra == "rom":  # three supports, 40 modes each, 150 for the effective masses
+        elif kind == "support ROMs":  # three supports, 40 modes each, 150 for the effective masses
             time_s += _assembly_s(n) + 3 * _eigen_s(n, 40) + _eigen_s(n, 150)
             memory_gb = max(memory_gb, 0.3 + _solver_gb(n, 150))
             solves += 4
-        elif extra == "smallest analysis":  # a mesh is made to be solved: one harmonic must fit
+        elif kind == "smallest analysis":  # a mesh is made to be solved: one harmonic must fit
             memory_gb = max(memory_gb, 0.3 + _solver_gb(n, modes.count))
-        elif extra == "response check":  # 200 direct solves of K - w^2 M
+        elif kind == "response check":  # 200 direct solves of K - w^2 M
             time_s += 200 * 0.1 * (n / _N_REF) ** 1.3
-    return WorkEstimate(command, length, t, h, elements, n, solves, memory_gb, time_s)
+        elif kind != "mesh":
+            raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(EXTRA_WORK)})")
+    return WorkEstimate(label, length, t, h, elements, n, solves, memory_gb, time_s)
+
+
+def combine(estimates, label: str = "") -> WorkEstimate | None:
+    """One estimate of work done one part after another: times and solves add up, the peak
+    memory is the largest part's (None: nothing to estimate)."""
+    parts = [e for e in estimates if e is not None]
+    if not parts:
+        return None
+    first = parts[0]
+    return dataclasses.replace(first, command=label or first.command,
+                               solves=sum(e.solves for e in parts),
+                               memory_gb=max(e.memory_gb for e in parts),
+                               time_s=sum(e.time_s for e in parts),
+                               elements=max(e.elements for e in parts),
+                               unknowns=max(e.unknowns for e in parts))
 
 
 # ---------------------------------------------------------------------------- the budget
@@ -328,46 +336,46 @@ _DRIVERS = {
 }
 
 
-def _driving_key(config: Config, command: str, modes: ModesConfig, measure: str,
-                 unknowns: float | None) -> str:
+def _driving_key(config: Config, estimate, measure: str) -> str:
     """The key whose value, put back to its default, lowers ``measure`` the most."""
     from .config import default_config
 
     base = default_config()
-    value = getattr(estimate_work(config, command, modes, unknowns), measure)
+    value = getattr(estimate(config), measure)
     best, best_ratio = "mesh.size_mm", 1.0
     for key in _DRIVERS:
         section, name = key.split(".")
-        if section == "modes":
-            trial_modes = dataclasses.replace(modes, **{name: getattr(base.modes, name)})
-            trial = config
-        else:
-            sec = getattr(config, section)
-            default = getattr(getattr(base, section), name)
-            if getattr(sec, name) == default:
-                continue
-            trial = dataclasses.replace(config, **{section: dataclasses.replace(sec, **{name: default})})
-            trial_modes = modes
+        sec = getattr(config, section)
+        default = getattr(getattr(base, section), name)
+        if getattr(sec, name) == default:
+            continue
         try:
-            other = getattr(estimate_work(trial, command, trial_modes, unknowns), measure)
-        except InputError:  # the default does not fit with the other keys: not comparable
+            trial = dataclasses.replace(config, **{section: dataclasses.replace(sec, **{name: default})})
+            other = getattr(estimate(trial), measure)
+        except (InputError, AttributeError):  # the default does not fit with the other keys
             continue
         if other > 0 and value / other > best_ratio * 1.0001:
             best, best_ratio = key, value / other
     return best
 
 
-def check_budget(config: Config, command: str, modes: ModesConfig | None = None,
-                 unknowns: float | None = None) -> WorkEstimate:
-    """Refuse ``command`` on ``config`` if its estimate exceeds the memory or the time budget.
+def check_budget(config: Config, label: str, estimate) -> WorkEstimate | None:
+    """Refuse the work ``estimate(config)`` describes if it exceeds the memory or time budget.
 
-    Also refuses ``modes.count`` beyond what the mesh has unknowns for, and, for the commands
-    that solve, harmonics the mesh does not resolve (:func:`check_harmonics`).
+    Parameters
+    ----------
+    config : Config
+    label : str
+        What is estimated (the command), for the message.
+    estimate : callable
+        ``estimate(config) -> list of WorkEstimate or None`` (one per part, combined by
+        :func:`combine`); called again on configs with one key put back to its default, to
+        name the key that drives the estimate.
 
     Returns
     -------
-    WorkEstimate
-        When the job fits.
+    WorkEstimate or None
+        When the work fits (None: nothing to estimate).
 
     Raises
     ------
@@ -375,30 +383,36 @@ def check_budget(config: Config, command: str, modes: ModesConfig | None = None,
         Naming the key that drives the estimate (the one whose default would shrink it most),
         with the estimate, the budget and how to raise it.
     """
-    modes = config.modes if modes is None else modes
-    plan = COMMAND_PLANS[command]
-    harmonics = modes.harmonics if plan["harmonics"] == "config" else plan["harmonics"]
-    if unknowns is None and harmonics:
-        parameter = "modes.harmonics" if plan["harmonics"] == "config" else "mesh.size_mm"
-        check_harmonics(harmonics, config.geometry, config.mesh.size_mm, parameter)
-    est = estimate_work(config, command, modes, unknowns)
+    def total(cfg: Config) -> WorkEstimate:
+        return combine(estimate(cfg), label) or WorkEstimate(label, 0, 0, 0, 0, 0, 0, 0.0, 0.0)
+
+    est = combine(estimate(config), label)
+    if est is None:
+        return None
     mem, tim = memory_budget_gb(config), time_budget_s(config)
     how_mem = (f"limits.memory_gb = {config.limits.memory_gb:g} GB" if config.limits.memory_gb > 0
                else f"80 % of the {available_memory_gb():.3g} GB available, at least "
                     f"{min(SMALL_JOB_GB, 0.5 * total_memory_gb()):.3g} GB")
     if est.memory_gb > mem:
-        key = _driving_key(config, command, modes, "memory_gb", unknowns)
-        raise InputError(key, f"`{command}` would need {est.describe()}; over the memory budget "
+        key = _driving_key(config, total, "memory_gb")
+        raise InputError(key, f"`{label}` would need {est.describe()}; over the memory budget "
                               f"of {mem:.3g} GB ({how_mem}); use {_DRIVERS[key]}, or raise the "
                               "budget with --set limits.memory_gb=...")
     if est.time_s > tim:
-        key = _driving_key(config, command, modes, "time_s", unknowns)
-        raise InputError(key, f"`{command}` would need {est.describe()}; over the time budget of "
+        key = _driving_key(config, total, "time_s")
+        raise InputError(key, f"`{label}` would need {est.describe()}; over the time budget of "
                               f"{tim:.4g} s (limits.time_s); use {_DRIVERS[key]}, or raise the "
                               "budget with --set limits.time_s=...")
-    if harmonics and modes.count + 2 > est.unknowns / 4:
+    logger.debug("budget: %s", est.describe())  # silent: checks run before any progress
+    return est
+
+
+def check_mode_count(config: Config, modes: ModesConfig | None = None,
+                     unknowns: float | None = None) -> None:
+    """Refuse ``modes.count`` beyond what the mesh has unknowns for."""
+    modes = config.modes if modes is None else modes
+    est = estimate_work(config, modes=modes, unknowns=unknowns)
+    if modes.count + 2 > est.unknowns / 4:
         raise InputError("modes.count", f"{modes.count} modes per harmonic and support asks for "
                                         f"more than the about {est.unknowns:.2g} unknowns of the "
                                         "mesh can give; ask fewer or use a smaller mesh.size_mm")
-    logger.debug("budget: %s", est.describe())  # silent: checks run before any progress
-    return est

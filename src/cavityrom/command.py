@@ -16,10 +16,13 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--force", action="store_true", help="recompute every stage")
+    from .cli import add_graph_arguments
+
+    add_graph_arguments(parser)
 
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:
+    from .cli import graph_cache
     from .pipeline import run_pipeline
 
-    run_pipeline(config, out, force=args.force)
+    run_pipeline(config, out, force=args.force, cache=graph_cache(args))

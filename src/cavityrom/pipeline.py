@@ -1,57 +1,33 @@
-"""``cavityrom run``: every registered stage in turn, reusing unchanged ones, then the report.
+"""``cavityrom run``: every registered stage through the stage graph, then the report.
 
-Each stage writes into ``OUT/<stage>/`` and, last, a marker ``stage.json`` holding the stage's
-digest (:func:`cavityrom.stage.stage_digest`: its declared config part, its upstream digests and
-the package source) and a SHA-256 checksum of every file it wrote. A rerun reuses a stage whose
-marker matches and whose files all match their checksums, loading its artifact from the files; a
-damaged file makes the stage recompute, with a line saying so. A recomputed stage is built in a
-temporary folder and swapped in at the end, so a killed run leaves the old files intact. A lock
-on ``OUT`` keeps a second run from writing into the same folder at the same time.
-
-The run uses a second core where it can (``background``): a stage's files and figures are written
-by a child process while the next stage computes, and the side stages (:attr:`Stage.beside`: rf,
-which only modes' neighbour detuning needs, and table2, which nothing needs) compute in child
-processes beside the main chain geometry -> modes -> detuning -> rom -> control. Every number is
-the same as in a one-after-the-other run: each stage runs the same code on the same inputs.
+Each stage lives in ``OUT/<stage>/`` with its marker (:mod:`cavityrom.graph`: the digest and a
+checksum of every file); a rerun reuses a stage whose marker and files match, a stage found in
+the shared cache (:class:`~cavityrom.cache.Cache`) is copied in, and each stage written is
+published to the cache so that a later single command (``cavityrom rom``) reuses it. A lock on
+``OUT`` keeps a second run from writing into the same folder at the same time. The checks of
+every stage and the resource budget run first, here as in the CLI, so a script and the command
+refuse the same inputs with the same :class:`~cavityrom.errors.InputError`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import logging
-import os
-import shutil
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._fork import BACKGROUND_NICENESS, ForkedTask, can_fork, join_all
-from ._io import read_json, write_json
+from .cache import Cache
 from .config import Config
-from .errors import InputError
+from .graph import MARKER, Execution, StageRecord, digests, execute, plan
 from .outdir import check_out_dir, output_lock
 from .report import Report, Section
-from .stage import Stage, source_digest, stage_digest
+from .stage import Stage, source_digest
 
 __all__ = ["StageRecord", "PipelineResult", "run_pipeline", "digests", "build_report", "MARKER"]
 
 logger = logging.getLogger(__name__)
-
-#: the marker file of a finished stage
-MARKER = "stage.json"
-
-
-@dataclass
-class StageRecord:
-    """What happened to one stage in a run."""
-
-    name: str
-    digest: str
-    reused: bool
-    elapsed_s: float
-    folder: Path
 
 
 @dataclass
@@ -64,183 +40,9 @@ class PipelineResult:
     report_html: Path | None = None
 
 
-def digests(config: Config, stages: Sequence[Stage]) -> dict[str, str]:
-    """Stage name -> digest for ``config`` (upstream digests feed downstream ones)."""
-    out: dict[str, str] = {}
-    for st in stages:
-        out[st.name] = stage_digest(st, config, out)
-    return out
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def _marker_problem(folder: Path, digest: str) -> str | None:
-    """None if ``folder`` holds a finished stage of ``digest`` with intact files, else why not."""
-    marker = folder / MARKER
-    if not marker.is_file():
-        return "not computed yet"
-    try:
-        data = read_json(marker)
-        files = data["files"]
-        if data.get("digest") != digest:
-            return "its inputs or the code changed"
-        for name, checksum in files.items():
-            path = folder / name
-            if not path.is_file():
-                return f"file {name} is missing"
-            if _sha256(path) != checksum:
-                return f"file {name} is damaged or was changed (checksum mismatch)"
-    except (InputError, KeyError, TypeError, AttributeError):
-        return "its marker is damaged"
-    return None
-
-
-def _cleanup(out: Path, name: str) -> None:
-    """Remove the temporary folders of a killed run; bring back an interrupted swap's old folder."""
-    for tmp in out.glob(f".{name}.new-*"):
-        shutil.rmtree(tmp, ignore_errors=True)
-    for old in sorted(out.glob(f".{name}.old-*")):
-        if not (out / name).exists():
-            os.replace(old, out / name)
-        else:
-            shutil.rmtree(old, ignore_errors=True)
-
-
-def _new_folder(out: Path, name: str) -> Path:
-    """A fresh temporary folder for stage ``name`` (swapped in by :func:`_write_stage`)."""
-    tmp = out / f".{name}.new-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    return tmp
-
-
-def _write_stage(st: Stage, config: Config, artifact: Any, tmp: Path, out: Path, digest: str,
-                 t0: float) -> None:
-    """Save ``artifact`` into ``tmp``, write the marker last, and swap ``tmp`` in as the stage
-    folder (the old folder stays whole until that moment)."""
-    st.save(artifact, tmp)
-    files = {p.relative_to(tmp).as_posix(): _sha256(p) for p in sorted(tmp.rglob("*"))
-             if p.is_file() and not p.name.startswith(".")}
-    elapsed = time.perf_counter() - t0
-    write_json(tmp / MARKER, {"stage": st.name, "digest": digest, "code": source_digest(),
-                              "config": st.part(config).to_dict(), "upstream": list(st.upstream),
-                              "elapsed_s": elapsed, "files": files,
-                              "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
-    folder, old = out / st.name, out / f".{st.name}.old-{os.getpid()}"
-    if folder.exists():
-        os.replace(folder, old)
-    os.replace(tmp, folder)
-    shutil.rmtree(old, ignore_errors=True)
-    logger.info("stage %s: done in %.1f s", st.name, elapsed)
-
-
-class _Run:
-    """One run of the stages: the artifacts in memory, and the child processes still writing
-    a stage's files or computing a side stage (:attr:`Stage.beside`)."""
-
-    def __init__(self, config: Config, out: Path, stages: Sequence[Stage], wanted: dict[str, str],
-                 problems: dict[str, str | None], fork: bool):
-        self.config, self.out, self.wanted, self.problems = config, out, wanted, problems
-        self.by_name = {st.name: st for st in stages}
-        self.fork = fork
-        self.artifacts: dict[str, Any] = {}
-        self.tasks: dict[str, ForkedTask] = {}
-        self.load_s: dict[str, float] = {}
-
-    def _can_fork(self) -> bool:
-        return self.fork and can_fork()
-
-    def need(self, name: str) -> Any:
-        """The artifact of stage ``name``, waiting for (and loading) a side stage's child."""
-        if name not in self.artifacts:
-            st = self.by_name[name]
-            if name not in self.tasks:
-                if self.problems[name] is None:
-                    self.reuse(st)
-                else:
-                    self.launch(st)
-            if name not in self.artifacts and self.tasks[name].early:
-                self.artifacts[name] = self.tasks[name].early_result()   # as computed
-            if name not in self.artifacts:
-                self.tasks[name].join()
-                t0 = time.perf_counter()
-                self.artifacts[name] = st.load(self.out / name, self.inputs(st))
-                self.load_s[name] = time.perf_counter() - t0
-        return self.artifacts[name]
-
-    def inputs(self, st: Stage) -> dict[str, Any]:
-        return {u: self.need(u) for u in st.upstream}
-
-    def reuse(self, st: Stage) -> None:
-        folder = self.out / st.name
-        logger.info("stage %s: unchanged (hash %s), reusing %s", st.name, self.wanted[st.name],
-                    folder)
-        t0 = time.perf_counter()
-        self.artifacts[st.name] = st.load(folder, self.inputs(st))
-        self.load_s[st.name] = time.perf_counter() - t0
-
-    def launch(self, st: Stage) -> None:
-        """Compute side stage ``st`` in a child process (or here, when forking is not safe)."""
-        if not self._can_fork():
-            self.compute(st)
-            return
-        inputs, part = self.inputs(st), st.part(self.config)
-        logger.info("stage %s: computing (%s) into %s, beside the next stages", st.name,
-                    self.problems[st.name], self.out / st.name)
-        tmp, t0 = _new_folder(self.out, st.name), time.perf_counter()
-        awaited = any(st.name in other.upstream for other in self.by_name.values())
-
-        def work(send=None) -> None:
-            artifact = st.compute(inputs, part)
-            if send is not None:   # a later stage waits for it: hand it over, then write
-                send(artifact)
-                os.nice(BACKGROUND_NICENESS)
-            _write_stage(st, self.config, artifact, tmp, self.out, self.wanted[st.name], t0)
-
-        self.tasks[st.name] = ForkedTask(work, f"stage {st.name}", early=awaited,
-                                         niceness=0 if awaited else BACKGROUND_NICENESS)
-
-    def compute(self, st: Stage) -> None:
-        """Compute ``st`` here; write its files in a child process while the next stage computes
-        (or here, when forking is not safe)."""
-        inputs, part = self.inputs(st), st.part(self.config)
-        logger.info("stage %s: computing (%s) into %s", st.name, self.problems[st.name],
-                    self.out / st.name)
-        tmp, t0 = _new_folder(self.out, st.name), time.perf_counter()
-        artifact = st.compute(inputs, part)
-        self.artifacts[st.name] = artifact
-        args = (st, self.config, artifact, tmp, self.out, self.wanted[st.name], t0)
-        if self._can_fork():
-            self.tasks[st.name] = ForkedTask(lambda: _write_stage(*args), f"stage {st.name}",
-                                             niceness=BACKGROUND_NICENESS)
-        else:
-            _write_stage(*args)
-
-    def join(self, quiet: bool = False) -> None:
-        """Wait for every child process; raise the first failure after all have ended (or,
-        ``quiet``, only log it: another failure is on its way up, and the side stages still
-        computing are stopped, while the writers of finished stages complete)."""
-        if quiet:
-            for name, task in self.tasks.items():
-                if self.by_name[name].beside and name not in self.artifacts:
-                    task.terminate()
-        join_all(list(self.tasks.values()), quiet=quiet)
-
-    def elapsed_s(self, name: str) -> float:
-        if self.problems[name] is None:
-            return self.load_s.get(name, 0.0)
-        return float(read_json(self.out / name / MARKER)["elapsed_s"])
-
-
 def run_pipeline(config: Config, out: str | Path, force: bool = False,
-                 stages: Sequence[Stage] | None = None,
-                 background: bool = True) -> PipelineResult:
+                 stages: Sequence[Stage] | None = None, background: bool = True,
+                 cache: Cache | None | bool = True) -> PipelineResult:
     """Run every stage on ``config`` into ``out``, reusing unchanged stages; write the report.
 
     Parameters
@@ -259,6 +61,9 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
         child processes beside the others. Only on Linux and from a process without other Python
         threads (:func:`cavityrom._fork.can_fork`); otherwise, or with ``False``, the stages run
         one after the other. The files and numbers are the same either way.
+    cache : Cache, True or None
+        The shared stage cache to fetch from and publish to (True: :meth:`Cache.default`;
+        None or False: none).
 
     Returns
     -------
@@ -267,57 +72,21 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
     Raises
     ------
     InputError
-        Bad input (before any work or file), or ``out`` in use by another run.
+        Bad input (every stage's check and the budget, before any work or file), or ``out``
+        in use by another run.
     """
-    if stages is None:
-        from .registry import STAGES as stages
-    from .budget import check_budget
-
     out = check_out_dir(out)
-    check_budget(config, "run")
-    seen: set[str] = set()
-    for st in stages:  # every check that can fail runs before any work or file
-        if not set(st.upstream) <= seen:
-            raise ValueError(f"stage {st.name!r} comes before its upstream {st.upstream}")
-        seen.add(st.name)
-        if st.check is not None:
-            st.check(st.part(config))
-    wanted = digests(config, stages)
+    if cache is True:
+        cache = Cache.default()
+    the_plan = plan(config, None, None, stages)
     result = PipelineResult()
     t_total = time.perf_counter()
+    where = Execution({st.name: out / st.name for st in the_plan.stages}, cache or None)
     with output_lock(out):
-        problems = {}
-        for st in stages:
-            _cleanup(out, st.name)
-            problems[st.name] = "--force" if force else _marker_problem(out / st.name,
-                                                                         wanted[st.name])
-        run = _Run(config, out, stages, wanted, problems, background)
-        try:
-            for st in stages:
-                for side in stages:  # side stages start as soon as their inputs are here
-                    if side.beside and problems[side.name] is not None \
-                            and side.name not in run.tasks and side.name not in run.artifacts \
-                            and all(u in run.artifacts for u in side.upstream):
-                        run.launch(side)
-                if st.name in run.tasks or st.name in run.artifacts:
-                    continue
-                if problems[st.name] is None:
-                    run.reuse(st)
-                elif st.beside:
-                    run.launch(st)
-                else:
-                    run.compute(st)
-            for st in stages:
-                run.need(st.name)
-        except BaseException:
-            run.join(quiet=True)   # the finished stages' writers complete; then the failure
-            raise
-        run.join()
-        result.artifacts = {st.name: run.artifacts[st.name] for st in stages}
-        result.records = [StageRecord(st.name, wanted[st.name], problems[st.name] is None,
-                                      run.elapsed_s(st.name), out / st.name) for st in stages]
+        result.artifacts, result.records = execute(the_plan, where, force=force,
+                                                   background=background, label="run")
         t0 = time.perf_counter()
-        report = build_report(config, out, stages, result)
+        report = build_report(config, out, the_plan.stages, result)
         result.report_md, result.report_html = report.write(out)
     logger.info("report: %s (%.1f s)", result.report_html, time.perf_counter() - t0)
     lines = [f"  {r.name:<9} {'reused' if r.reused else 'computed':<9} {r.elapsed_s:7.1f} s"

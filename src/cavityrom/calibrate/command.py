@@ -141,7 +141,10 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     from ..outdir import check_out_dir, output_lock
     from .report import save_outputs
 
+    from ..graph import check, plan
+
     out = check_out_dir(out)
+    check(plan(config, "modes"), label="calibrate")   # each evaluation: a modes-sized job
     job = prepare_job(config, args.targets, args.vary, args.workers, args.scheduler, args.step,
                       args.max_iterations)
     logger.info("calibrate: %d targets, %d parameters (%s)%s", len(job.targets),

@@ -20,7 +20,7 @@ from ..errors import InputError
 from ..fem.springs import model_spring
 from ..paper import PAPER_TABLE2_HZ, table2_max_hz
 from ..report import Figure, Section
-from ..stage import ConfigPart, Stage
+from ..stage import ConfigPart, Option, Stage
 from .comparison import Table2Comparison, compare_table2, default_fmax_hz
 from .figures import plot_lines, plot_table2
 from .report import model_assumptions, summary_markdown, table2_markdown
@@ -172,7 +172,63 @@ def _report(cmp: Table2Comparison, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in FIGURES])]
 
 
+#: the largest --fmax-hz: the listing doubles its mode count until it reaches fmax
+MAX_FMAX_HZ = 5000.0
+
+
+def _check(config, options) -> None:
+    """The options, and a mesh of the sensitivity re-solves that fits the budget."""
+    from dataclasses import replace
+
+    from ..budget import check_budget, estimate_work
+    from ..config import validate_value
+
+    fmax, _ = validate_options(config.modes.supports, options.get("fmax_hz"),
+                               options.get("sensitivity_step", 0.05),
+                               options.get("sensitivity_size_mm"))
+    if fmax > MAX_FMAX_HZ:
+        raise InputError("--fmax-hz", f"must be at most {MAX_FMAX_HZ:g} Hz (the listing "
+                                      f"compares with Table 2, which ends at {table2_max_hz()} Hz), "
+                                      f"got {fmax:g}")
+    size = options.get("sensitivity_size_mm")
+    if size is not None and options.get("sensitivity", True):
+        try:
+            size = validate_value("mesh.size_mm", size)
+            coarse = replace(config, mesh=replace(config.mesh, size_mm=float(size)))
+            check_budget(coarse, "table2", lambda cfg: [estimate_work(cfg, harmonics=None)])
+        except InputError as exc:
+            raise InputError("--sensitivity-size-mm", exc.message) from None
+
+
+def _estimate(config, options):
+    from ..budget import estimate_work
+
+    extra = ("n = 2 probe",) + (("sensitivity",) if options.get("sensitivity", True) else ())
+    return estimate_work(config, extra=extra, label="table2")
+
+
+def _compute(inputs, part, options) -> Table2Comparison:
+    return table2(inputs["modes"], fmax_hz=options["fmax_hz"], sensitivity=options["sensitivity"],
+                  sensitivity_step=options["sensitivity_step"],
+                  sensitivity_size_mm=options["sensitivity_size_mm"])
+
+
+OPTIONS = (
+    Option("fmax_hz", f"upper end of the listing (default: 1.1 x {table2_max_hz()} Hz, the "
+           "table's largest entry)", type=float),
+    Option("modes", "reuse the modes (modes.json, modes.npz, mesh.msh) of a `cavityrom modes` "
+           "run instead of solving again", metavar="DIR", given="modes"),
+    Option("sensitivity", "skip the sensitivity table (it costs 4 extra FE solves)", type=bool,
+           default=True, flag="--no-sensitivity"),
+    Option("sensitivity_step", "relative step h in ln p of the central differences",
+           type=float, default=0.05),
+    Option("sensitivity_size_mm", "mesh size of the sensitivity re-solves (default: 3 x "
+           "mesh.size_mm; the log-derivatives barely depend on it)", type=float),
+)
+
 STAGE = Stage(name="table2", title="Table 2", reads=(), upstream=("modes",),
-              compute=lambda inputs, part: table2(inputs["modes"]), save=save_outputs,
+              compute=_compute, save=lambda cmp, folder, options: save_outputs(cmp, folder),
               load=lambda folder, inputs: Table2Comparison.load(folder), report=_report,
+              check=_check, estimate=_estimate, options=OPTIONS, command="table2",
+              help="compare the modes with the paper's Table 2 and the measured lines",
               beside=True)

@@ -14,7 +14,8 @@ from typing import Any
 from .._io import write_text
 from ..fem.springs import configured_spring
 from ..report import Figure, Section
-from ..stage import Stage
+from ..errors import InputError
+from ..stage import Option, Stage
 from .analysis import DetuningResult, analyse_detuning
 from .figures import figure_captions, write_figures
 from .result import load_result, save_result
@@ -81,11 +82,54 @@ def _report(result: DetuningResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in figure_captions(result)])]
 
 
-def _check(part) -> None:
-    end_spring(part)
+#: the most amplitudes of one Slater check (two RF re-solves each with --central)
+MAX_CHECK_AMPLITUDES = 12
 
+
+def parse_amplitudes(text: Any, flag: str = "--amplitudes") -> tuple[float, ...]:
+    """``--amplitudes 1e-6,1e-5``: peak wall displacements (m) of the Slater check, each in
+    (0, 0.01) m, at most :data:`MAX_CHECK_AMPLITUDES` of them."""
+    if not isinstance(text, str):
+        values = tuple(float(v) for v in text)
+    else:
+        try:
+            values = tuple(float(v) for v in text.split(",") if v.strip())
+        except ValueError:
+            raise InputError(flag, f"must be numbers separated by commas, got {text!r}") from None
+    if not values or not all(0 < v < 1e-2 for v in values):
+        raise InputError(flag, f"must be peak displacements in (0, 0.01) m, got {text!r}")
+    if len(values) > MAX_CHECK_AMPLITUDES:
+        raise InputError(flag, f"at most {MAX_CHECK_AMPLITUDES} amplitudes (each costs RF "
+                               f"re-solves), got {len(values)}")
+    return values
+
+
+def _check(config, options) -> None:
+    end_spring(config)
+
+
+def _compute(inputs, part, options) -> DetuningResult:
+    return analyse(inputs["modes"], inputs["rf"], part, slater_check=options["check"],
+                   amplitudes=options["amplitudes"], central=options["central"])
+
+
+OPTIONS = (
+    Option("modes", "a modes stage folder (default: solve the modes of the config)",
+           metavar="DIR", given="modes"),
+    Option("rf", "an rf stage folder with rf.json and fields.npz (default: solve the pi mode)",
+           metavar="DIR", given="rf"),
+    Option("amplitudes", "peak wall displacements (m) of the Slater re-solve check",
+           metavar="A,B,...", default=STAGE_CHECK_AMPLITUDES_M, check=parse_amplitudes),
+    Option("central", "central differences in the Slater check (two re-solves per amplitude)",
+           type=bool, default=False),
+    Option("check", "skip the Slater re-solve check", type=bool, default=True, flag="--no-check"),
+    Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
+)
 
 STAGE = Stage(name="detuning", title="Detuning", reads=("supports",), upstream=("modes", "rf"),
-              compute=lambda inputs, part: analyse(inputs["modes"], inputs["rf"], part),
-              save=save_outputs, load=lambda folder, inputs: load_result(folder), report=_report,
-              check=_check)
+              compute=_compute,
+              save=lambda result, folder, options: save_outputs(result, folder,
+                                                                figures=options.get("figures", True)),
+              load=lambda folder, inputs: load_result(folder), report=_report, check=_check,
+              options=OPTIONS, command="detuning",
+              help="detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz")

@@ -15,6 +15,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from pathlib import Path
@@ -24,10 +25,11 @@ from .._io import write_text
 from .._progress import timed
 from ..errors import InputError
 from ..report import Figure, Section
-from ..stage import Stage, section_dict
+from ..stage import Option, Stage, section_dict
 from .classify import FAMILIES
 from .modal import compute_modes
 from .springs import model_spring
+from .supports import SUPPORTS
 from .result import ModalResult
 
 __all__ = ["solve", "operators", "provenance", "load_modes", "save_outputs", "summary_markdown",
@@ -195,7 +197,7 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
 
 
 # ---------------------------------------------------------------------------- the stage
-def _compute(inputs, part) -> ModalResult:
+def _compute(inputs, part, options) -> ModalResult:
     return solve(inputs["geometry"], part)
 
 
@@ -211,6 +213,109 @@ def _report(result: ModalResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in figure_captions(result)])]
 
 
+def _parse_harmonics(text: Any, flag: str) -> tuple[int, ...]:
+    """``--harmonics 0,1`` as a tuple of integers >= 0 (the config declaration checks the rest)."""
+    if not isinstance(text, str):
+        return tuple(text)
+    try:
+        values = tuple(int(v) for v in text.replace(" ", "").split(",") if v != "")
+    except ValueError:
+        raise InputError(flag, f"must be comma-separated integers >= 0, got {text!r}") from None
+    if not values:
+        raise InputError(flag, "must list at least one harmonic n >= 0")
+    for n in values:
+        if n < 0:
+            raise InputError(flag, f"harmonics must be integers >= 0, got {n}")
+    return tuple(dict.fromkeys(values))
+
+
+def _parse_count(text: Any, flag: str) -> int:
+    try:
+        count = int(text)
+    except ValueError:
+        raise InputError(flag, f"must be an integer > 0, got {text!r}") from None
+    if count <= 0:
+        raise InputError(flag, f"must be an integer > 0 (elastic modes), got {count}")
+    return count
+
+
+def _supports(values: Any, flag: str) -> tuple[str, ...]:
+    from .supports import check_support
+
+    for bc in values:
+        check_support(bc, flag)
+    return tuple(dict.fromkeys(values))
+
+
+@functools.lru_cache(maxsize=4)
+def _mesh_file(path: str, mtime_ns: int):
+    from ..geometry import CavityMesh
+
+    return CavityMesh.load(path)
+
+
+def _given_mesh(options):
+    path = options.get("mesh")
+    if path is None:
+        return None
+    return _mesh_file(str(path), Path(path).stat().st_mtime_ns)
+
+
+def _check(config, options) -> None:
+    from ..budget import check_harmonics, check_mesh_harmonics, check_mode_count
+
+    mesh = _given_mesh(options)
+    if mesh is not None:
+        check_mesh_harmonics(config.modes.harmonics, mesh.nodes, mesh.triangles,
+                             str(options["mesh"]))
+        check_mode_count(config, unknowns=3 * mesh.n_nodes)
+    else:
+        check_harmonics(config.modes.harmonics, config.geometry, config.mesh.size_mm)
+        check_mode_count(config)
+
+
+def _estimate(config, options):
+    from ..budget import estimate_work
+
+    mesh = _given_mesh(options)
+    return estimate_work(config, harmonics=None, unknowns=None if mesh is None else 3 * mesh.n_nodes,
+                         label="modes")
+
+
+def _given(path: Path, config, options) -> ModalResult:
+    """A modes stage folder a user names (``--modes DIR``), with its cavity attached."""
+    if not path.is_dir() or not (path / "modes.json").is_file():
+        raise InputError(str(path), "is not a folder written by `cavityrom modes` (no modes.json)")
+    try:
+        result = load_modes(path)
+    except InputError:
+        raise
+    except Exception as exc:  # a damaged modes.npz or mesh.msh (zip, pickle or shape errors)
+        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(str(path), f"cannot be read as a `cavityrom modes` folder: {reason}") from None
+    want = config.to_dict()
+    for section in ("geometry", "mesh", "material"):
+        if result.config.get(section) != want[section]:
+            raise InputError(str(path), f"the modes were computed with a different [{section}] "
+                                        "section than this config")
+    return result
+
+
+OPTIONS = (
+    Option("bc", f"support, repeatable (default: modes.supports; one of {', '.join(SUPPORTS)})",
+           metavar="NAME", key="modes.supports", repeat=True, check=_supports),
+    Option("harmonics", "Fourier harmonics, e.g. 0,1 (default: modes.harmonics)",
+           metavar="N,N,...", key="modes.harmonics", check=_parse_harmonics),
+    Option("count", "elastic modes per harmonic and support (default: modes.count)",
+           metavar="K", key="modes.count", check=_parse_count),
+    Option("mesh", "reuse a mesh.msh from `cavityrom geometry` instead of meshing",
+           metavar="FILE", given="geometry"),
+    Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
+)
+
 STAGE = Stage(name="modes", title="Mode spectra", reads=("material", "modes", "supports"),
-              upstream=("geometry",), compute=_compute, save=save_outputs, load=_load,
-              report=_report)
+              upstream=("geometry",), compute=_compute,
+              save=lambda result, folder, options: save_outputs(result, folder,
+                                                                figures=options.get("figures", True)),
+              load=_load, report=_report, check=_check, estimate=_estimate, options=OPTIONS,
+              given=_given, command="modes", help="Fourier-harmonic axisymmetric modal analysis")

@@ -9,7 +9,8 @@ from typing import Any
 
 from .._io import write_text
 from ..report import Figure, Section
-from ..stage import Stage
+from ..errors import InputError
+from ..stage import Option, Stage, copy_stage_files
 from .analysis import analyse_rf
 from .figures import write_figures
 from .result import RFResult
@@ -57,11 +58,107 @@ def _report(result: RFResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in FIGURE_CAPTIONS])]
 
 
-def _check(part) -> None:
-    part.rf.validate("rf")
+#: the field flatness ``--tune`` reaches unless ``--min-flatness`` says otherwise
+DEFAULT_MIN_FLATNESS = 0.95
 
+
+def _check(config, options) -> None:
+    config.rf.validate("rf")
+    if not options.get("tune"):
+        for name in ("min_flatness", "tuned_config"):
+            if options.get(name) is not None:
+                raise InputError(f"--{name.replace('_', '-')}", "has an effect only with --tune")
+        return
+    flat = options.get("min_flatness")
+    if flat is not None and not 0 < flat <= 1:
+        raise InputError("--min-flatness", f"must lie in (0, 1], got {flat}")
+    if options.get("tuned_config") is not None:
+        from ..outdir import check_out_dir
+
+        target = Path(options["tuned_config"])
+        if target.is_dir():
+            raise InputError("--tuned-config", f"{target} is a folder; name a .toml file")
+        check_out_dir(target.parent if str(target.parent) else ".", "--tuned-config")
+
+
+def _compute(inputs, part, options) -> RFResult:
+    geom = inputs["geometry"].geometry
+    if not options.get("tune"):
+        return analyse(geom, part)
+    from types import SimpleNamespace
+
+    from ..geometry import build_geometry
+    from .tuning import tune_equator
+
+    flat = options.get("min_flatness")
+    tuned = tune_equator(SimpleNamespace(rf=part.rf, geometry=geom.config),
+                         min_flatness=DEFAULT_MIN_FLATNESS if flat is None else flat)
+    result = analyse(build_geometry(tuned.geometry), part)
+    result.tuning = tuned
+    return result
+
+
+def _save(result: RFResult, folder: Path, options) -> list[Path]:
+    from .._io import write_json
+    from ..stage import section_dict
+
+    paths = save_outputs(result, folder, figures=options.get("figures", True))
+    tuned = getattr(result, "tuning", None)
+    if tuned is not None:
+        paths.append(write_json(folder / "tuning.json",
+                                {**tuned.to_dict(), "geometry": section_dict(tuned.geometry)}))
+    return paths
+
+
+def _export(result: RFResult, folder: Path, out: Path, config, options) -> None:
+    """The stage's files, and with ``--tune`` the whole config with the tuned geometry as
+    ``tuned.toml`` (and ``--tuned-config FILE``)."""
+    from .._io import read_json, write_text
+    from ..config import config_from_dict
+    from .tuning import config_toml
+
+    copy_stage_files(folder, out)
+    if not options.get("tune"):
+        return
+    tuning = read_json(folder / "tuning.json")
+    data = {**config.to_dict(), "geometry": tuning["geometry"]}
+    config_from_dict(data)   # the tuned config is valid
+    text = (f"# cavityrom configuration tuned by `cavityrom rf --tune`: pi mode "
+            f"{tuning['pi_mode_frequency_hz'] / 1e6:.6f} MHz, field flatness "
+            f"{100 * tuning['field_flatness']:.2f} %\n") + config_toml(data)
+    write_text(out / "tuned.toml", text)
+    if options.get("tuned_config"):
+        write_text(options["tuned_config"], text)
+
+
+def _given(path: Path, config, options) -> Any:
+    """An rf stage folder a user names (``--rf DIR``): rf.json and fields.npz, validated."""
+    if not (path / "rf.json").is_file() or not (path / "fields.npz").is_file():
+        raise InputError(str(path), "holds no rf stage (rf.json and fields.npz); the detuning "
+                                    "stage needs the rf stage's pi mode: run `cavityrom rf --out "
+                                    "DIR` first")
+    try:
+        return RFResult.load(path)
+    except InputError:
+        raise
+    except Exception as exc:  # a damaged fields.npz or rf.json
+        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(str(path), f"cannot be read as a `cavityrom rf` folder: {reason}") from None
+
+
+OPTIONS = (
+    Option("tune", "tune Req (and the end-cell lengths for flatness) to rf.target_frequency_hz "
+           "first", type=bool, default=False),
+    Option("min_flatness", f"field flatness the tuning must reach (with --tune; default "
+           f"{DEFAULT_MIN_FLATNESS})", type=float, metavar="F"),
+    Option("tuned_config", "also write the tuned configuration to FILE (with --tune; always: "
+           "OUT/tuned.toml)", metavar="FILE", hashed=False),
+    Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
+)
 
 STAGE = Stage(name="rf", title="Accelerating mode", reads=("rf",), upstream=("geometry",),
-              compute=lambda inputs, part: analyse(inputs["geometry"], part), save=save_outputs,
-              load=lambda folder, inputs: RFResult.load(folder), report=_report, check=_check,
+              compute=_compute, save=_save, load=lambda folder, inputs: RFResult.load(folder),
+              report=_report, check=_check, options=OPTIONS, export=_export, given=_given,
+              command="rf",
+              help="accelerating pi mode of the same contour and its RF figures of merit",
               beside=True)

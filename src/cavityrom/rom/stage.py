@@ -13,10 +13,12 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .._fork import in_parallel
 from ..report import Figure, Section
-from ..stage import Stage
+from ..errors import InputError
+from ..stage import Option, Stage, copy_stage_files
 from ..supports import ACTUATED_SUPPORTS
 from .model import ModalROM
 from .reduction import (RomAnalysis, analyse, detuning_plant, spillover_model, spillover_solution,
@@ -38,12 +40,15 @@ class RomSet:
 
     bc: str
     analyses: dict[str, RomAnalysis]
-    full: ModalROM
+    full: ModalROM | None
     detuning_plant: ModalROM | None = None
+    given_design: ModalROM | None = None
 
     @property
     def design(self) -> ModalROM:
-        """The design ROM of the controlled support ``bc``."""
+        """The design ROM of the controlled support ``bc`` (or the one a user gave)."""
+        if self.given_design is not None:
+            return self.given_design
         return self.analyses[self.bc].rom
 
     def save(self, folder: str | Path) -> None:
@@ -63,9 +68,10 @@ class RomSet:
                    detuning_plant=ModalROM.load(plant) if plant.is_file() else None)
 
 
-def _compute(inputs, part) -> RomSet:
+def _compute(inputs, part, options) -> RomSet:
     modes, detuning = inputs["modes"], inputs.get("detuning")
     bc = part.rom.bc
+    check_bc = options.get("check_frequencies", CHECK_FREQUENCIES)
 
     def spillover():
         solution = spillover_solution(modes, part, bc)
@@ -75,7 +81,7 @@ def _compute(inputs, part) -> RomSet:
     # each support's ROM and checks, and the spillover models, are independent: one process each
     # (cavityrom._fork; in turn where forking is not safe), the same numbers either way
     jobs = [functools.partial(analyse, modes, part, bc=s,
-                              check_frequencies=CHECK_FREQUENCIES if s == bc else OTHER_CHECK_FREQUENCIES,
+                              check_frequencies=check_bc if s == bc else OTHER_CHECK_FREQUENCIES,
                               mass_check_modes=MASS_CHECK_MODES, detuning=detuning)
             for s in ACTUATED_SUPPORTS]
     *analyses, (full, plant) = in_parallel(jobs + [spillover], "ROM of each support")
@@ -94,7 +100,72 @@ def _report(roms: RomSet, folder: Path) -> list[Section]:
             for bc, a in roms.analyses.items()]
 
 
+#: the most frequencies of the full FE response check (one direct solve each, 0.1 s)
+MAX_CHECK_FREQUENCIES = 5000
+
+
+def _check_frequencies(value: Any, flag: str) -> int:
+    if not 0 <= int(value) <= MAX_CHECK_FREQUENCIES:
+        raise InputError(flag, f"must be an integer in [0, {MAX_CHECK_FREQUENCIES}], got {value}")
+    return int(value)
+
+
+def _check(config, options) -> None:
+    if options.get("modes") is not None and options.get("fmax") is not None:
+        raise InputError("--modes", "give the number of modes or --fmax, not both")
+
+
+def _estimate(config, options):
+    from ..budget import estimate_work
+
+    extra = ("support ROMs",) + (("response check",) if options.get("check_frequencies", 1) else ())
+    return estimate_work(config, extra=extra, label="rom")
+
+
+def _export(roms: RomSet, folder: Path, out: Path, config, options) -> None:
+    """``cavityrom rom``: the files of the ROM of ``rom.bc`` (``--bc``)."""
+    copy_stage_files(folder, out, roms.bc)
+
+
+def _given(path: Path, config, options) -> RomSet:
+    """A design ROM file a user names (``control --rom FILE``, with ``--full-rom FILE``)."""
+    from ..config import MAX_DESIGN_ROM_MODES
+    from .model import MAX_ROM_MODES
+
+    if not path.is_file():
+        raise InputError(str(path), "is not a file (a rom.json of `cavityrom rom`)")
+    rom = ModalROM.load(path, max_modes=MAX_DESIGN_ROM_MODES)
+    full = None
+    if options.get("full_rom") is not None:
+        full_path = Path(options["full_rom"])
+        if not full_path.is_file():
+            raise InputError("--full-rom", f"no such file: {full_path}")
+        full = ModalROM.load(full_path, max_modes=MAX_ROM_MODES)
+        if full.bc != rom.bc:
+            raise InputError("--full-rom", f"support {full.bc!r} differs from the design ROM's "
+                                           f"{rom.bc!r}")
+    return RomSet(bc=rom.bc, analyses={}, full=full, given_design=rom)
+
+
+OPTIONS = (
+    Option("bc", f"support ({', '.join(ACTUATED_SUPPORTS)}; default: rom.bc)", metavar="NAME",
+           key="rom.bc"),
+    Option("modes", "keep K longitudinal modes (default: rom.modes)", type=int, metavar="K",
+           key="rom.modes", sets=(("rom.fmax_hz", 0.0),)),
+    Option("fmax", "keep the longitudinal modes up to HZ", type=float, metavar="HZ",
+           key="rom.fmax_hz"),
+    Option("normalisation", "mass (M = I) or sensor (c = [1 ... 1], eq. 30); default: "
+           "rom.normalisation", key="rom.normalisation"),
+    Option("keep", "which longitudinal modes: all, driven, observed or driven-observed "
+           "(default: rom.keep)", key="rom.keep"),
+    Option("no_static_correction", "no residual-flexibility feedthrough", type=bool,
+           sets=(("rom.static_correction", False),)),
+    Option("check_frequencies", "frequencies of the ROM vs full FE check of --bc (0 = skip)",
+           type=int, default=CHECK_FREQUENCIES, metavar="N", check=_check_frequencies),
+)
+
 STAGE = Stage(name="rom", title="Reduced-order models",
               reads=("rom", "control.spillover_fmax_hz"), upstream=("modes", "detuning"),
-              compute=_compute, save=lambda roms, folder: roms.save(folder), load=_load,
-              report=_report)
+              compute=_compute, save=lambda roms, folder, options: roms.save(folder), load=_load,
+              report=_report, check=_check, estimate=_estimate, options=OPTIONS, export=_export,
+              given=_given, command="rom", help="reduced-order model of the longitudinal modes")

@@ -86,8 +86,12 @@ def spec_from_args(args: argparse.Namespace):
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     """Parse the spec, then :func:`cavityrom.sweep.run_sweep`."""
+    from ..graph import check, plan
+    from ..outdir import check_out_dir
     from .study import run_sweep
 
+    check_out_dir(out)
+    check(plan(config, "modes"), label="sweep")   # the base point: a modes-sized job at most
     spec = spec_from_args(args)
     run_sweep(spec, config, out, workers=_int(args.workers, "--workers", 1),
               scheduler=args.scheduler, retries=_int(args.retries, "--retries", 0),

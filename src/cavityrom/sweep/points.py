@@ -104,7 +104,7 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[Sampl
                 part = st.part(config)
                 tag = (name, json.dumps(part.to_dict(), sort_keys=True))
                 if tag not in checked:  # e.g. one geometry check per distinct geometry
-                    st.check(part)
+                    st.check(config, {})
                     checked.add(tag)
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None

@@ -9,6 +9,7 @@ velocity_feedback_gain, lyapunov_function, lyapunov_rate   u = -gamma b^T d(delt
 place_observer / kalman_observer / default_observer_poles
 observer_based_controller, close_loop, open_loop, full_state_loop, attenuation_db
 spillover_check(design, full_rom) -> SpilloverResult
+root_locus(design) -> RootLocus, frequency_curves(study), detuning_spectrum(study)   figure data
 
 Works from a ModalROM alone (a rom.json from ``cavityrom rom`` or written by hand).
 
@@ -32,7 +33,8 @@ from .lyapunov import added_damping_ratio, check_gamma, lyapunov_function, lyapu
 from .observer import Observer, default_observer_poles, kalman_observer, place_observer, poles_from_pairs, validate_poles
 from .simulation import ActuatorDemand, Response, actuator_demand, simulate, simulated_attenuation_db, steady_state_amplitude
 from .spillover import SpilloverResult, spillover_check
-from .study import ControlStudy, root_locus, run_control_study
+from .study import ControlStudy, run_control_study
+from .curves import DetuningSpectrum, FrequencyCurves, PoleSet, RootLocus, detuning_spectrum, frequency_curves, root_locus
 
 from .result import ControlResult
 # last: the name `design` is the scripting API function (cr.control.design), not the module
@@ -54,5 +56,7 @@ __all__ = [
     "ActuatorDemand", "Response", "actuator_demand", "simulate", "simulated_attenuation_db",
     "steady_state_amplitude",
     "SpilloverResult", "spillover_check",
-    "ControlStudy", "root_locus", "run_control_study",
+    "ControlStudy", "run_control_study",
+    "RootLocus", "root_locus", "PoleSet", "FrequencyCurves", "frequency_curves", "DetuningSpectrum",
+    "detuning_spectrum",
 ]

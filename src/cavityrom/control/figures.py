@@ -6,6 +6,7 @@ All written with the Agg backend, axes labelled with units. Time traces in µm, 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -15,13 +16,22 @@ import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
 from .._layout import fixed_margins, styled  # noqa: E402
-from .closed_loop import open_loop  # noqa: E402
 from .disturbance import MEASURED_LINES_HZ  # noqa: E402
 
-__all__ = ["write_figures", "write_time_figures", "write_frequency_figures",
-           "plot_detuning_spectrum"]
+if TYPE_CHECKING:  # pragma: no cover
+    from .curves import DetuningSpectrum, FrequencyCurves
+
+__all__ = ["write_time_figures", "write_frequency_figures", "plot_detuning_spectrum"]
 
 UM = 1e6
+#: (colour, line style) of each loop of the Bode plot, by the names of
+#: :func:`cavityrom.control.curves.frequency_curves`
+BODE_STYLE = {"open loop": ("tab:blue", "-"), "observer-based": ("tab:red", "-"),
+              "full-state": ("tab:green", ":"), "open loop, full model": ("0.5", "--"),
+              "observer-based, full model": ("k", "--")}
+#: (colour, marker) of each pole set of the spillover figure
+POLE_STYLE = {"design on the full model": ("r", "."), "collocated velocity remedy": ("g", "+"),
+              "open loop, full model": ("0.5", "s"), "design ROM": ("r", ".")}
 
 
 def _save(fig, path: Path, **margins) -> Path:
@@ -32,11 +42,6 @@ def _save(fig, path: Path, **margins) -> Path:
 
 def _mode_share(rom, r, i):
     return rom.c[i] * r.states[i]
-
-
-def write_figures(study, out: Path) -> list[Path]:
-    """Write every figure of :data:`cavityrom.control.study.FIGURE_NAMES`; returns the paths."""
-    return write_time_figures(study, out) + write_frequency_figures(study, out)
 
 
 @styled
@@ -104,26 +109,27 @@ def write_time_figures(study, out: Path) -> list[Path]:
 
 
 @styled
-def write_frequency_figures(study, out: Path) -> list[Path]:
-    """Bode plots of the loop and the controller, root locus, spillover poles."""
+def write_frequency_figures(curves: FrequencyCurves, out: Path) -> list[Path]:
+    """Bode plots of the loop and the controller, root locus, spillover poles.
+
+    Parameters
+    ----------
+    curves : FrequencyCurves
+        What to draw, from :func:`cavityrom.control.curves.frequency_curves`.
+    out : Path
+        Folder of ``bode.png``, ``controller.png``, ``root_locus.png`` and ``spillover.png``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     out = Path(out)
-    rom = study.rom
     paths = []
-    fmax = float(rom.frequencies_hz.max())
-    if study.full_rom is not None:
-        fmax = max(fmax, float(study.full_rom.frequencies_hz.max()))
-    f = np.unique(np.concatenate([np.geomspace(max(1.0, 0.2 * MEASURED_LINES_HZ.min()), 1.3 * fmax, 1500),
-                                  rom.frequencies_hz]))
+    f = curves.bode_hz
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    curves = [("open loop", study.open_loop, "tab:blue", "-"),
-              ("observer-based", study.closed_loop, "tab:red", "-"),
-              ("full-state", study.full_state, "tab:green", ":")]
-    if study.full_rom is not None and study.full_closed_loop is not None:
-        curves.append(("open loop, full model", open_loop(study.full_rom), "0.5", "--"))
-        if study.full_closed_loop.is_stable:
-            curves.append(("observer-based, full model", study.full_closed_loop, "k", "--"))
-    for name, loop, col, ls in curves:
-        h = loop.frequency_response(f, "y")
+    for name, h in curves.bode:
+        col, ls = BODE_STYLE[name]
         a1.loglog(f, np.abs(h), color=col, ls=ls, lw=0.9, label=name)
         a2.semilogx(f, np.degrees(np.unwrap(np.angle(h))), color=col, ls=ls, lw=0.9)
     for fl in MEASURED_LINES_HZ:
@@ -135,12 +141,11 @@ def write_frequency_figures(study, out: Path) -> list[Path]:
     a2.grid(alpha=0.3, which="both")
     paths.append(_save(fig, out / "bode.png", rows=2, hgap=0.15, left=0.95))
 
-    fk = np.geomspace(max(1.0, 0.2 * MEASURED_LINES_HZ.min()), 1.3 * fmax, 1200)
-    hk = study.design.controller.frequency_response(fk)
+    fk, hk = curves.controller_hz, curves.controller
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     a1.loglog(fk, np.abs(hk), color="tab:purple")
     a2.semilogx(fk, np.degrees(np.unwrap(np.angle(hk))), color="tab:purple")
-    for fr in study.rom.frequencies_hz:
+    for fr in curves.mode_hz:
         a1.axvline(fr, color="0.5", lw=0.6, ls=":")
     a1.set(ylabel="|U/Y| (N/m)", title="Observer-based controller U(s)/Y(s) (eq. 77, evaluated in state-space form)")
     a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
@@ -148,18 +153,16 @@ def write_frequency_figures(study, out: Path) -> list[Path]:
     a2.grid(alpha=0.3, which="both")
     paths.append(_save(fig, out / "controller.png", rows=2, hgap=0.15, left=0.95))
 
-    from .study import root_locus
-
-    gam, fs, ob = root_locus(study.design)
+    gam, fs, ob = curves.root_locus
     fig, ax = plt.subplots(figsize=(7, 5))
     sc = None
     for poles, mk in ((fs, "o"), (ob, ".")):
         cols = np.repeat(np.log10(gam), poles.shape[1])
         sc = ax.scatter(poles.real.ravel() / (2 * np.pi), poles.imag.ravel() / (2 * np.pi), c=cols,
                         s=6 if mk == "." else 10, marker=mk, cmap="viridis")
-    dp = study.closed_loop.poles()
+    dp = curves.design_poles
     ax.plot(dp.real / (2 * np.pi), dp.imag / (2 * np.pi), "rx", ms=7, label="design gamma, observer-based")
-    ol = study.open_loop.poles()
+    ol = curves.open_poles
     ax.plot(ol.real / (2 * np.pi), ol.imag / (2 * np.pi), "ks", mfc="none", ms=6, label="open loop")
     ax.axvline(0, color="k", lw=0.5)
     left = 1.3 * min(float(dp.real.min()), float(ol.real.min())) / (2 * np.pi)
@@ -175,28 +178,22 @@ def write_frequency_figures(study, out: Path) -> list[Path]:
     paths.append(_save(fig, out / "root_locus.png", left=1.05, right=0.1))
 
     fig, (ax, az) = plt.subplots(1, 2, figsize=(11, 4.5))
-    from .closed_loop import damping_ratios, full_state_loop
-
-    sets = []
-    if study.spillover is not None:
-        sets.append(("design on the full model", study.spillover.poles, "r", "."))
-        sets.append(("collocated velocity remedy",
-                     full_state_loop(study.full_rom, study.design.gamma).poles(), "g", "+"))
-        sets.append(("open loop, full model", open_loop(study.full_rom).poles(), "0.5", "s"))
+    if curves.spillover_stable is not None:
         ax.set_title(f"Spillover: closed-loop poles on the full model "
-                     f"({'stable' if study.spillover.stable else 'UNSTABLE'})", fontsize=10)
+                     f"({'stable' if curves.spillover_stable else 'UNSTABLE'})", fontsize=10)
     else:
-        sets.append(("design ROM", study.closed_loop.poles(), "r", "."))
         ax.set_title("Closed-loop poles (no full model given: spillover not checked)", fontsize=10)
-    for name, p, col, mk in sets:
+    for name, p, zeta in curves.pole_sets:
+        col, mk = POLE_STYLE[name]
         ax.plot(p.real / (2 * np.pi), np.abs(p.imag) / (2 * np.pi), mk, color=col, mfc="none" if mk == "s" else col,
                 ms=5, label=name)
-        q = p[p.imag > 0]
-        az.semilogy(np.abs(q) / (2 * np.pi), np.maximum(np.abs(damping_ratios(q)), 1e-6), mk, color=col,
+        upper = p.imag > 0
+        q, zq = p[upper], zeta[upper]
+        az.semilogy(np.abs(q) / (2 * np.pi), np.maximum(np.abs(zq), 1e-6), mk, color=col,
                     mfc="none" if mk == "s" else col, ms=5, label=name)
-        neg = q[q.real >= 0]
-        if neg.size:
-            az.semilogy(np.abs(neg) / (2 * np.pi), np.maximum(damping_ratios(neg) * -1, 1e-6), "kx", ms=8)
+        unstable = q.real >= 0
+        if unstable.any():
+            az.semilogy(np.abs(q[unstable]) / (2 * np.pi), np.maximum(zq[unstable] * -1, 1e-6), "kx", ms=8)
     ax.axvline(0, color="k", lw=0.6)
     ax.set(xlabel="Re s / 2π (Hz)", ylabel="|Im s| / 2π (Hz)")
     ax.legend(fontsize=8)
@@ -210,18 +207,28 @@ def write_frequency_figures(study, out: Path) -> list[Path]:
 
 
 @styled
-def plot_detuning_spectrum(study, path: Path) -> Path:
-    """|Δf/d| (Hz/N) open and closed loop, the measured lines' detuning, the half-bandwidth."""
-    from .detuning import detuning_response
+def plot_detuning_spectrum(spectrum: DetuningSpectrum, path: Path) -> Path:
+    """|Δf/d| (Hz/N) open and closed loop, the measured lines' detuning, the half-bandwidth.
 
-    rom, ol, cl = study.detuning_loops
-    det = study.detuning
-    f = np.logspace(np.log10(max(1.0, 0.3 * rom.frequencies_hz.min())), np.log10(3 * rom.frequencies_hz.max()), 800)
+    Parameters
+    ----------
+    spectrum : DetuningSpectrum
+        What to draw, from :func:`cavityrom.control.curves.detuning_spectrum`.
+    path : Path
+        The PNG file to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    det = spectrum.summary
+    f = spectrum.frequencies_hz
     amp = det["amplitude_n_each"]
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.loglog(f, np.abs(detuning_response(ol, rom, f)) * amp, color="tab:blue", lw=0.9,
+    ax.loglog(f, np.abs(spectrum.open) * amp, color="tab:blue", lw=0.9,
               label=f"open loop, {amp:g} N disturbance")
-    ax.loglog(f, np.abs(detuning_response(cl, rom, f)) * amp, color="tab:red", lw=0.9,
+    ax.loglog(f, np.abs(spectrum.closed) * amp, color="tab:red", lw=0.9,
               label="closed loop (observer-based controller)")
     lines = det["lines"]
     ax.plot([r["frequency_hz"] for r in lines], [r["open_peak_hz"] for r in lines], "o", color="tab:blue",

@@ -33,11 +33,9 @@ from ..stage import section_dict
 from .closed_loop import (
     ClosedLoop,
     attenuation_db,
-    close_loop,
     full_state_loop,
     open_loop,
 )
-from .compensator import observer_based_controller
 from .design import ControllerDesign, design_controller, kept_modes
 from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
 from .detuning import detuning_summary
@@ -55,21 +53,10 @@ from .spillover import SpilloverResult, spillover_check
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["ControlStudy", "run_control_study", "root_locus"]
+__all__ = ["ControlStudy", "run_control_study"]
 
 #: initial condition: every mode displaced so that its share of the end displacement is 1 µm
 INITIAL_END_DISPLACEMENT_M = 1e-6
-
-
-def root_locus(design: ControllerDesign, decades: float = 2.0, n: int = 41
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Closed-loop poles over γ = γ_design × 10^[−decades, decades]: (γ, full-state, observer-based)."""
-    gam = design.gamma * np.logspace(-decades, decades, n)
-    fs, ob = [], []
-    for g in gam:
-        fs.append(full_state_loop(design.rom, g).poles())
-        ob.append(close_loop(design.rom, observer_based_controller(design.rom, g, design.observer)).poles())
-    return gam, np.array(fs), np.array(ob)
 
 
 @dataclass
@@ -177,15 +164,18 @@ class ControlStudy:
     def save(self, out: str | Path) -> list[Path]:
         """Write design.json, response.csv, summary.md and the figures into ``out``."""
         from .._fork import in_parallel
+        from .curves import detuning_spectrum, frequency_curves
         from .figures import plot_detuning_spectrum, write_frequency_figures, write_time_figures
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         paths = [self.design.save(out / "design.json", extra=self.analysis),
                  write_text(out / "response.csv", self.response_csv())]
-        jobs = [lambda: write_time_figures(self, out), lambda: write_frequency_figures(self, out)]
+        # each job computes its curves (the root locus: 82 eigenvalue solves) in its own process
+        jobs = [lambda: write_time_figures(self, out),
+                lambda: write_frequency_figures(frequency_curves(self), out)]
         if self.detuning is not None:
-            jobs.append(lambda: [plot_detuning_spectrum(self, out / DETUNING_FIGURE[1])])
+            jobs.append(lambda: [plot_detuning_spectrum(detuning_spectrum(self), out / DETUNING_FIGURE[1])])
         with timed(logger, "control figures"):   # independent figures: one process each
             for part in in_parallel(jobs, "control figures"):
                 paths += part

@@ -85,14 +85,14 @@ COMMAND_PLANS = {
 
 # ---------------------------------------------------------------------------- geometry sizes
 def _half_cells(cfg: GeometryConfig) -> list:
-    from .geometry.cavity import _SECTION
+    from .geometry.cavity import HALF_CELL_SECTIONS
     from .geometry.halfcell import solve_half_cell
 
     if cfg.cells == 0:
         return []
     names = ["end_left", "end_right"] + (["mid"] if cfg.cells >= 2 else [])
     attr = {"mid": "mid_cell", "end_left": "end_cell_left", "end_right": "end_cell_right"}
-    return [(name, solve_half_cell(getattr(cfg, attr[name]), _SECTION[name])) for name in names]
+    return [(name, solve_half_cell(getattr(cfg, attr[name]), HALF_CELL_SECTIONS[name])) for name in names]
 
 
 def contour_length_mm(cfg: GeometryConfig) -> float:

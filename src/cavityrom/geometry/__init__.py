@@ -17,7 +17,7 @@ Examples
 (0.637316, 21.762)
 """
 
-from .cavity import SCHEMA, CavityGeometry, Ring, build_geometry
+from .cavity import HALF_CELL_SECTIONS, SCHEMA, CavityGeometry, Ring, build_geometry
 from .contour import EllipseArc, Line, contour_distance
 from .halfcell import HalfCell, solve_half_cell
 from .mesh import BOUNDARY_NAMES, CavityMesh, mesh_geometry, outer_offset_error
@@ -41,4 +41,5 @@ __all__ = [
     "plot_profile",
     "BOUNDARY_NAMES",
     "SCHEMA",
+    "HALF_CELL_SECTIONS",
 ]

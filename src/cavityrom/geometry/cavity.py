@@ -31,13 +31,13 @@ from ..errors import InputError
 from .contour import Line, Segment, contour_distance, gauss_legendre
 from .halfcell import HalfCell, solve_half_cell
 
-__all__ = ["CavityGeometry", "Ring", "build_geometry", "SCHEMA"]
+__all__ = ["CavityGeometry", "Ring", "build_geometry", "SCHEMA", "HALF_CELL_SECTIONS"]
 
 SCHEMA = "cavityrom.geometry/1"
 _MM = 1e-3
 #: half-cell key (``CavityGeometry.half_cells``) -> its config section, named in errors
-_SECTION = {"mid": "geometry.mid_cell", "end_left": "geometry.end_cell_left",
-            "end_right": "geometry.end_cell_right"}
+HALF_CELL_SECTIONS = {"mid": "geometry.mid_cell", "end_left": "geometry.end_cell_left",
+                      "end_right": "geometry.end_cell_right"}
 
 
 @dataclass(frozen=True)
@@ -291,14 +291,14 @@ def build_geometry(cfg: GeometryConfig) -> CavityGeometry:
         mid_index = 1
         active = 0.0
     else:
-        left = solve_half_cell(cfg.end_cell_left, _SECTION["end_left"])
-        right = solve_half_cell(cfg.end_cell_right, _SECTION["end_right"])
+        left = solve_half_cell(cfg.end_cell_left, HALF_CELL_SECTIONS["end_left"])
+        right = solve_half_cell(cfg.end_cell_right, HALF_CELL_SECTIONS["end_right"])
         half_cells.update(end_left=left, end_right=right)
         angles["end_left"] = left.wall_angle_deg
         angles["end_right"] = right.wall_angle_deg
         mid = None
         if cfg.cells >= 2:
-            mid = solve_half_cell(cfg.mid_cell, _SECTION["mid"])
+            mid = solve_half_cell(cfg.mid_cell, HALF_CELL_SECTIONS["mid"])
             half_cells["mid"] = mid
             angles["mid"] = mid.wall_angle_deg
         _check_joints(cfg)
@@ -379,7 +379,7 @@ def _check_offset(geom: CavityGeometry) -> None:
             raise InputError(
                 "geometry.wall_thickness_mm",
                 f"must be < {rho:.4g} mm, the smallest concave radius of curvature of the iris of "
-                f"{_SECTION[key]} (a^2/b = {p.a**2 / p.b:.4g} mm at the iris bottom): a thicker wall "
+                f"{HALF_CELL_SECTIONS[key]} (a^2/b = {p.a**2 / p.b:.4g} mm at the iris bottom): a thicker wall "
                 f"self-intersects; got {t:g}",
             )
     outer = geom.outer_contour(n_per_segment=65) / _MM

@@ -170,7 +170,7 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
     elif command == "rom":
         _check_rom_options(options)
     elif command == "calibrate":  # targets, --vary and the box of the bounds, before the budget
-        from .calibrate.command import prepare_job
+        from .calibrate.job import prepare_job
 
         prepare_job(config, options.get("targets"), options.get("vary") or [],
                     options.get("workers", 0), options.get("scheduler"), options.get("step", 0.01),

@@ -9,6 +9,7 @@ Problem                                                  residuals and Jacobian 
 analyse_identifiability(J, r, parameters, values)        errors, correlation, null directions
 SerialEvaluator, DaskEvaluator                           where the FE solves run
 save_outputs(result, folder)                             calibration.json, calibrated.toml, figure, summary
+prepare_job(config, targets, vary) -> CalibrationJob     the command's checks; run_job(job) fits
 
 The names are imported on first use, so that ``cavityrom calibrate`` can refuse bad input
 before SciPy, Matplotlib and the FE code are loaded.
@@ -27,7 +28,7 @@ _LAZY = {
     "model_listing": "model", "Parameter": "parameters", "check_box": "parameters",
     "parse_vary": "parameters", "save_outputs": "report", "Target": "targets",
     "check_targets": "targets", "parse_targets": "targets", "read_targets": "targets",
-    "table2_targets": "targets",
+    "table2_targets": "targets", "CalibrationJob": "job", "prepare_job": "job", "run_job": "job",
 }
 
 __all__ = list(_LAZY)

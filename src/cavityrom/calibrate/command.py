@@ -12,20 +12,15 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 from ..config import Config
-from ..errors import InputError
+from .job import prepare_job, run_job
 
-__all__ = ["add_arguments", "run", "CalibrationJob", "prepare_job", "run_job"]
+__all__ = ["add_arguments", "run"]
 
 logger = logging.getLogger(__name__)
-
-#: largest --max-iterations
-MAX_ITERATIONS = 200
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,62 +44,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="most Gauss-Newton iterations (default 30)")
 
 
-def _number(value: Any, parameter: str, lo: float, hi: float, integer: bool = False) -> float:
-    try:
-        x = int(value) if integer else float(value)
-    except (TypeError, ValueError):
-        raise InputError(parameter, f"must be {'an integer' if integer else 'a number'} in "
-                                    f"[{lo:g}, {hi:g}], got {value!r}") from None
-    if not lo <= x <= hi:
-        raise InputError(parameter, f"must be in [{lo:g}, {hi:g}], got {value!r}")
-    return x
-
-
-@dataclass(frozen=True)
-class CalibrationJob:
-    """A checked calibration: the config (modes.supports cut to the targets'), targets, parameters."""
-
-    config: Config
-    targets: tuple
-    parameters: tuple
-    step: float
-    max_iterations: int
-    workers: int
-    scheduler: str | None
-    source: str
-
-
-def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any = 0,
-                scheduler: str | None = None, step: Any = 0.01, max_iterations: Any = 30
-                ) -> CalibrationJob:
-    """Every check of the command, before any work (raises :class:`InputError` naming it)."""
-    from .parameters import check_box, parse_vary
-    from .targets import check_targets, read_targets
-
-    step_ = _number(step, "--step", 1e-6, 0.5)
-    iterations = int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True))
-    workers_ = int(_number(workers, "--workers", 0, 256, True))
-    ts = read_targets(targets)
-    check_targets(ts, config.modes.supports, config.modes.harmonics, config.modes.count)
-    if not vary:
-        raise InputError("--vary", "name at least one config key to fit")
-    params = [parse_vary(v, config) for v in vary]
-    labels = [p.label for p in params]
-    for p in params:
-        if labels.count(p.label) > 1 or (p.item is None and p.is_list and any(
-                q.key == p.key and q is not p for q in params)):
-            raise InputError("--vary", f"{p.label} is varied twice")
-    check_box(config, params)
-    used = tuple(bc for bc in config.modes.supports if any(t.support == bc for t in ts))
-    cfg = config.replace(modes=replace(config.modes, supports=used))
-    if scheduler is not None:
-        from ..sweep.engine import check_scheduler
-
-        check_scheduler(scheduler)
-    return CalibrationJob(cfg, tuple(ts), tuple(params), step_, iterations, workers_, scheduler,
-                          "targets: " + targets)
-
-
 #: loggers whose per-solve messages (meshing, assembly, eigen solves) the command keeps quiet;
 #: its progress is one line per iteration
 _PER_SOLVE_LOGGERS = ("cavityrom.geometry", "cavityrom.fem", "cavityrom.compare")
@@ -122,18 +61,6 @@ def _quiet_solves() -> Iterator[None]:
     finally:
         for name, level in saved.items():
             logging.getLogger(name).setLevel(level)
-
-
-def run_job(job: CalibrationJob):
-    """Run a prepared job (serial, or on Dask when ``workers`` or ``scheduler`` is given)."""
-    from .driver import calibrate
-    from .model import DaskEvaluator
-
-    kw = dict(step=job.step, max_iterations=job.max_iterations)
-    if job.workers or job.scheduler:
-        with DaskEvaluator.connect(job.workers or None, job.scheduler) as ev:
-            return calibrate(job.config, job.targets, job.parameters, evaluator=ev, **kw)
-    return calibrate(job.config, job.targets, job.parameters, **kw)
 
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:

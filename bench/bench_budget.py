@@ -33,7 +33,7 @@ print(json.dumps(dict(elements=cm.n_elements, unknowns=int(system.ndof), t_mesh=
 
 
 def main() -> None:
-    from cavityrom.budget import _assembly_s, _eigen_s, estimate_work
+    from cavityrom.geometry.budget import _assembly_s, _eigen_s, estimate_work
     from cavityrom.config import load_config
 
     ap = argparse.ArgumentParser()

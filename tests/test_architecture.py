@@ -39,11 +39,6 @@ PACKAGE = "cavityrom"
 KNOWN_UPWARD = {
     # config.py: fixed on branch configdecl (config.digest imports __version__ from the package __init__)
     ("cavityrom.config", "cavityrom"),
-    # __version__ from the package __init__ as well: to import it from a leaf module
-    # (cavityrom._version, in the stage-graph work); not owned on the layering branch
-    ("cavityrom.cli", "cavityrom"),
-    ("cavityrom.pipeline", "cavityrom"),
-    ("cavityrom.rom.build", "cavityrom"),
 }
 #: (importer, private name used) across packages
 KNOWN_PRIVATE = {
@@ -54,10 +49,7 @@ KNOWN_PRIVATE = {
 }
 #: (command module, name) of library code in command modules
 KNOWN_COMMAND_CODE = {
-    # command modules: rewritten on the graph branch (every command runs the stage graph)
-    ("cavityrom.control.command", "roms_from_config"),
-    ("cavityrom.detuning.command", "check_options"),
-    ("cavityrom.fem.command", "modes_config_from_args"),
+    # the sweep command's spec builder (item 3 of issue 20 moves it into the sweep library)
     ("cavityrom.sweep.command", "spec_from_args"),
 }
 #: (figure module, name) of computation in figure modules
@@ -71,11 +63,11 @@ KNOWN_FIGURE_CODE = {
 
 # ------------------------------------------------------------------------------- layers
 #: top-level modules that build on nothing of the package but each other
-BASE = {"_fork", "_io", "_layout", "_progress", "_version", "config", "errors", "linalg", "outdir",
-        "paper", "report", "stage", "supports"}
+BASE = {"_fork", "_io", "_layout", "_progress", "_version", "cache", "config", "errors", "linalg",
+        "outdir", "paper", "report", "stage", "supports"}
 #: what runs, checks, sweeps and fits stages, and the command line
-ORCHESTRATION = {"budget", "calibrate", "cli", "command", "pipeline", "preflight", "registry",
-                 "sweep"}
+ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "graph", "pipeline",
+                 "registry", "sweep"}
 
 
 def _package_of(stage) -> str:
@@ -336,7 +328,7 @@ def _upward() -> dict[tuple[str, str], str]:
 
 def test_no_upward_imports():
     """Oracle: the layers base (leaf modules: config, errors, _io, ...) < stage packages <
-    orchestration (registry, pipeline, preflight, budget, sweep, calibrate, command, cli) < the
+    orchestration (registry, graph, pipeline, sweep, calibrate, command, cli) < the
     package ``__init__``: a module imports only its own layer or lower ones, and no module imports
     the ``__init__`` of a package that contains it (the ``__init__`` re-exports the package's
     modules: it is above them). Every top-level module has a layer."""
@@ -442,7 +434,7 @@ MAX_HELPER_LINES = 15
 
 def _command_modules():
     for name, (rel, tree) in _sources().items():
-        if rel.name == "command.py":
+        if rel.name in ("command.py", "cache_command.py"):
             yield name, tree
 
 
@@ -477,7 +469,7 @@ def test_no_library_code_in_command_modules():
     (``_x``) of at most MAX_HELPER_LINES lines that parse or check options, ``logger``, private
     constants and ``__all__ = ["add_arguments", "run"]`` -- no class, no other public function or
     name."""
-    assert len(list(_command_modules())) >= 10
+    assert len(list(_command_modules())) >= 4   # run, sweep, calibrate, cache (the stages have none)
     found = {(name, what): f"{name}.{what}: {why}" for name, tree in _command_modules()
              for what, why in _command_code(tree).items()}
     _assert_only_known(found, KNOWN_COMMAND_CODE, "KNOWN_COMMAND_CODE")

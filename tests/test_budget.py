@@ -4,8 +4,16 @@ import math
 
 import pytest
 
-from cavityrom.budget import (available_memory_gb, check_budget, check_harmonics, contour_length_mm,
-                              estimate_work, max_resolved_harmonic)
+from cavityrom.geometry.budget import (available_memory_gb, check_harmonics, contour_length_mm,
+                                       estimate_work, max_resolved_harmonic)
+from cavityrom.graph import check, estimate, plan
+
+
+def check_budget(cfg, command):
+    """The graph's checks of ``command`` (its stages' checks and their combined estimate)."""
+    the_plan = plan(cfg, None if command == "run" else command)
+    check(the_plan, label=command)
+    return estimate(the_plan, label=command)
 from cavityrom.config import load_config
 from cavityrom.errors import InputError
 from cavityrom.geometry import build_geometry, mesh_geometry
@@ -27,7 +35,7 @@ def test_size_estimate_matches_gmsh(overrides, size):
     """Oracle: the Gmsh mesh itself (triangles, and unknowns = 3 x nodes), within 15 %."""
     cfg = load_config(overrides=overrides + [f"mesh.size_mm={size}"])
     mesh = mesh_geometry(build_geometry(cfg.geometry), size)
-    est = estimate_work(cfg, "geometry")
+    est = estimate_work(cfg, extra=("mesh",))
     assert est.elements == pytest.approx(mesh.n_elements, rel=0.15)
     assert est.unknowns == pytest.approx(3 * mesh.n_nodes, rel=0.15)
 

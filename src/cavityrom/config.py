@@ -346,7 +346,7 @@ class GeometryConfig(ConfigSection):
     Only range checks live here; the geometric feasibility (a tangent wall exists, the offset wall
     does not self-intersect, half-cells join) is checked by
     :func:`cavityrom.geometry.build_geometry`, which raises :class:`InputError` naming the key.
-    The size of the work (cells x mesh) is bounded by :mod:`cavityrom.budget`.
+    The size of the work (cells x mesh) is bounded by :mod:`cavityrom.geometry.budget`.
     """
 
     cells: int = spec("number of cells; 0 = a plain tube of beam-pipe radius", lo=0, hi=1000)
@@ -400,7 +400,7 @@ class ModesConfig(ConfigSection):
     """Which modes to compute: Fourier harmonics, elastic modes per harmonic and support.
 
     Whether the mesh resolves a harmonic circumferentially is checked by
-    :func:`cavityrom.budget.check_harmonics`.
+    :func:`cavityrom.geometry.budget.check_harmonics`.
     """
 
     harmonics: tuple[int, ...] = spec("Fourier harmonics n (0 = axisymmetric, 1 = bending, ...)",
@@ -486,7 +486,7 @@ class ControlConfig(ConfigSection):
 
 @dataclass(frozen=True)
 class LimitsConfig(ConfigSection):
-    """Resource budget of one command (:mod:`cavityrom.budget`); 0 = automatic.
+    """Resource budget of one command (:mod:`cavityrom.geometry.budget`); 0 = automatic.
 
     Not part of :meth:`Config.digest`: the budget does not change any result.
     """

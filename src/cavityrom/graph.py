@@ -42,7 +42,7 @@ from .errors import InputError
 from .outdir import check_out_dir, output_lock
 from .stage import MARKER, Stage, copy_stage_files, option_values, source_digest, stage_digest
 
-__all__ = ["MARKER", "StageRecord", "Plan", "plan", "check", "execute", "run_command",
+__all__ = ["MARKER", "StageRecord", "Plan", "plan", "check", "estimate", "execute", "run_command",
            "apply_options", "digests", "Execution", "marker_problem", "copy_stage_files"]
 
 logger = logging.getLogger(__name__)
@@ -219,7 +219,7 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
 def check(the_plan: Plan, to_compute: Sequence[str] | None = None, label: str = "run") -> None:
     """Every check that can fail, before any work or file: each stage's ``check`` and the
     resource budget of the stages that will compute (all when ``to_compute`` is None)."""
-    from .budget import check_budget
+    from .geometry.budget import check_budget
 
     for st in the_plan.stages:
         if st.check is not None:
@@ -231,6 +231,16 @@ def check(the_plan: Plan, to_compute: Sequence[str] | None = None, label: str = 
         return [st.estimate(config, the_plan.stage_options(st.name)) for st in estimated]
 
     check_budget(the_plan.config, label, estimate)
+
+
+def estimate(the_plan: Plan, config: Config | None = None, label: str = "run"):
+    """The combined estimate (:func:`cavityrom.geometry.budget.combine`) of every stage of
+    ``the_plan`` (on ``config``, default the plan's): what :func:`check` holds to the budget."""
+    from .geometry.budget import combine
+
+    config = the_plan.config if config is None else config
+    return combine([st.estimate(config, the_plan.stage_options(st.name)) for st in the_plan.stages],
+                   label)
 
 
 # ---------------------------------------------------------------------------- stage folders

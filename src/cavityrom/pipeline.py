@@ -116,7 +116,7 @@ ASSUMPTIONS = """\
 def build_report(config: Config, out: Path, stages: Sequence[Stage],
                  result: PipelineResult) -> Report:
     """The run report: each stage's sections (from its artifact), assumptions, timings."""
-    from . import __version__
+    from ._version import __version__
 
     sections: list[Section] = []
     for st in stages:

@@ -312,7 +312,7 @@ class Stage:
         holds every option of the stage's command (its given folders and config aliases too).
     estimate : callable
         ``estimate(config, options) -> WorkEstimate or None``: the stage's share of the
-        resource budget (:mod:`cavityrom.budget`); None for work too small to count.
+        resource budget (:mod:`cavityrom.geometry.budget`); None for work too small to count.
     options : tuple of Option
         The options of the stage's command.
     command, help : str, optional

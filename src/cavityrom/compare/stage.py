@@ -180,7 +180,7 @@ def _check(config, options) -> None:
     """The options, and a mesh of the sensitivity re-solves that fits the budget."""
     from dataclasses import replace
 
-    from ..budget import check_budget, estimate_work
+    from ..geometry.budget import check_budget, estimate_work
     from ..config import validate_value
 
     fmax, _ = validate_options(config.modes.supports, options.get("fmax_hz"),
@@ -201,7 +201,7 @@ def _check(config, options) -> None:
 
 
 def _estimate(config, options):
-    from ..budget import estimate_work
+    from ..geometry.budget import estimate_work
 
     extra = ("n = 2 probe",) + (("sensitivity",) if options.get("sensitivity", True) else ())
     return estimate_work(config, extra=extra, label="table2")

@@ -262,7 +262,7 @@ def _given_mesh(options):
 
 
 def _check(config, options) -> None:
-    from ..budget import check_harmonics, check_mesh_harmonics, check_mode_count
+    from ..geometry.budget import check_harmonics, check_mesh_harmonics, check_mode_count
 
     mesh = _given_mesh(options)
     if mesh is not None:
@@ -275,7 +275,7 @@ def _check(config, options) -> None:
 
 
 def _estimate(config, options):
-    from ..budget import estimate_work
+    from ..geometry.budget import estimate_work
 
     mesh = _given_mesh(options)
     return estimate_work(config, harmonics=None, unknowns=None if mesh is None else 3 * mesh.n_nodes,

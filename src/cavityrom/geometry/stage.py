@@ -22,7 +22,7 @@ def _check(config, options) -> None:
 
 
 def _estimate(config, options):
-    from ..budget import estimate_work
+    from .budget import estimate_work
 
     # a mesh is made to be solved: the memory of one harmonic on it must fit
     return estimate_work(config, extra=("mesh", "smallest analysis"), label="geometry")

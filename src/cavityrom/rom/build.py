@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .. import __version__
+from .._version import __version__
 from .._progress import timed
 from ..config import ROM_KEEP_CHOICES
 from ..errors import InputError, SolverError

@@ -116,7 +116,7 @@ def _check(config, options) -> None:
 
 
 def _estimate(config, options):
-    from ..budget import estimate_work
+    from ..geometry.budget import estimate_work
 
     extra = ("support ROMs",) + (("response check",) if options.get("check_frequencies", 1) else ())
     return estimate_work(config, extra=extra, label="rom")

@@ -42,8 +42,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import Config, GeometryConfig, ModesConfig
-from .errors import InputError
+from ..config import Config, GeometryConfig, ModesConfig
+from ..errors import InputError
 
 __all__ = ["WorkEstimate", "contour_length_mm", "smallest_radius_mm", "max_resolved_harmonic",
            "check_harmonics", "check_mesh_harmonics", "estimate_work", "combine", "check_budget",
@@ -67,8 +67,8 @@ SMALL_JOB_GB = 2.0
 
 # ---------------------------------------------------------------------------- geometry sizes
 def _half_cells(cfg: GeometryConfig) -> list:
-    from .geometry.cavity import HALF_CELL_SECTIONS
-    from .geometry.halfcell import solve_half_cell
+    from .cavity import HALF_CELL_SECTIONS
+    from .halfcell import solve_half_cell
 
     if cfg.cells == 0:
         return []
@@ -338,7 +338,7 @@ _DRIVERS = {
 
 def _driving_key(config: Config, estimate, measure: str) -> str:
     """The key whose value, put back to its default, lowers ``measure`` the most."""
-    from .config import default_config
+    from ..config import default_config
 
     base = default_config()
     value = getattr(estimate(config), measure)

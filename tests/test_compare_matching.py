@@ -20,7 +20,14 @@ from cavityrom.compare import (
     listing_3d,
     match_table2,
 )
+from cavityrom.compare.matching import TIE_TOL
 from cavityrom.errors import InputError
+
+#: the small cavity's mid-fixed candidates (stored baseline run): every one lies above every
+#: paper entry, so the summed |ln f| of every permutation is the same; the 3-D twins are listed
+#: twice with one frequency, as listing_3d gives them
+SMALL_MID_FIXED_HZ = [1146.856680037993, 619.9534686326873, 619.9534686326873,
+                      593.6992445253296, 593.6992445253296, 1210.245313241739]
 
 
 def _mode(bc, n, i, f, family):
@@ -41,10 +48,16 @@ def _greedy_closest_pair(paper, computed):
 
 def _brute_force_min_cost(paper, computed):
     """Exhaustive minimum of sum |ln p - ln c| over all injections paper -> computed."""
-    best = math.inf
+    return min(c for c, _, _ in _brute_force_costs(paper, computed))
+
+
+def _brute_force_costs(paper, computed):
+    """(sum |ln p - ln c|, sum (ln p - ln c)**2, injection) for every injection."""
+    out = []
     for perm in itertools.permutations(range(len(computed)), len(paper)):
-        best = min(best, sum(abs(math.log(p / computed[j])) for p, j in zip(paper, perm)))
-    return best
+        d = [math.log(p / computed[j]) for p, j in zip(paper, perm)]
+        out.append((sum(abs(x) for x in d), sum(x * x for x in d), perm))
+    return out
 
 
 def test_reference_table_transcribed():
@@ -89,7 +102,8 @@ def test_hungarian_beats_greedy_on_crafted_case():
 
 
 def test_hungarian_optimal_on_random_cases():
-    """Oracle: exhaustive enumeration; the assignment is injective and its cost is the minimum."""
+    """Oracle: exhaustive enumeration; the assignment is injective and its cost is the minimum
+    (to TIE_TOL, what the tie-break may give up by construction)."""
     rng = np.random.default_rng(7)
     for _ in range(30):
         paper = list(np.exp(rng.uniform(0, 5, 4)))
@@ -97,7 +111,69 @@ def test_hungarian_optimal_on_random_cases():
         a = assign_one_to_one(paper, computed)
         assert len(set(a.tolist())) == len(paper) and UNMATCHED not in a
         assert assignment_cost(paper, computed, a) == pytest.approx(
-            _brute_force_min_cost(paper, computed), rel=1e-12, abs=1e-12)
+            _brute_force_min_cost(paper, computed), rel=0, abs=TIE_TOL)
+
+
+def test_tie_all_above_takes_the_order_preserving_assignment():
+    """Oracles: exhaustive enumeration and the rearrangement inequality. The small cavity's
+    mid-fixed column, every mode above every paper entry: all 720 injections of these six modes
+    cost the same sum |ln f| (to 1e-12), so the tie is real; the least sum ln(f_p/f_c)**2 over
+    them is the order-preserving pairing (lowest paper entry with the lowest mode), and that is
+    the answer whatever order the candidates come in (it used to follow the last bits:
+    1146.86 Hz and 593.70 Hz swapped between paper modes 1 and 3 on another machine)."""
+    paper = PAPER_TABLE2_HZ["mid-fixed"]
+    costs = _brute_force_costs(paper, SMALL_MID_FIXED_HZ)
+    assert max(c for c, _, _ in costs) - min(c for c, _, _ in costs) < 1e-12
+    least_s = min(s for _, s, _ in costs)
+    expected = [593.6992445253296, 593.6992445253296, 619.9534686326873, 619.9534686326873,
+                1146.856680037993, 1210.245313241739]
+    assert [SMALL_MID_FIXED_HZ[j] for j in min(costs, key=lambda t: t[1])[2]] == expected
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        computed = list(rng.permutation(SMALL_MID_FIXED_HZ))
+        a = assign_one_to_one(paper, computed)
+        assert [computed[j] for j in a] == expected
+        d = np.log(np.asarray(paper) / np.take(computed, a))
+        assert float(np.sum(d * d)) == pytest.approx(least_s, rel=1e-12)
+    # paper entries out of order (fixed-fixed lists 200.68 before 200.47): order by frequency
+    a = assign_one_to_one([82.049, 200.68, 200.47], [1069.07, 968.9, 1010.45])
+    assert a.tolist() == [1, 0, 2]
+
+
+def test_twin_copies_are_taken_in_order():
+    """Oracle: the order-preserving rule. Two paper entries below one 3-D pair (two candidates
+    of exactly one frequency): the lower entry takes the first copy, in any input order of
+    the entries."""
+    assert assign_one_to_one([8.64908, 8.81699], [185.3, 185.3, 792.6]).tolist() == [0, 1]
+    assert assign_one_to_one([8.81699, 8.64908], [185.3, 185.3, 792.6]).tolist() == [1, 0]
+
+
+def test_noise_of_1e_11_never_changes_the_assignment():
+    """Oracle: the unperturbed assignment. Relative noise of 1e-11 on every distinct computed
+    frequency (3-D twins share theirs: they are one Fourier mode), ten fixed seeds, on the tied
+    small-cavity column and on 20 random columns: the assignment is the unperturbed one."""
+    rng = np.random.default_rng(11)
+    cases = [(list(PAPER_TABLE2_HZ["mid-fixed"]), SMALL_MID_FIXED_HZ)]
+    cases += [(list(np.exp(rng.uniform(0, 5, 4))), list(np.exp(rng.uniform(0, 5, 6))))
+              for _ in range(20)]
+    for paper, computed in cases:
+        base = assign_one_to_one(paper, computed).tolist()
+        distinct, inverse = np.unique(computed, return_inverse=True)
+        for seed in range(10):
+            noise = 1 + 1e-11 * np.random.default_rng(seed).standard_normal(distinct.size)
+            assert assign_one_to_one(paper, (distinct * noise)[inverse]).tolist() == base
+
+
+def test_clear_primary_optimum_beats_a_better_secondary_cost():
+    """Oracle: exhaustive enumeration. Paper [19, 21], computed [11, 22, 35]: 19 -> 11, 21 -> 22
+    has the least sum |ln f| (0.593); 19 -> 22, 21 -> 35 has the least sum of squares (0.282
+    against 0.301) but costs 0.657. The primary gap (0.064) is far above TIE_TOL, so the
+    primary optimum must win."""
+    paper, computed = [19.0, 21.0], [11.0, 22.0, 35.0]
+    costs = _brute_force_costs(paper, computed)
+    by_p, by_s = min(costs), min(costs, key=lambda t: t[1])
+    assert by_p[2] == (0, 1) and by_s[2] == (1, 2) and by_s[0] - by_p[0] > 1e4 * TIE_TOL
+    assert assign_one_to_one(paper, computed).tolist() == [0, 1]
 
 
 def test_zeros_match_rigid_modes_only():
@@ -221,13 +297,14 @@ def test_verdict_p_value_corrects_for_the_best_of_several_supports():
 def test_short_column_is_extended_by_elastic_modes_not_rigid_ones():
     """Oracle: counting. A free-free body whose elastic modes all lie above fmax (6 rigid modes
     below it): the 3 zeros take rigid modes and the 3 non-zero entries the next 3 elastic 3-D
-    entries above fmax (one n = 1 pair, one n = 0 mode), so no entry stays unmatched. (All
-    three lie above every entry, so each permutation costs the same: only the set is fixed.)"""
+    entries above fmax (one n = 1 pair, one n = 0 mode), so no entry stays unmatched. All
+    three lie above every entry, so each permutation costs the same; the tie-break takes them
+    in order (oracle: the order-preserving rule)."""
     modes = [_mode("free-free", 0, i, 0.0, "rigid") for i in (1, 2)]
     modes += [_mode("free-free", 1, i, 0.0, "rigid") for i in (1, 2)]
     modes += [_mode("free-free", 1, 3, 900.0, "bending"), _mode("free-free", 0, 3, 1200.0, "longitudinal"),
               _mode("free-free", 0, 4, 2000.0, "torsional")]
     rows = match_table2(modes, ["free-free"], fmax_hz=376.0)
     assert [r.family for r in rows[:3]] == ["rigid"] * 3
-    assert sorted((r.computed_hz, r.family, r.copy) for r in rows[3:]) == [
+    assert [(r.computed_hz, r.family, r.copy) for r in rows[3:]] == [
         (900.0, "bending", 0), (900.0, "bending", 1), (1200.0, "longitudinal", 0)]

@@ -10,10 +10,48 @@ Zeros are not on a log axis: a paper zero (a rigid-body mode) is matched to a co
 mode, never to an elastic one, and a computed rigid mode never to a non-zero paper entry. Paper
 zeros that find no rigid mode, and entries for which no candidate is left, stay unmatched.
 
+Notes
+-----
+**Ties are broken by rule, not by round-off.** The primary cost ``P = sum |d|``, with
+``d = ln f_paper - ln f_computed``, is often tied exactly: when every chosen computed mode of a
+column lies above (or every one below) its paper entry, ``P = |sum ln f_c - sum ln f_p|`` is
+the same for every permutation of the same modes, and the Hungarian algorithm would let the
+last bits of the cost matrix (1e-16, different on another machine or BLAS) pick one. The
+assignment is therefore lexicographic, in three keys:
+
+1. **Primary**, ``P``, to within :data:`TIE_TOL` (1e-6 in summed |ln f|, i.e. a relative
+   frequency change of 1e-6 summed over the column: ten times the 1e-7 float64 floor of the
+   lowest modes, and 1e5 times the 1e-11 noise that decided the small cavity's mid-fixed column).
+2. **Secondary**, ``S = sum d**2``. Both keys go into one Hungarian solve of
+   ``|d| + eps d**2`` with ``eps = TIE_TOL / (m max(1, max d**2))`` over the ``m`` non-zero
+   paper entries and every candidate. If ``A`` minimises it and ``A*`` minimises ``P``, then
+   ``P(A) - P(A*) <= eps (S(A*) - S(A)) <= eps m max d**2 <= TIE_TOL``: the result is
+   primary-optimal to within :data:`TIE_TOL`, and among primary ties the one of least ``S``
+   wins with a margin ``eps dS`` (1e-9 for a swap of well separated modes in the small
+   cavity's column) far above the round-off of the cost (1e-14).
+3. **Order-preserving**: the chosen modes are paired with the paper entries in order, the
+   lowest paper frequency with the lowest chosen computed frequency, and so on (ties in
+   frequency by index: paper mode number, candidate position). This un-crossing needs no
+   tolerance: ``|d|`` and ``d**2`` are convex in ``d``, so for ``p <= p'`` and ``c <= c'`` the
+   uncrossed pairs cost at most the crossed ones in both keys (the Monge property of a convex
+   function of ``ln p - ln c``); it decides what the secondary key cannot, such as twin copies
+   of one 3-D mode or modes equal to the last bits.
+
+For a column whose modes all lie above the paper's the result is the sorted pairing, which is
+also what the secondary key alone gives (rearrangement inequality). A genuine near tie between
+two *sets* of modes (an entry halfway, on the log axis, between two modes) stays decided by
+the numbers; :class:`Table2Row` names such alternatives in ``near_tie_hz``.
+
 Examples
 --------
 >>> assign_one_to_one([0.0, 10.0, 11.5], [0.0, 11.0, 13.0], computed_rigid=[True, False, False])
 array([0, 1, 2])
+
+All computed modes above the paper's: every permutation costs the same ``P``; the lowest entry
+takes the lowest mode.
+
+>>> assign_one_to_one([40.0, 19.0, 46.0], [1147.0, 594.0, 620.0]).tolist()
+[2, 1, 0]
 """
 
 from __future__ import annotations
@@ -30,12 +68,14 @@ from ..errors import InputError
 from .listing import ListedMode, listing_3d
 from ..paper import PAPER_TABLE2_HZ, check_supports
 
-__all__ = ["UNMATCHED", "NEAR_TIE", "assign_one_to_one", "assignment_cost", "Table2Row", "match_table2"]
+__all__ = ["UNMATCHED", "NEAR_TIE", "TIE_TOL", "assign_one_to_one", "assignment_cost", "Table2Row", "match_table2"]
 
 #: Index returned for a paper entry without a computed partner.
 UNMATCHED = -1
 #: Another mode within this much |ln f| of the assigned one's distance counts as a near tie.
 NEAR_TIE = 0.02
+#: Primary cost (summed |ln f|) the tie-break of :func:`assign_one_to_one` may give up, at most.
+TIE_TOL = 1e-6
 
 
 def assign_one_to_one(
@@ -60,7 +100,8 @@ def assign_one_to_one(
         Index into ``computed_hz`` for each paper entry, :data:`UNMATCHED` (-1) if none; no
         index appears twice. Paper zeros take the rigid candidates in their given order; the
         non-zero entries are assigned among the elastic candidates by minimising
-        ``sum |ln(f_paper / f_computed)|``.
+        ``sum |ln(f_paper / f_computed)|``, ties broken as the module notes describe (least
+        ``sum ln(f_paper / f_computed)**2``, then in order).
     """
     paper = np.asarray(list(paper_hz), dtype=float)
     computed = np.asarray(list(computed_hz), dtype=float)
@@ -84,10 +125,21 @@ def assign_one_to_one(
     rows = np.flatnonzero(paper > 0)
     cols = np.flatnonzero(~rigid)
     if rows.size and cols.size:
-        cost = np.abs(np.log(paper[rows])[:, None] - np.log(computed[cols])[None, :])
-        r, c = linear_sum_assignment(cost)
+        r, c = _lexicographic(paper[rows], computed[cols])
         result[rows[r]] = cols[c]
     return result
+
+
+def _lexicographic(paper: np.ndarray, computed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the assignment of positive ``paper`` to positive ``computed``:
+    least ``sum |d|`` (to :data:`TIE_TOL`), then least ``sum d**2``, then order-preserving."""
+    d = np.log(paper)[:, None] - np.log(computed)[None, :]
+    eps = TIE_TOL / (paper.size * max(1.0, float(np.max(d * d))))
+    r, c = linear_sum_assignment(np.abs(d) + eps * d * d)
+    # pair the chosen modes with the entries in order (stable sorts: ties by position)
+    order_r = r[np.argsort(paper[r], kind="stable")]
+    order_c = np.sort(c)[np.argsort(computed[np.sort(c)], kind="stable")]
+    return order_r, order_c
 
 
 def assignment_cost(paper_hz: Iterable[float], computed_hz: Iterable[float], assignment) -> float:

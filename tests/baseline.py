@@ -197,9 +197,10 @@ def value_differences(old, new, name: str, rtol: float = RTOL) -> list[str]:
     return out
 
 
-def file_differences(old: Path, new: Path, rtol: float = RTOL) -> list[str]:
-    """:func:`value_differences` of two JSON or CSV files."""
-    return value_differences(read_numbers(old), read_numbers(new), old.name, rtol)
+def file_differences(old: Path, new: Path, name: str | None = None, rtol: float = RTOL) -> list[str]:
+    """:func:`value_differences` of two JSON or CSV files (lines prefixed ``name``, default
+    the file name)."""
+    return value_differences(read_numbers(old), read_numbers(new), name or old.name, rtol)
 
 
 def differences(stored: Path, run: Path, rtol: float = RTOL) -> list[str]:

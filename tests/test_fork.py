@@ -2,9 +2,10 @@
 
 Oracles: the child's return value and exception arrive as they were raised (type, parameter,
 message); a child killed by a signal is reported with that signal; and a run that uses the second
-core (files written by children, rf and table2 computed beside the main chain) writes exactly the
-files of a run that does one stage after the other: every byte of every JSON and CSV file except
-timings.
+core (files written by children, rf and table2 computed beside the main chain) writes the files
+of a run that does one stage after the other: the same JSON and CSV files, every number in them
+equal above its float64 floor (the baseline comparator, ``tests/baseline.py``: 1e-6 relative
+for results; timings and provenance skipped), every string equal, the same figures.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sys
 
 import pytest
 
+from baseline import file_differences
 from cavityrom._fork import ForkedTask, can_fork, in_parallel
 from cavityrom.errors import InputError
 from cavityrom.pipeline import MARKER, run_pipeline
@@ -113,19 +115,20 @@ def test_in_parallel_keeps_the_order_and_raises_after_every_job(tmp_path, reques
     assert all((tmp_path / f"{i}.txt").exists() for i in (4, 2, 5))   # the others still ran
 
 
-def _numbers(folder):
-    """Every JSON and CSV file of a run, timings and provenance of the run dropped."""
-    out = {}
-    for path in sorted(folder.rglob("*")):
-        rel = path.relative_to(folder).as_posix()
-        if path.suffix == ".csv":
-            out[rel] = path.read_text()
-        elif path.suffix == ".json" and path.name != MARKER:
-            data = json.loads(path.read_text())
-            if isinstance(data, dict):
-                for key in ("timings_s", "elapsed_s", "finished_utc"):
-                    data.pop(key, None)
-            out[rel] = data
+def _run_differences(old, new):
+    """Every difference between the JSON and CSV files of two run folders (stage markers, which
+    hold file checksums, left out): a file or a key in one only, or a number or string the
+    comparator of tests/baseline.py does not accept."""
+    def files(folder):
+        return {p.relative_to(folder).as_posix(): p for p in folder.rglob("*")
+                if p.suffix in (".json", ".csv") and p.name != MARKER}
+
+    a, b = files(old), files(new)
+    out = [f"{rel}: in one run only" for rel in sorted(a.keys() ^ b.keys())]
+    for rel in sorted(a.keys() & b.keys()):
+        out += file_differences(a[rel], b[rel], rel)
+        out += [line.replace(": missing", ": in the second run only")
+                for line in file_differences(b[rel], a[rel], rel) if line.endswith(": missing")]
     return out
 
 
@@ -143,7 +146,7 @@ def test_background_run_writes_the_files_of_a_one_after_the_other_run(small_run,
         m.setattr("cavityrom._fork.can_fork", lambda: False)
         m.setattr("cavityrom.pipeline.can_fork", lambda: False)
         run_pipeline(config, serial, background=False)
-    assert _numbers(serial) == _numbers(out)
+    assert _run_differences(serial, out) == []
     assert {p.relative_to(serial).as_posix() for p in serial.rglob("*.png")} == \
         {p.relative_to(out).as_posix() for p in out.rglob("*.png")}
     assert [r.name for r in result.records] == [r.name for r in

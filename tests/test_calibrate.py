@@ -20,6 +20,8 @@ import os
 import numpy as np
 import pytest
 
+from baseline import RTOL
+
 from cavityrom.calibrate import (Problem, SerialEvaluator, Target, calibrate, evaluate,
                                  parse_vary)
 from cavityrom.calibrate.model import clear_caches
@@ -68,7 +70,10 @@ def _fe_listing(config):
 def test_cached_scaled_model_equals_the_modes_stage():
     """Oracle: fem.solve at the same config. The calibration's model solves at a canonical E
     (and ρ) and scales by sqrt(E/ρ); with end masses ρ is not scaled (they do not scale with it)
-    and the operators come from `with_end_mass`. Both must equal the plain stage to 1e-9."""
+    and the operators come from `with_end_mass`. Both must equal the plain stage to the
+    frequency tolerance of tests/baseline.py (1e-6): the two orders of arithmetic differ by up
+    to 6.6e-10 on the lowest fixed-free bending mode (its float64 floor), a wrong scaling by
+    1e-3 or more."""
     for values in ({"material.youngs_modulus_gpa": 112.0, "material.density_kg_m3": 8300.0},
                    {"material.youngs_modulus_gpa": 95.0, "geometry.end_mass_kg": [0.4, 1.1]}):
         cfg = small_config(values)
@@ -77,7 +82,7 @@ def test_cached_scaled_model_equals_the_modes_stage():
         for bc in SUPPORTS:
             assert [e[1:] for e in mine[bc]] == [e[1:] for e in stage[bc]]
             np.testing.assert_allclose([e[0] for e in mine[bc]], [e[0] for e in stage[bc]],
-                                       rtol=1e-9)
+                                       rtol=RTOL)
 
 
 def test_jacobian_against_independent_fe_differences():
@@ -276,7 +281,8 @@ def test_command_writes_strict_json_and_a_runnable_calibrated_toml(tmp_path):
     """Oracles: the files read back. Tied targets of the model at E = 112 GPa, E varied: the
     command recovers E, writes strict JSON (no NaN), a calibrated.toml that the config loader
     reads with the fitted E, and `cavityrom modes --config calibrated.toml` reproduces the
-    fitted frequencies of calibration.json (to 1e-9), plus the figure."""
+    fitted frequencies of calibration.json (to 1e-6, as the baseline: the calibration's scaled
+    model and the stage differ by up to 6.6e-10, the float64 floor), plus the figure."""
     from cavityrom.cli import main
     from cavityrom.fem import ModalResult
 
@@ -310,4 +316,4 @@ def test_command_writes_strict_json_and_a_runnable_calibrated_toml(tmp_path):
     for t in data["targets"]:
         m = t["mode_after"]
         assert by_id[(t["support"], m["harmonic"], m["index"])] == pytest.approx(
-            t["model_after_hz"], rel=1e-9)
+            t["model_after_hz"], rel=RTOL)

@@ -15,6 +15,7 @@ import pytest
 from nbclient import NotebookClient
 
 import cavityrom as cr
+from baseline import RTOL
 
 DATA = Path(__file__).parent / "data" / "baseline_default"
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "00_scripting.ipynb"
@@ -31,10 +32,11 @@ def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
     assert out == "" and err == ""
     run = json.loads((DATA / "design.json").read_text())
     run_rom = json.loads((DATA / "rom_mid-fixed.json").read_text())
-    assert rom.frequencies_hz[0] == pytest.approx(run_rom["frequencies_hz"][0], rel=1e-9)
-    assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=1e-9)
+    # the stored run was made on another machine: compare above the float64 floor (baseline.py)
+    assert rom.frequencies_hz[0] == pytest.approx(run_rom["frequencies_hz"][0], rel=RTOL)
+    assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=RTOL)
     assert list(design.attenuation_modes_db) == pytest.approx(
-        [m["frequency_response"] for m in run["attenuation_db"]["modes"]], rel=1e-9)
+        [m["frequency_response"] for m in run["attenuation_db"]["modes"]], rel=RTOL)
     assert len(table.rows) == 24
 
 

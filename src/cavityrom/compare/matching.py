@@ -27,7 +27,7 @@ assignment is therefore lexicographic, in three keys:
    paper entries and every candidate. If ``A`` minimises it and ``A*`` minimises ``P``, then
    ``P(A) - P(A*) <= eps (S(A*) - S(A)) <= eps m max d**2 <= TIE_TOL``: the result is
    primary-optimal to within :data:`TIE_TOL`, and among primary ties the one of least ``S``
-   wins with a margin ``eps dS`` (1e-9 for a swap of well separated modes in the small
+   wins with a margin ``eps dS`` (1e-8 for the swap of 1146.86 and 593.70 Hz in the small
    cavity's column) far above the round-off of the cost (1e-14).
 3. **Order-preserving**: the chosen modes are paired with the paper entries in order, the
    lowest paper frequency with the lowest chosen computed frequency, and so on (ties in

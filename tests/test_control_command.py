@@ -1,6 +1,5 @@
 """`cavityrom control` end to end on a hand-made ROM file and the analytic rod as the full model."""
 
-import argparse
 import json
 from pathlib import Path
 
@@ -8,7 +7,8 @@ import numpy as np
 import pytest
 
 from cavityrom.config import load_config
-from cavityrom.control import command
+from cavityrom.cli import stage_options
+from cavityrom.graph import run_command
 from cavityrom.control.disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ
 from cavityrom.errors import InputError
 from cavityrom.rom.analytic import UniformRod, rod_rom
@@ -21,9 +21,7 @@ FIGURES = ("fig09_end_displacement_open.png", "fig10_end_displacement_closed.png
 
 
 def _args(*argv):
-    p = argparse.ArgumentParser()
-    command.add_arguments(p)
-    return p.parse_args(list(argv))
+    return stage_options("control", list(argv))
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +31,8 @@ def run_dir(tmp_path_factory):
                    static_correction=False)
     full.save(tmp / "full_rom.json")
     out = tmp / "out"
-    command.run(_args("--rom", str(DATA / "rom_tesla_like_3modes.json"), "--full-rom",
-                      str(tmp / "full_rom.json")), load_config(), out)
+    run_command("control", load_config(), _args("--rom", str(DATA / "rom_tesla_like_3modes.json"), "--full-rom",
+                      str(tmp / "full_rom.json")), out)
     return out
 
 
@@ -78,7 +76,7 @@ def test_bad_gamma_before_writing(tmp_path, argv, parameter):
     """Oracle: the CLI contract - InputError naming the option, and nothing written."""
     out = tmp_path / "never"
     with pytest.raises(InputError) as err:
-        command.run(_args("--rom", str(DATA / "rom_tesla_like_3modes.json"), *argv), load_config(), out)
+        run_command("control", load_config(), _args("--rom", str(DATA / "rom_tesla_like_3modes.json"), *argv), out)
     assert err.value.parameter == parameter and not out.exists()
 
 
@@ -89,7 +87,7 @@ def test_zero_b_rom_file_before_writing(tmp_path):
     (tmp_path / "rom.json").write_text(json.dumps(d))
     out = tmp_path / "never"
     with pytest.raises(InputError) as err:
-        command.run(_args("--rom", str(tmp_path / "rom.json")), load_config(), out)
+        run_command("control", load_config(), _args("--rom", str(tmp_path / "rom.json")), out)
     assert err.value.parameter == "rom.b" and not out.exists()
 
 

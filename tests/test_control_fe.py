@@ -1,13 +1,13 @@
 """`cavityrom control --bc mid-fixed`: the ROMs built from the FE model of the TESLA cavity."""
 
-import argparse
 import json
 import os
 
 import pytest
 
 from cavityrom.config import load_config
-from cavityrom.control import command
+from cavityrom.cli import stage_options
+from cavityrom.graph import run_command
 from cavityrom.rom.model import ModalROM
 
 REDUCED = os.environ.get("CAVITYROM_REDUCED") == "1"
@@ -21,10 +21,8 @@ def test_bc_path_builds_roms_and_meets_20_db(tmp_path):
     reloads as a valid ModalROM. Reduced: 3 mm mesh, full model to 2 kHz."""
     overrides = ["mesh.size_mm=3.0", "control.spillover_fmax_hz=2000"] if REDUCED else []
     cfg = load_config(overrides=overrides)
-    p = argparse.ArgumentParser()
-    command.add_arguments(p)
     out = tmp_path / "out"
-    command.run(p.parse_args(["--bc", "mid-fixed"]), cfg, out)
+    run_command("control", cfg, stage_options("control", ["--bc", "mid-fixed"]), out)
     d = json.loads((out / "design.json").read_text())
     rom = ModalROM.from_dict(d["rom"])
     assert rom.bc == "mid-fixed" and rom.n_modes == 3

@@ -8,9 +8,8 @@ from cavityrom import cli
 
 
 @pytest.fixture
-def main(monkeypatch):
-    """cli.main restricted to the geometry sub-command (other stages may be half-written)."""
-    monkeypatch.setattr(cli, "COMMANDS", {"geometry": cli.COMMANDS["geometry"]})
+def main():
+    """cli.main (the geometry command is built from the geometry stage of the registry)."""
     return cli.main
 
 

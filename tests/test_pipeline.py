@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from cavityrom import load_config, pipeline
+from cavityrom import graph, load_config
 from cavityrom.cli import main
 from cavityrom.pipeline import MARKER, digests, run_pipeline
 from cavityrom.registry import STAGES
@@ -100,20 +100,21 @@ def test_every_stage_folder_holds_its_marker_with_checksums(small_run):
 def _fake_stages(calls: list[str], fail: set[str] | None = None) -> tuple[Stage, ...]:
     """Instant stand-ins for the registered stages (same names, reads and upstream)."""
     def make(real: Stage) -> Stage:
-        def compute(inputs, part):
+        def compute(inputs, part, options):
             calls.append(real.name)
             if fail and real.name in fail:
                 raise KeyboardInterrupt  # as if killed half-way through
             return {"of": part.to_dict(), "inputs": sorted(inputs)}
 
-        def save(artifact, folder):
+        def save(artifact, folder, options):
             (folder / f"{real.name}.json").write_text(json.dumps(artifact))
 
         def load(folder, inputs):
             return json.loads((folder / f"{real.name}.json").read_text())
 
         return Stage(real.name, real.title, real.reads, real.upstream, compute, save, load,
-                     lambda artifact, folder: [Section(real.title, json.dumps(artifact))])
+                     lambda artifact, folder: [Section(real.title, json.dumps(artifact))],
+                     optional_upstream=real.optional_upstream)
 
     return tuple(make(st) for st in STAGES)
 
@@ -147,7 +148,7 @@ def test_stage_receives_only_what_it_declared(tmp_path):
     run_pipeline(load_config(), out, stages=_fake_stages(calls))
     for st in STAGES:
         got = json.loads((out / st.name / f"{st.name}.json").read_text())
-        assert got["inputs"] == sorted(st.upstream)
+        assert got["inputs"] == sorted(st.upstream + st.optional_upstream)
         assert {f"{s}.{k}" if len(st.reads) and f"{s}" not in st.reads else s
                 for s, keys in got["of"].items() for k in keys} <= set(st.reads) | set(got["of"])
 
@@ -227,8 +228,8 @@ def test_killed_run_leaves_only_trusted_stages(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     want = digests(load_config(overrides=SMALL), STAGES)
-    assert pipeline._marker_problem(out / "geometry", want["geometry"]) is None
-    assert pipeline._marker_problem(out / "modes", want["modes"]) is not None
+    assert graph.marker_problem(out / "geometry", want["geometry"]) is None
+    assert graph.marker_problem(out / "modes", want["modes"]) is not None
     json.loads((out / "geometry" / "geometry.json").read_text())  # complete, parseable
     assert {p.name for p in (out / "geometry").iterdir()} >= \
         {"geometry.json", "mesh.msh", "profile.png", MARKER}

@@ -1,6 +1,5 @@
 """Bad input to the rf stage: an InputError naming the key, raised before any file is written."""
 
-import argparse
 
 import pytest
 
@@ -8,16 +7,12 @@ from cavityrom.config import load_config
 from cavityrom.errors import InputError
 from cavityrom.geometry import build_geometry
 from cavityrom.rf import mesh_vacuum, pillbox_contour, solve_tm0
-from cavityrom.rf import command
+from cavityrom.cli import stage_options
+from cavityrom.graph import run_command
 
 
 def _args(**kw):
-    p = argparse.ArgumentParser()
-    command.add_arguments(p)
-    a = p.parse_args([])
-    for k, v in kw.items():
-        setattr(a, k, v)
-    return a
+    return {**stage_options("rf", []), **kw}
 
 
 def test_unknown_end_closure_names_the_key():
@@ -47,11 +42,11 @@ def test_bad_rf_values(override, key):
 def test_too_few_modes_and_plain_tube(tmp_path):
     cfg = load_config(overrides=["rf.modes=3"])
     with pytest.raises(InputError) as exc:
-        command.run(_args(), cfg, tmp_path / "out")
+        run_command("rf", cfg, _args(), tmp_path / "out")
     assert exc.value.parameter == "rf.modes"
     cfg = load_config(overrides=["geometry.cells=0"])
     with pytest.raises(InputError) as exc:
-        command.run(_args(), cfg, tmp_path / "out")
+        run_command("rf", cfg, _args(), tmp_path / "out")
     assert exc.value.parameter == "geometry.cells"
     assert not (tmp_path / "out").exists()
 
@@ -65,7 +60,7 @@ def test_contour_without_trapped_tm010_mode(tmp_path):
                  dict(A=1.0, B=1.0, a=1.0, b=1.0, L=3.0, Req=42.0).items()]
     cfg = load_config(overrides=over)
     with pytest.raises(InputError) as exc:
-        command.run(_args(), cfg, tmp_path / "out")
+        run_command("rf", cfg, _args(), tmp_path / "out")
     assert exc.value.parameter == "geometry.beam_pipe_radius_mm"
     assert "cut-off" in exc.value.message
     assert not (tmp_path / "out").exists()

@@ -7,14 +7,14 @@ with its equator 0.2 mm too large and the left end half-cell 1.5 mm too short; r
 on a coarser RF mesh.
 """
 
-import argparse
 import json
 import os
 
 import pytest
 
 from cavityrom.config import load_config
-from cavityrom.rf import command
+from cavityrom.cli import stage_options
+from cavityrom.graph import run_command
 from cavityrom.rf.tuning import tune_equator
 
 REDUCED = bool(os.environ.get("CAVITYROM_REDUCED"))
@@ -29,10 +29,8 @@ def test_tune_then_solve_the_written_config(tmp_path):
         over = ["geometry.mid_cell.Req=103.553", "geometry.end_cell_left.Req=103.553",
                 "geometry.end_cell_right.Req=103.553", "geometry.end_cell_left.L=54.216"]
     cfg = load_config(overrides=over)
-    p = argparse.ArgumentParser()
-    command.add_arguments(p)
-    args = p.parse_args(["--tune", "--no-figures", "--tuned-config", str(tmp_path / "my.toml")])
-    result = command.run(args, cfg, tmp_path / "out")
+    args = stage_options("rf", ["--tune", "--no-figures", "--tuned-config", str(tmp_path / "my.toml")])
+    result = run_command("rf", cfg, args, tmp_path / "out")
     tuning = json.loads((tmp_path / "out" / "tuning.json").read_text())
     assert tuning["converged"]
     assert tuning["history"][0]["flatness"] < 0.95      # the starting point needed flattening

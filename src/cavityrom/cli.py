@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .errors import InputError, SolverError
 
-__all__ = ["main", "COMMANDS", "stage_commands"]
+__all__ = ["main", "COMMANDS", "stage_commands", "stage_options"]
 
 #: commands that are not one stage: sub-command -> (module, one-line help)
 COMMANDS = {
@@ -42,6 +42,8 @@ def stage_commands() -> dict:
 
 def _add_stage_options(parser: argparse.ArgumentParser, stage) -> None:
     for opt in stage.options:
+        if not opt.cli:
+            continue
         kw: dict = {"help": opt.help, "dest": opt.name}
         if opt.is_switch:
             # a switch stores True when given; "--no-x" switches of a default-True stage
@@ -62,6 +64,22 @@ def _add_stage_options(parser: argparse.ArgumentParser, stage) -> None:
             if opt.default is not None and opt.is_stage_option:
                 kw["help"] += f" (default: {opt.default if not isinstance(opt.default, tuple) else ','.join(map(str, opt.default))})"
         parser.add_argument(opt.cli_flag, **kw)
+
+
+def stage_options(command: str, argv: list[str]) -> dict:
+    """The options of ``cavityrom <command> argv...`` as :func:`cavityrom.graph.run_command`
+    takes them (option name -> value, None when not given).
+
+    Examples
+    --------
+    >>> stage_options("rom", ["--bc", "fixed-free", "--modes", "2"])["modes"]
+    2
+    """
+    stage = stage_commands()[command]
+    parser = argparse.ArgumentParser(prog=f"cavityrom {command}")
+    _add_stage_options(parser, stage)
+    args = parser.parse_args(argv)
+    return {opt.name: getattr(args, opt.name) for opt in stage.options if opt.cli}
 
 
 def add_graph_arguments(parser: argparse.ArgumentParser) -> None:
@@ -124,7 +142,7 @@ def _run_stage(args: argparse.Namespace, config, out: Path) -> None:
     stage = stage_commands()[args.command]
     out = check_out_dir(out)
     cache = graph_cache(args)
-    options = {opt.name: getattr(args, opt.name) for opt in stage.options}
+    options = {opt.name: getattr(args, opt.name) for opt in stage.options if opt.cli}
     run_command(stage.name, config, options, out, cache=cache, force=args.force)
 
 

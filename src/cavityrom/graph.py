@@ -42,7 +42,8 @@ from .errors import InputError
 from .outdir import check_out_dir, output_lock
 from .stage import MARKER, Stage, copy_stage_files, option_values, source_digest, stage_digest
 
-__all__ = ["MARKER", "StageRecord", "Plan", "plan", "check", "estimate", "execute", "run_command",
+__all__ = ["MARKER", "StageRecord", "Plan", "plan", "check", "estimate", "execute", "evaluate",
+           "run_command",
            "apply_options", "digests", "Execution", "marker_problem", "copy_stage_files"]
 
 logger = logging.getLogger(__name__)
@@ -174,7 +175,7 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
     by_name = {st.name: st for st in stages}
     seen: set[str] = set()
     for st in stages:
-        if not set(st.upstream) <= seen:
+        if not set(st.upstream) | set(st.optional_upstream) <= seen:
             raise ValueError(f"stage {st.name!r} comes before its upstream {st.upstream}")
         seen.add(st.name)
     all_options = {st.name: option_values(st.options) for st in stages}
@@ -204,16 +205,95 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
             "".join(_files_digest(q) for q in [p, *extra]).encode()).hexdigest()[:16]
     needed: set[str] = set()
 
+    def refusal(name: str) -> InputError | None:
+        """Why the checks of ``name`` and its upstream refuse this config (None: they pass)."""
+        if name in given:
+            return None
+        st = by_name[name]
+        try:
+            if st.check is not None:
+                st.check(config, all_options[name])
+        except InputError as exc:
+            return exc
+        return next((r for u in st.upstream if (r := refusal(u)) is not None), None)
+
     def need(name: str) -> None:
         if name in needed or name in given:
             return
         needed.add(name)
         for u in by_name[name].upstream:
             need(u)
+        for u in by_name[name].optional_upstream:   # left out where this config cannot have it
+            why = refusal(u)
+            if why is None:
+                need(u)
+            else:
+                logger.info("stage %s: without the optional %s stage (%s)", name, u, why)
 
     need(target)
     return Plan(config, tuple(s for s in stages if s.name in needed),
                 {n: v for n, v in all_options.items() if n in needed}, given, given_digests)
+
+
+def evaluate(config: Config, wants: Mapping[str, Mapping[str, Any]],
+             stages: Sequence[Stage] | None = None, memo: Any = None,
+             memo_stages: tuple[str, ...] | None = None) -> tuple[dict[str, Any], set]:
+    """The artifacts of the wanted stages and their upstream, computed in memory (no files).
+
+    What a study (a sweep sample) asks of the graph: each wanted stage with its options (e.g.
+    the detuning figures without the re-solve check), its required upstream stages with their
+    defaults, and an optional upstream only when it is wanted too.
+
+    Parameters
+    ----------
+    config : Config
+    wants : mapping
+        Stage name -> options of that stage (the others take their defaults).
+    memo : mutable mapping, optional
+        Digest -> artifact kept across calls (the caller bounds it): a stage whose digest is
+        in it is not computed again (a worker meshes each geometry once).
+    memo_stages : tuple of str, optional
+        The stages kept in ``memo`` (default: every stage).
+
+    Returns
+    -------
+    (dict, set)
+        Stage name -> artifact, and the names of the stages served by ``memo``.
+    """
+    if stages is None:
+        from .registry import STAGES as stages
+    by_name = {st.name: st for st in stages}
+    needed: set[str] = set()
+
+    def need(name: str) -> None:
+        if name in needed:
+            return
+        needed.add(name)
+        st = by_name[name]
+        for u in st.upstream + tuple(u for u in st.optional_upstream if u in wants):
+            need(u)
+
+    for name in wants:
+        need(name)
+    chosen = tuple(st for st in stages if st.name in needed)
+    options = {st.name: option_values(st.options, wants.get(st.name)) for st in chosen}
+    digests_: dict[str, str] = {}
+    artifacts: dict[str, Any] = {}
+    from_memo: set[str] = set()
+    for st in chosen:
+        present = {u: digests_[u] for u in st.upstream + st.optional_upstream if u in digests_}
+        digest = stage_digest(st, config, present, options[st.name])
+        digests_[st.name] = digest
+        kept = memo is not None and (memo_stages is None or st.name in memo_stages)
+        if kept and digest in memo:
+            artifacts[st.name] = memo[digest]
+            from_memo.add(st.name)
+            continue
+        inputs = {u: artifacts[u] for u in present}
+        artifacts[st.name] = st.compute(inputs, st.part(config), options[st.name])
+        if kept:
+            memo[digest] = artifacts[st.name]
+    return artifacts, from_memo
 
 
 def check(the_plan: Plan, to_compute: Sequence[str] | None = None, label: str = "run") -> None:
@@ -415,7 +495,8 @@ class _Run:
         return self.artifacts[name]
 
     def inputs(self, st: Stage) -> dict[str, Any]:
-        return {u: self.need(u) for u in st.upstream}
+        present = [u for u in st.optional_upstream if u in self.by_name or u in self.artifacts]
+        return {u: self.need(u) for u in st.upstream + tuple(present)}
 
     def reuse(self, st: Stage) -> None:
         folder = self.folder(st.name)
@@ -485,11 +566,12 @@ class _Run:
 
 
 def execute(the_plan: Plan, where: Execution, force: bool = False, background: bool = True,
-            label: str = "run") -> tuple[dict[str, Any], list[StageRecord]]:
+            label: str = "run", checked: bool = False) -> tuple[dict[str, Any], list[StageRecord]]:
     """Compute or reuse every stage of ``the_plan`` in its folder (see the module docstring).
 
     Checks first (:func:`check`: every stage's check, and the budget of the stages that will
-    compute), then the stages in order, side stages beside the others where forking is safe.
+    compute; ``checked``: the caller ran them), then the stages in order, side stages beside the
+    others where forking is safe.
 
     Returns
     -------
@@ -507,7 +589,8 @@ def execute(the_plan: Plan, where: Execution, force: bool = False, background: b
         if problems[st.name] is not None and problems[st.name] != "not computed yet":
             logger.info("stage %s: %s holds no usable result (%s)", st.name, folder,
                         problems[st.name])
-    check(the_plan, [n for n, p in problems.items() if p is not None], label)
+    if not checked:
+        check(the_plan, [n for n, p in problems.items() if p is not None], label)
     for st in stages:   # a run's folder filled from the shared cache counts as reused
         if problems[st.name] is not None and not force \
                 and where.fetch(where.folders[st.name], st.name, wanted[st.name]):
@@ -522,7 +605,8 @@ def execute(the_plan: Plan, where: Execution, force: bool = False, background: b
             for side in stages:  # side stages start as soon as their inputs are here
                 if side.beside and problems[side.name] is not None \
                         and side.name not in run.tasks and side.name not in run.artifacts \
-                        and all(u in run.artifacts for u in side.upstream):
+                        and all(u in run.artifacts for u in side.upstream + side.optional_upstream
+                                if u in run.by_name):
                     run.launch(side)
             if st.name in run.tasks or st.name in run.artifacts:
                 continue
@@ -600,10 +684,10 @@ def run_command(target: str, config: Config, options: Mapping[str, Any], out: st
         wanted = the_plan.digests()
         where = Execution({st.name: cache.entry(st.name, wanted[st.name]) for st in the_plan.stages},
                           cache, in_cache=True)
-        with output_lock(out):
-            artifacts, records = execute(the_plan, where, force=force, background=background,
-                                         label=target)
-            st = next(s for s in the_plan.stages if s.name == target)
+        artifacts, records = execute(the_plan, where, force=force, background=background,
+                                     label=target)
+        st = next(s for s in the_plan.stages if s.name == target)
+        with output_lock(out):   # nothing is written into ``out`` before the work succeeded
             _export(st, artifacts[target], where.folders[target], out, the_plan.config,
                     the_plan.stage_options(target))
         reused = [r.name for r in records if r.reused]

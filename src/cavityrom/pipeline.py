@@ -20,7 +20,7 @@ from typing import Any
 
 from .cache import Cache
 from .config import Config
-from .graph import MARKER, Execution, StageRecord, digests, execute, plan
+from .graph import MARKER, Execution, StageRecord, check, digests, execute, plan
 from .outdir import check_out_dir, output_lock
 from .report import Report, Section
 from .stage import Stage, source_digest
@@ -79,12 +79,13 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
     if cache is True:
         cache = Cache.default()
     the_plan = plan(config, None, None, stages)
+    check(the_plan, label="run")   # before the folder is made: a refusal leaves nothing
     result = PipelineResult()
     t_total = time.perf_counter()
     where = Execution({st.name: out / st.name for st in the_plan.stages}, cache or None)
     with output_lock(out):
         result.artifacts, result.records = execute(the_plan, where, force=force,
-                                                   background=background, label="run")
+                                                   background=background, checked=True)
         t0 = time.perf_counter()
         report = build_report(config, out, the_plan.stages, result)
         result.report_md, result.report_html = report.write(out)

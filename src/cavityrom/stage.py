@@ -36,7 +36,7 @@ from typing import Any
 
 from .config import Config
 
-__all__ = ["Stage", "Option", "ConfigPart", "UndeclaredRead", "source_digest", "stage_digest",
+__all__ = ["Stage", "Option", "Output", "ConfigPart", "UndeclaredRead", "source_digest", "stage_digest",
            "section_dict", "option_values", "copy_stage_files", "MARKER"]
 
 
@@ -204,6 +204,9 @@ class Option:
     hashed : bool
         A stage option that changes the stage's files (default). False for options that only
         choose what the command writes into ``--out`` (e.g. an extra copy of a file).
+    cli : bool
+        Offered by the command (default). False for options that only a study asks for (a sweep
+        sample's lighter product: the design ROM alone, the operators without modes).
     """
 
     name: str
@@ -220,6 +223,7 @@ class Option:
     part_of: str | None = None
     repeat: bool = False
     hashed: bool = True
+    cli: bool = True
 
     @property
     def cli_flag(self) -> str:
@@ -279,6 +283,30 @@ def copy_stage_files(folder: Path, out: Path, sub: str = "") -> None:
             shutil.copy2(path, dest)
 
 
+@dataclass(frozen=True)
+class Output:
+    """One named number set of a stage that studies report (``cavityrom sweep --outputs NAME``).
+
+    Attributes
+    ----------
+    name : str
+        Name for ``--outputs``.
+    needs : dict
+        Registry stage -> the stage options it asks for: the stages whose artifacts
+        :attr:`compute` reads (their upstream run too, with their defaults), e.g. the
+        detuning figures without the re-solve check.
+    compute : callable
+        ``compute(artifacts, config) -> {column: float or None}``; columns end in their unit.
+    help : str
+        One line for ``--help``.
+    """
+
+    name: str
+    needs: Mapping[str, Mapping[str, Any]]
+    compute: Callable[[Mapping[str, Any], Any], dict[str, float | None]]
+    help: str
+
+
 def _no_estimate(config: Config, options: Mapping[str, Any]) -> None:
     return None
 
@@ -297,6 +325,10 @@ class Stage:
         Config sections (``"material"``) or keys (``"rom.bc"``) that ``compute`` reads.
     upstream : tuple of str
         Stages whose artifacts ``compute`` takes (``inputs[name]``).
+    optional_upstream : tuple of str
+        Stages whose artifacts ``compute`` uses when they are computed too (``inputs.get``):
+        ``run`` and the commands compute them; a sweep sample only when one of its outputs
+        needs them (the rom stage's detuning row). The hash covers the ones present.
     compute : callable
         ``compute(inputs, part, options) -> artifact``; ``options`` holds the values of the
         stage options (:func:`option_values`).
@@ -325,6 +357,8 @@ class Stage:
         ``given(path, config, options) -> artifact``: the stage's artifact from files a user
         names (``--modes DIR``), validated, for the commands that take it instead of computing
         it; ``options`` are the command's (with the files that go with it, :attr:`Option.part_of`).
+    outputs : tuple of Output
+        The numbers of this stage that a study (``cavityrom sweep``) can report.
     beside : bool
         A side branch of the data flow: the stages that follow do not wait for it (rf beside
         modes, table2 beside detuning and rom), so the pipeline may compute it in a child
@@ -348,6 +382,8 @@ class Stage:
     export: Callable[[Any, Path, Path, Config, Mapping[str, Any]], Any] | None = None
     given: Callable[[Path, Config, Mapping[str, Any]], Any] | None = None
     beside: bool = False
+    optional_upstream: tuple[str, ...] = ()
+    outputs: tuple[Output, ...] = ()
 
     def part(self, config: Config) -> ConfigPart:
         """The config part this stage declared."""
@@ -373,6 +409,9 @@ def stage_digest(stage: Stage, config: Config, upstream_digests: Mapping[str, st
     record = {"stage": stage.name, "config": stage.part(config).to_dict(),
               "upstream": {u: upstream_digests[u] for u in stage.upstream},
               "code": source_digest()}
+    optional = {u: upstream_digests[u] for u in stage.optional_upstream if u in upstream_digests}
+    if optional:
+        record["optional_upstream"] = optional
     hashed = stage.hashed_options(options or {})
     if hashed:
         record["options"] = hashed

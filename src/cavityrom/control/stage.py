@@ -8,7 +8,7 @@ from typing import Any
 from ..errors import InputError
 from ..report import Figure, Section
 from ..rom.model import ModalROM
-from ..stage import Option, Stage
+from ..stage import Option, Output, Stage
 from .result import ControlResult, figures_of, summary_markdown
 from .study import ControlStudy, run_control_study
 
@@ -110,8 +110,20 @@ OPTIONS = (
            flag="--no-spillover"),
 )
 
+def _attenuation_output(artifacts, config) -> dict:
+    att = [float(a) for a in artifacts["control"].attenuation_modes_db]
+    row: dict = {f"attenuation_mode{i + 1}_db": a for i, a in enumerate(att)}
+    row["attenuation_min_db"] = min(att) if att else None
+    return row
+
+
+OUTPUTS = (Output("attenuation", {"modes": {"solve": False}, "rom": {"scope": "design"},
+                                  "control": {"spillover": False}}, _attenuation_output,
+                  "closed-loop attenuation of each ROM mode's resonance and the smallest (dB)"),)
+
+
 STAGE = Stage(name="control", title="Controller", reads=("control",), upstream=("rom",),
               compute=_compute, save=lambda study, folder, options: study.save(folder),
               load=lambda folder, inputs: ControlResult.load(folder), report=_report,
               check=_check, options=OPTIONS, command="control",
-              help="observer-based Lyapunov controller and closed loop")
+              help="observer-based Lyapunov controller and closed loop", outputs=OUTPUTS)

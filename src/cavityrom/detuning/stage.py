@@ -15,7 +15,7 @@ from .._io import write_text
 from ..fem.springs import configured_spring
 from ..report import Figure, Section
 from ..errors import InputError
-from ..stage import Option, Stage
+from ..stage import Option, Output, Stage
 from .analysis import DetuningResult, analyse_detuning
 from .figures import figure_captions, write_figures
 from .result import load_result, save_result
@@ -126,10 +126,37 @@ OPTIONS = (
     Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
 )
 
+#: a study's sample: the static figures and Slater's vector (no re-solve check, no figures) on
+#: the operators of the modes stage
+STATICS_ONLY = {"modes": {"solve": False}, "detuning": {"check": False, "figures": False}}
+_KL_COLUMNS = {"both-clamped": "both_clamped", "one-free": "one_free", "end-spring": "end_spring"}
+
+OUTPUTS = (
+    Output("stiffness", STATICS_ONLY,
+           lambda a, c: {"axial_stiffness_kn_per_mm": a["detuning"].axial_stiffness_n_per_m * 1e-6},
+           "axial stiffness (kN/mm): equal and opposite end forces, one end clamped"),
+    Output("tuning", STATICS_ONLY,
+           lambda a, c: {"tuning_sensitivity_khz_per_mm":
+                         a["detuning"].tuning_sensitivity_hz_per_m * 1e-6},
+           "tuning sensitivity df/dL of the pi mode (kHz/mm)"),
+    Output("lorentz", STATICS_ONLY,
+           lambda a, c: {f"lorentz_{col}_hz_per_mv_m2": float(kl[key])
+                         for kl in [a["detuning"].lorentz_coefficient_hz_per_mv_m2]
+                         for key, col in _KL_COLUMNS.items() if key in kl},
+           "Lorentz-force detuning K_L (Hz/(MV/m)^2): both ends clamped, one end free, and at "
+           "supports.end_spring_n_per_m when supports.end_spring is on"),
+    Output("pressure", STATICS_ONLY,
+           lambda a, c: {"pressure_sensitivity_hz_per_mbar":
+                         a["detuning"].pressure_sensitivity_hz_per_mbar},
+           "helium-pressure sensitivity df/dp (Hz/mbar): 1 mbar on the outer wall, ends clamped"),
+)
+
+
 STAGE = Stage(name="detuning", title="Detuning", reads=("supports",), upstream=("modes", "rf"),
               compute=_compute,
               save=lambda result, folder, options: save_outputs(result, folder,
                                                                 figures=options.get("figures", True)),
               load=lambda folder, inputs: load_result(folder), report=_report, check=_check,
               options=OPTIONS, command="detuning",
-              help="detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz")
+              help="detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz",
+              outputs=OUTPUTS)

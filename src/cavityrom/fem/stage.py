@@ -25,7 +25,7 @@ from .._io import write_text
 from .._progress import timed
 from ..errors import InputError
 from ..report import Figure, Section
-from ..stage import Option, Stage, section_dict
+from ..stage import Option, Output, Stage, section_dict
 from .classify import FAMILIES
 from .modal import compute_modes
 from .springs import model_spring
@@ -198,6 +198,8 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
 
 # ---------------------------------------------------------------------------- the stage
 def _compute(inputs, part, options) -> ModalResult:
+    if not options.get("solve", True):   # the operators alone: later stages solve what they need
+        return operators(inputs["geometry"], part)
     return solve(inputs["geometry"], part)
 
 
@@ -311,11 +313,34 @@ OPTIONS = (
     Option("mesh", "reuse a mesh.msh from `cavityrom geometry` instead of meshing",
            metavar="FILE", given="geometry"),
     Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
+    Option("solve", "solve the modes (False: the operators alone, for a study whose outputs "
+           "solve what they need)", type=bool, default=True, cli=False),
 )
+
+#: harmonic -> the families whose lowest frequency the ``lowest`` output reports
+LOWEST_FAMILIES = {0: ("longitudinal", "torsional"), 1: ("bending",)}
+
+
+def _lowest_output(artifacts, config) -> dict:
+    modes = artifacts["modes"]
+    row: dict = {}
+    for bc in config.modes.supports:
+        for n in config.modes.harmonics:
+            for fam in LOWEST_FAMILIES.get(n, ()):
+                f = [m.frequency_hz for m in modes.select(bc=bc, harmonic=n, family=fam)]
+                row[f"f_{fam}_{bc}_hz"] = float(min(f)) if f else None
+    return row
+
+
+OUTPUTS = (Output("lowest", {"modes": {}}, _lowest_output,
+                  "lowest frequency per support and family: longitudinal, torsional (n = 0), "
+                  "bending (n = 1)"),)
+
 
 STAGE = Stage(name="modes", title="Mode spectra", reads=("material", "modes", "supports"),
               upstream=("geometry",), compute=_compute,
               save=lambda result, folder, options: save_outputs(result, folder,
                                                                 figures=options.get("figures", True)),
               load=_load, report=_report, check=_check, estimate=_estimate, options=OPTIONS,
-              given=_given, command="modes", help="Fourier-harmonic axisymmetric modal analysis")
+              given=_given, command="modes", help="Fourier-harmonic axisymmetric modal analysis",
+              outputs=OUTPUTS)

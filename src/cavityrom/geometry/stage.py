@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..report import Figure, Section
-from ..stage import Stage
+from ..stage import Output, Stage
 from .artifact import Cavity, build, summary_markdown
 from .cavity import build_geometry
 
@@ -42,10 +42,18 @@ def _given(path: Path, config, options) -> Cavity:
                   contour_mass_kg=geom.contour_mass_kg(rho), outer_offset_error=None)
 
 
+def _mass_output(artifacts, config) -> dict:
+    return {"mass_kg": float(artifacts["geometry"].mass_kg)}
+
+
+OUTPUTS = (Output("mass", {"geometry": {}}, _mass_output,
+                  "cavity mass (mesh, at material.density_kg_m3)"),)
+
+
 STAGE = Stage(name="geometry", title="Geometry and mesh",
               reads=("geometry", "mesh", "material.density_kg_m3"), upstream=(),
               compute=lambda inputs, part, options: build(part),
               save=lambda cav, folder, options: cav.save(folder),
               load=lambda folder, inputs: Cavity.load(folder), report=_report, check=_check,
               estimate=_estimate, given=_given, command="geometry",
-              help="build the cavity profile and its Gmsh mesh")
+              help="build the cavity profile and its Gmsh mesh", outputs=OUTPUTS)

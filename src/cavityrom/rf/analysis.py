@@ -183,7 +183,9 @@ def passband_peaks(modes, n: int, irises_m: np.ndarray) -> tuple[list, np.ndarra
     return peaks, changes, int(alternating[-1]) if alternating.size else n - 1
 
 
-def _check_inputs(geom: CavityGeometry, cfg: RFConfig) -> int:
+def check_rf_inputs(geom: CavityGeometry, cfg: RFConfig) -> int:
+    """Refuse rf settings and geometries the rf stage cannot solve (before any mesh); return the
+    number of TM0 modes to solve."""
     cfg.validate("rf")
     if geom.cells < 1:
         raise InputError("geometry.cells", "the rf stage needs a cavity (cells >= 1): a plain tube "
@@ -217,7 +219,7 @@ def analyse_rf(geom: CavityGeometry, cfg: RFConfig) -> RFResult:
         ``geometry.cells`` < 1, bad ``rf`` values, or the contour holds no TM010 passband below
         the TM01 cut-off of the beam pipe (``geometry.beam_pipe_radius_mm``).
     """
-    count = _check_inputs(geom, cfg)
+    count = check_rf_inputs(geom, cfg)
     n = geom.cells
     t = {}
     t0 = time.perf_counter()

@@ -63,7 +63,10 @@ DEFAULT_MIN_FLATNESS = 0.95
 
 
 def _check(config, options) -> None:
-    config.rf.validate("rf")
+    from ..geometry import build_geometry
+    from .analysis import check_rf_inputs
+
+    check_rf_inputs(build_geometry(config.geometry), config.rf)
     if not options.get("tune"):
         for name in ("min_flatness", "tuned_config"):
             if options.get(name) is not None:

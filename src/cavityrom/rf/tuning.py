@@ -43,7 +43,7 @@ from .._io import write_text
 from ..config import Config, GeometryConfig, RFConfig
 from ..errors import InputError, SolverError
 from ..geometry import build_geometry
-from .analysis import _check_inputs, iris_planes_m, passband_peaks
+from .analysis import check_rf_inputs, iris_planes_m, passband_peaks
 from .mesh import mesh_vacuum
 from .solve import solve_tm0
 
@@ -126,7 +126,7 @@ def tune_equator(config: Config, min_flatness: float = 0.95, tol_hz: float | Non
     """
     cfg = config.rf
     g0 = config.geometry
-    _check_inputs(build_geometry(g0), cfg)
+    check_rf_inputs(build_geometry(g0), cfg)
     if not 0 < min_flatness <= 1:
         raise InputError("--min-flatness", f"must lie in (0, 1], got {min_flatness}")
     target = cfg.target_frequency_hz

@@ -18,7 +18,7 @@ from typing import Any
 from .._fork import in_parallel
 from ..report import Figure, Section
 from ..errors import InputError
-from ..stage import Option, Stage, copy_stage_files
+from ..stage import Option, Output, Stage, copy_stage_files
 from ..supports import ACTUATED_SUPPORTS
 from .model import ModalROM
 from .reduction import (RomAnalysis, analyse, detuning_plant, spillover_model, spillover_solution,
@@ -71,6 +71,10 @@ class RomSet:
 def _compute(inputs, part, options) -> RomSet:
     modes, detuning = inputs["modes"], inputs.get("detuning")
     bc = part.rom.bc
+    if options.get("scope") == "design":   # a study's sample: the design ROM alone, unchecked
+        from .reduction import reduce
+
+        return RomSet(bc=bc, analyses={}, full=None, given_design=reduce(modes, part, detuning=detuning))
     check_bc = options.get("check_frequencies", CHECK_FREQUENCIES)
 
     def spillover():
@@ -162,10 +166,28 @@ OPTIONS = (
            sets=(("rom.static_correction", False),)),
     Option("check_frequencies", "frequencies of the ROM vs full FE check of --bc (0 = skip)",
            type=int, default=CHECK_FREQUENCIES, metavar="N", check=_check_frequencies),
+    Option("scope", "all: every actuated support's checked ROM, the spillover model and the "
+           "detuning plant; design: the design ROM of rom.bc alone (a study's sample)",
+           default="all", choices=("all", "design"), cli=False),
 )
 
+#: a study's sample: the operators of the modes stage and the design ROM of rom.bc alone
+DESIGN_ROM_ONLY = {"modes": {"solve": False}, "rom": {"scope": "design"}}
+
+
+def _rom_output(artifacts, config) -> dict:
+    rom = artifacts["rom"].design
+    return {f"rom_f{i + 1}_{rom.bc}_hz": float(f) for i, f in enumerate(rom.frequencies_hz)}
+
+
+OUTPUTS = (Output("rom", DESIGN_ROM_ONLY, _rom_output,
+                  "the design ROM's frequencies (support rom.bc, rom.modes modes)"),)
+
+
 STAGE = Stage(name="rom", title="Reduced-order models",
-              reads=("rom", "control.spillover_fmax_hz"), upstream=("modes", "detuning"),
+              reads=("rom", "control.spillover_fmax_hz"), upstream=("modes",),
+              optional_upstream=("detuning",),
               compute=_compute, save=lambda roms, folder, options: roms.save(folder), load=_load,
               report=_report, check=_check, estimate=_estimate, options=OPTIONS, export=_export,
-              given=_given, command="rom", help="reduced-order model of the longitudinal modes")
+              given=_given, command="rom", help="reduced-order model of the longitudinal modes",
+              outputs=OUTPUTS)

@@ -1,10 +1,11 @@
 """The task of one sample: a pure function from a config to a row (runs on a Dask worker).
 
-:func:`evaluate` rebuilds and validates the config, runs the stages the outputs need through
-:data:`~cavityrom.sweep.outputs.STEPS` (each with its registry stage's config part) with BLAS
-pinned to one thread, and returns the outputs. The geometry stage's artifact (the mesh) is cached
-per worker process, keyed by the geometry stage's digest, so a worker meshes each distinct geometry
-once however many materials it sees.
+:func:`evaluate` rebuilds and validates the config, evaluates the stages its outputs need through
+the stage graph (:func:`cavityrom.graph.evaluate`, in memory, with the stage options the outputs
+ask for: :func:`~cavityrom.sweep.outputs.stage_wants`) with BLAS pinned to one thread, and returns
+the outputs. The geometry stage's artifact (the mesh) is kept per worker process, keyed by the
+geometry stage's digest, so a worker meshes each distinct geometry once however many materials
+it sees.
 """
 
 from __future__ import annotations
@@ -21,25 +22,26 @@ __all__ = ["evaluate", "clear_cache", "MESH_CACHE_SIZE"]
 #: geometries kept per worker process
 MESH_CACHE_SIZE = 16
 
-_MESHES: "OrderedDict[str, Any]" = OrderedDict()
+
+class _Meshes(OrderedDict):
+    """Digest -> geometry artifact, the least recently used dropped beyond MESH_CACHE_SIZE."""
+
+    def __getitem__(self, key):
+        self.move_to_end(key)
+        return super().__getitem__(key)
+
+    def __setitem__(self, key, value) -> None:
+        super().__setitem__(key, value)
+        while len(self) > MESH_CACHE_SIZE:
+            self.popitem(last=False)
+
+
+_MESHES = _Meshes()
 
 
 def clear_cache() -> None:
     """Forget the cached meshes of this process."""
     _MESHES.clear()
-
-
-def _cavity(part: Any, digest: str) -> tuple[Any, bool]:
-    from .outputs import STEPS
-
-    if digest in _MESHES:
-        _MESHES.move_to_end(digest)
-        return _MESHES[digest], True
-    cavity = STEPS["geometry"]({}, part)
-    _MESHES[digest] = cavity
-    while len(_MESHES) > MESH_CACHE_SIZE:
-        _MESHES.popitem(last=False)
-    return cavity, False
 
 
 def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
@@ -63,30 +65,20 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
 
     from ..config import config_from_dict
     from ..errors import SolverError
-    from ..registry import stage_named
-    from ..stage import source_digest, stage_digest
-    from .outputs import OUTPUTS, STEPS, stages_needed
+    from ..graph import evaluate as evaluate_stages
+    from ..stage import source_digest
+    from .outputs import OUTPUTS, stage_wants
 
     t0 = time.perf_counter()
     cfg = config_from_dict(config)
-    stages = stages_needed(outputs)
-    direct = {s for name in outputs for s in OUTPUTS[name].needs}
-    artifacts: dict[str, Any] = {}
     reused = False
     row: dict[str, Any] = {}
     error = None
     with threadpool_limits(1):
         try:
-            for name in stages:
-                st = stage_named(name)
-                part = st.part(cfg)
-                inputs = {u: artifacts[u] for u in st.upstream if u in artifacts}  # optional ones
-                if name == "geometry":
-                    artifacts[name], reused = _cavity(part, stage_digest(st, cfg, {}))
-                elif name == "modes":  # eigen solves only when an output reads the modes
-                    artifacts[name] = STEPS[name](inputs, part, solve="modes" in direct)
-                else:
-                    artifacts[name] = STEPS[name](inputs, part)
+            artifacts, from_memo = evaluate_stages(cfg, stage_wants(outputs), memo=_MESHES,
+                                                   memo_stages=("geometry",))
+            reused = "geometry" in from_memo
             for name in outputs:
                 row.update(OUTPUTS[name].compute(artifacts, cfg))
         except SolverError as exc:

@@ -175,6 +175,10 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
         prepare_job(config, options.get("targets"), options.get("vary") or [],
                     options.get("workers", 0), options.get("scheduler"), options.get("step", 0.01),
                     options.get("max_iterations", 30))
+    elif command == "rf":
+        from .rf.checks import check_options as check_rf_options
+
+        check_rf_options(config, options)
     elif command == "detuning":
         from .detuning.command import check_options
 
@@ -182,7 +186,10 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
         if options.get("modes") is not None:
             _load_modes_folder(options["modes"])
     elif command == "run":
+        from .rf.checks import check_rf_mesh
+
         _check_pole_set(config)
+        check_rf_mesh(config)
     if budget_command is None:
         return
     check_budget(config, budget_command, modes=modes, unknowns=unknowns)

@@ -41,10 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``cavityrom rf`` (the common ones come from :mod:`cavityrom.cli`)."""
     parser.add_argument("--tune", action="store_true",
                         help="tune Req (and the end-cell lengths for flatness) to rf.target_frequency_hz first")
-    parser.add_argument("--min-flatness", type=float, default=0.95, metavar="F",
-                        help="field flatness the tuning must reach (default 0.95)")
+    parser.add_argument("--min-flatness", type=float, default=None, metavar="F",
+                        help="field flatness the tuning must reach (default 0.95; with --tune only)")
     parser.add_argument("--tuned-config", default=None, metavar="FILE",
-                        help="also write the tuned configuration to FILE (always: OUT/tuned.toml)")
+                        help="also write the tuned configuration to FILE (always: OUT/tuned.toml; with --tune only)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.epilog = ("mesh and closure: --set rf.mesh_size_mm=4 --set rf.wall_mesh_size_mm=1 "
                      "--set rf.end_closure=magnetic")
@@ -57,9 +57,11 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> RFResult:
     geom = build_geometry(config.geometry)   # validation first: nothing is written on bad input
     tuned = None
     if getattr(args, "tune", False):
-        from .tuning import tune_equator
+        from .tuning import check_converged, check_tune_options, tune_equator
 
-        tuned = tune_equator(config, min_flatness=getattr(args, "min_flatness", 0.95))
+        flatness = check_tune_options(True, getattr(args, "min_flatness", None))
+        tuned = check_converged(tune_equator(config, min_flatness=flatness),
+                                config.rf.target_frequency_hz, flatness)
         config = dataclasses.replace(config, geometry=tuned.geometry)
         geom = build_geometry(config.geometry)
     result = analyse_rf(geom, config.rf)

@@ -31,13 +31,16 @@ from ..errors import InputError, SolverError
 from ..geometry.contour import Line, Segment
 from ..geometry.mesh import CavityMesh, add_contour_curve, gmsh_session, mesh_from_gmsh
 
-__all__ = ["mesh_vacuum", "pillbox_contour", "is_closed", "VACUUM_BOUNDARIES"]
+__all__ = ["mesh_vacuum", "pillbox_contour", "is_closed", "VACUUM_BOUNDARIES", "estimate_vacuum_elements",
+           "check_vacuum_mesh", "MAX_VACUUM_ELEMENTS"]
 
 logger = logging.getLogger(__name__)
 
 #: Named boundaries of the vacuum mesh.
 VACUUM_BOUNDARIES = ("axis", "wall", "end_left", "end_right")
-_MAX_ELEMENTS = 2e6
+#: largest estimated vacuum mesh (triangles): about ten times the default mesh of the TESLA
+#: cavity, a few minutes of RF solves on the 2-core reference machine
+MAX_VACUUM_ELEMENTS = 250_000
 
 
 def pillbox_contour(radius_mm: float, length_mm: float) -> list[Segment]:
@@ -52,18 +55,73 @@ def is_closed(segments_mm: list[Segment]) -> bool:
     return abs(segments_mm[0].start[0]) <= 1e-12 * scale and abs(segments_mm[-1].end[0]) <= 1e-12 * scale
 
 
-def _check_sizes(segments_mm: list[Segment], size_mm: float, wall_size_mm: float) -> None:
-    for key, v in (("rf.mesh_size_mm", size_mm), ("rf.wall_mesh_size_mm", wall_size_mm)):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not v > 0:
-            raise InputError(key, f"must be a number > 0 mm, got {v!r}")
-    # area of the region under the contour, ∫ r dz (trapezoid on a dense sample)
+def estimate_vacuum_elements(segments_mm: list[Segment], size_mm: float,
+                             wall_size_mm: float) -> float:
+    """Triangles of :func:`mesh_vacuum` on ``segments_mm``, estimated without meshing.
+
+    ``E = 2.3 (A / h^2 + 2.5 L / w - 2 L / h)`` for the area ``A = ∫ r dz`` under the contour of
+    length ``L``, the vacuum size ``h`` and the wall size ``w``: 2.3 equilateral triangles per
+    ``h^2`` of area, plus the graded layer along the wall, where the size grows from ``w`` with
+    slope 1/2 up to ``h`` (``∫ dd / (w + d/2)^2 = 2 (1/w - 1/h)`` per unit length, and the
+    ``w/2`` band at size ``w``). Within 5 % of Gmsh on the TESLA cavity (4/1 mm: 22 600
+    estimated, 23 353 made; 2/0.5 mm: 71 900, 73 098).
+
+    Parameters
+    ----------
+    segments_mm : list of Line / EllipseArc
+        Metal contour, [r, z] in mm.
+    size_mm, wall_size_mm : float
+        ``rf.mesh_size_mm`` and ``rf.wall_mesh_size_mm`` (both > 0).
+
+    Returns
+    -------
+    float
+        Estimated triangle count.
+    """
     pts = np.vstack([s.sample(65) for s in segments_mm])
     area = abs(np.trapezoid(pts[:, 0], pts[:, 1]))
     length = sum(s.length() for s in segments_mm)
-    estimate = 2.3 * (area / size_mm**2 + length * 4 * wall_size_mm / wall_size_mm**2)
-    if estimate > _MAX_ELEMENTS:
-        raise InputError("rf.mesh_size_mm", f"{size_mm:g} mm (wall {wall_size_mm:g} mm) would give "
-                         f"about {estimate:.2g} elements (limit {_MAX_ELEMENTS:.0e}); use larger sizes")
+    h, w = float(size_mm), float(min(wall_size_mm, size_mm))
+    return float(2.3 * (area / h**2 + 2.5 * length / w - 2.0 * length / h))
+
+
+def check_vacuum_mesh(segments_mm: list[Segment], size_mm: float, wall_size_mm: float,
+                      limit: float | None = None) -> float:
+    """Refuse mesh sizes whose vacuum mesh (:func:`estimate_vacuum_elements`) exceeds ``limit``.
+
+    Parameters
+    ----------
+    segments_mm : list of Line / EllipseArc
+        Metal contour, [r, z] in mm.
+    size_mm, wall_size_mm : float
+        ``rf.mesh_size_mm`` and ``rf.wall_mesh_size_mm``.
+    limit : float, optional
+        Largest estimated triangle count (default :data:`MAX_VACUUM_ELEMENTS`).
+
+    Returns
+    -------
+    float
+        The estimate, when it fits.
+
+    Raises
+    ------
+    InputError
+        A size not > 0, or an estimate over ``limit``, naming the key whose term dominates
+        (``rf.mesh_size_mm`` for the volume, ``rf.wall_mesh_size_mm`` for the wall layer).
+    """
+    limit = MAX_VACUUM_ELEMENTS if limit is None else limit
+    for key, v in (("rf.mesh_size_mm", size_mm), ("rf.wall_mesh_size_mm", wall_size_mm)):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not v > 0:
+            raise InputError(key, f"must be a number > 0 mm, got {v!r}")
+    estimate = estimate_vacuum_elements(segments_mm, size_mm, wall_size_mm)
+    if estimate > limit:
+        volume = estimate_vacuum_elements(segments_mm, size_mm, size_mm)
+        key = "rf.mesh_size_mm" if volume >= estimate - volume else "rf.wall_mesh_size_mm"
+        raise InputError(key, f"{size_mm:g} mm (wall {wall_size_mm:g} mm) would give about "
+                              f"{estimate:.2g} triangles in the vacuum mesh, more than the "
+                              f"{limit:.3g} allowed (the default 4/1 mm gives about 2.3e+04 on "
+                              f"the TESLA cavity); use a larger {key}")
+    return estimate
 
 
 def mesh_vacuum(segments_mm: list[Segment], size_mm: float, wall_size_mm: float) -> CavityMesh:
@@ -89,11 +147,12 @@ def mesh_vacuum(segments_mm: list[Segment], size_mm: float, wall_size_mm: float)
     Raises
     ------
     InputError
-        A size not > 0 or so small the mesh would exceed two million elements.
+        A size not > 0, or so small the mesh would exceed :data:`MAX_VACUUM_ELEMENTS`
+        (:func:`check_vacuum_mesh`).
     SolverError
         Gmsh failed.
     """
-    _check_sizes(segments_mm, size_mm, wall_size_mm)
+    check_vacuum_mesh(segments_mm, size_mm, wall_size_mm)
     closed = is_closed(segments_mm)
     with gmsh_session() as gmsh:
         occ = gmsh.model.occ

@@ -47,9 +47,21 @@ from .analysis import _check_inputs, iris_planes_m, passband_peaks
 from .mesh import mesh_vacuum
 from .solve import solve_tm0
 
-__all__ = ["TuningResult", "tune_equator", "config_toml", "write_tuned_config"]
+__all__ = ["TuningResult", "tune_equator", "config_toml", "write_tuned_config",
+           "check_tune_options", "check_tune_target", "check_converged", "DEFAULT_MIN_FLATNESS",
+           "MAX_SOLVES", "MAX_REQ_STEP_MM"]
 
 logger = logging.getLogger(__name__)
+
+#: field flatness ``--tune`` reaches unless ``--min-flatness`` says otherwise
+DEFAULT_MIN_FLATNESS = 0.95
+#: RF solves of one tuning, and the largest change of Req per secant step (mm)
+MAX_SOLVES = 16
+MAX_REQ_STEP_MM = 2.0
+#: the pi mode of an elliptical cell lies above the pillbox TM010 of its equator radius,
+#: 2.405 c / (2 pi Req), and (TESLA: 1.17 times) well below twice it: the bounds of the cheap
+#: reachability test of :func:`check_tune_target`
+_PILLBOX_FACTORS = (1.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -103,8 +115,8 @@ def _end_ratios(p: np.ndarray) -> np.ndarray:
     return np.array([p[0] / inner, p[-1] / inner])
 
 
-def tune_equator(config: Config, min_flatness: float = 0.95, tol_hz: float | None = None,
-                 max_solves: int = 16) -> TuningResult:
+def tune_equator(config: Config, min_flatness: float = DEFAULT_MIN_FLATNESS,
+                 tol_hz: float | None = None, max_solves: int = MAX_SOLVES) -> TuningResult:
     """Tune ``Req`` to ``config.rf.target_frequency_hz`` and the end cells to a flat field.
 
     Parameters
@@ -175,7 +187,7 @@ def tune_equator(config: Config, min_flatness: float = 0.95, tol_hz: float | Non
             # 2. frequency: secant on Req
             if abs(f - target) <= tol:
                 break
-            dreq = float(np.clip(-(f - target) / slope_f, -2.0, 2.0))
+            dreq = float(np.clip(-(f - target) / slope_f, -MAX_REQ_STEP_MM, MAX_REQ_STEP_MM))
             x_new = x + np.array([dreq, 0.0, 0.0])
             f_new, rho, flat = evaluate(x_new)
             if f_new != f:
@@ -194,6 +206,136 @@ def tune_equator(config: Config, min_flatness: float = 0.95, tol_hz: float | Non
                           f"the last values: {history[-1] if history else x}") from None
     return TuningResult(_with(g0, *x), float(x[0]), float(x[1]), float(x[2]), f, flat,
                         converged, history)
+
+
+def check_tune_options(tune: bool, min_flatness: Any = None, tuned_config: Any = None) -> float:
+    """The options of ``--tune``: refused without ``--tune`` (they would change nothing).
+
+    Parameters
+    ----------
+    tune : bool
+        ``--tune`` was given.
+    min_flatness : float, optional
+        ``--min-flatness`` as given (None: not given).
+    tuned_config : str, optional
+        ``--tuned-config`` as given (None: not given).
+
+    Returns
+    -------
+    float
+        The field flatness to reach (:data:`DEFAULT_MIN_FLATNESS` when not given).
+
+    Raises
+    ------
+    InputError
+        Naming the option given without ``--tune``, or a flatness outside (0, 1].
+
+    Examples
+    --------
+    >>> check_tune_options(True)
+    0.95
+    >>> check_tune_options(False, tuned_config="my.toml")
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: --tuned-config: has an effect only with --tune (it names the file of the tuned configuration); add --tune or leave it out
+    """
+    if not tune:
+        for option, value, what in (("--min-flatness", min_flatness, "the flatness the tuning reaches"),
+                                    ("--tuned-config", tuned_config, "the file of the tuned configuration")):
+            if value is not None:
+                raise InputError(option, f"has an effect only with --tune (it names {what}); "
+                                         "add --tune or leave it out")
+    if min_flatness is None:
+        return DEFAULT_MIN_FLATNESS
+    try:
+        flat = float(min_flatness)
+    except (TypeError, ValueError):
+        raise InputError("--min-flatness", f"must be a number in (0, 1], got {min_flatness!r}") from None
+    if not 0 < flat <= 1:
+        raise InputError("--min-flatness", f"must lie in (0, 1], got {min_flatness}")
+    return flat
+
+
+def check_tune_target(config: Config, max_solves: int = MAX_SOLVES) -> None:
+    """Refuse a ``rf.target_frequency_hz`` that ``--tune`` cannot reach, before any RF solve.
+
+    The tuning moves Req by at most :data:`MAX_REQ_STEP_MM` per solve, so by at most
+    ``D = MAX_REQ_STEP_MM (max_solves - 1)`` in all. With the π mode between one and two times
+    the pillbox TM010 frequency of the equator radius (``2.405 c / (2 pi Req)``), a target below
+    the pillbox frequency of ``Req + D`` or above twice that of ``Req - D`` is out of reach.
+    Targets inside these (wide) bounds that the tuning still misses end in a
+    :class:`~cavityrom.errors.SolverError` (:func:`check_converged`).
+
+    Parameters
+    ----------
+    config : Config
+        Reads ``geometry.mid_cell.Req`` and ``rf.target_frequency_hz``.
+    max_solves : int
+        RF solves of the tuning.
+
+    Raises
+    ------
+    InputError
+        Naming ``rf.target_frequency_hz``, with the reachable range.
+
+    Examples
+    --------
+    >>> from cavityrom.config import load_config
+    >>> check_tune_target(load_config())
+    >>> check_tune_target(load_config(overrides=["rf.target_frequency_hz=1e8"]))
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: rf.target_frequency_hz: 100 MHz is out of reach of --tune: ...
+    """
+    from .solve import C0, X01
+
+    req = float(config.geometry.mid_cell.Req)
+    reach = MAX_REQ_STEP_MM * (max_solves - 1)
+    pillbox_hz = lambda r_mm: X01 * C0 / (2 * np.pi * r_mm * 1e-3)  # noqa: E731
+    lo = _PILLBOX_FACTORS[0] * pillbox_hz(req + reach)
+    hi = _PILLBOX_FACTORS[1] * pillbox_hz(max(req - reach, 1e-3 * req))
+    target = float(config.rf.target_frequency_hz)
+    if not lo <= target <= hi:
+        raise InputError("rf.target_frequency_hz",
+                         f"{target / 1e6:g} MHz is out of reach of --tune: it moves the equator "
+                         f"radius Req = {req:g} mm by at most {reach:g} mm ({max_solves} RF solves, "
+                         f"{MAX_REQ_STEP_MM:g} mm each), which keeps the pi mode between about "
+                         f"{lo / 1e6:.4g} and {hi / 1e6:.4g} MHz; scale the cells by hand first "
+                         "(geometry.*.Req, A, B, L)")
+
+
+def check_converged(tuned: TuningResult, target_hz: float,
+                    min_flatness: float = DEFAULT_MIN_FLATNESS) -> TuningResult:
+    """``tuned`` if the tuning converged, else a :class:`~cavityrom.errors.SolverError` with the
+    best point it reached (so no tuned configuration is written that is not tuned).
+
+    Parameters
+    ----------
+    tuned : TuningResult
+        From :func:`tune_equator`.
+    target_hz : float
+        ``rf.target_frequency_hz`` (named in the message).
+    min_flatness : float
+        The flatness that was asked for (named in the message).
+
+    Returns
+    -------
+    TuningResult
+
+    Raises
+    ------
+    SolverError
+        When ``tuned.converged`` is False.
+    """
+    if tuned.converged:
+        return tuned
+    raise SolverError(f"--tune did not converge within {len(tuned.history)} RF solves: the best "
+                      f"point, Req = {tuned.req_mm:.4f} mm, end L = {tuned.end_left_L_mm:.4f}/"
+                      f"{tuned.end_right_L_mm:.4f} mm, gives the pi mode at "
+                      f"{tuned.pi_mode_frequency_hz / 1e6:.6f} MHz (target {target_hz / 1e6:.6f} "
+                      f"MHz) with flatness "
+                      f"{tuned.field_flatness:.3f} (asked: {min_flatness:g}); no tuned "
+                      "configuration written; start again from these values")
 
 
 def _toml_value(v: Any) -> str:

@@ -11,6 +11,8 @@ import json
 import math
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,11 @@ _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 __all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable", "save_figure",
-           "MAX_JSON_BYTES"]
+           "MAX_JSON_BYTES", "NPZ_ERRORS"]
+
+#: what reading a damaged ``.npz`` raises (zip, deflate or array format errors): a loader
+#: turns these into an InputError naming the file
+NPZ_ERRORS = (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error)
 
 
 @contextlib.contextmanager

@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_path, read_json, write_json, write_text
+from .._io import NPZ_ERRORS, atomic_path, read_json, write_json, write_text
 from ..errors import InputError
 
-__all__ = ["Mode", "ModalResult", "MODES_SCHEMA"]
+__all__ = ["Mode", "ModalResult", "MODES_SCHEMA", "check_modal_files"]
 
 MODES_SCHEMA = "cavityrom.modes/1"
 
@@ -220,9 +220,72 @@ class ModalResult:
         shapes = {}
         npz = directory / "modes.npz"
         if npz.is_file():
-            with np.load(npz) as z:
-                for key in z.files:
-                    bc, n = key.rsplit("|", 1)
-                    shapes[(bc, int(n))] = z[key]
+            try:
+                with np.load(npz, allow_pickle=False) as z:
+                    for key in z.files:
+                        bc, n = key.rsplit("|", 1)
+                        shapes[(bc, int(n))] = z[key]
+            except NPZ_ERRORS as exc:
+                raise InputError(str(npz), f"cannot be read (truncated or damaged?): {exc}") from None
+        check_modal_files(modes, shapes, str(directory))
         return cls(modes=modes, config=data.get("config", {}), shapes=shapes,
                    timings=dict(data.get("timings_s", {})))
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_modal_files(modes: list[Mode], shapes: dict[tuple[str, int], np.ndarray],
+                      where: str) -> None:
+    """Refuse the content of a modes folder that later stages could not use.
+
+    Parameters
+    ----------
+    modes : list of Mode
+        The rows of ``modes.json``.
+    shapes : dict
+        The arrays of ``modes.npz`` ((bc, harmonic) -> (ndof, k)); empty when it is absent.
+    where : str
+        The folder, named in a refusal.
+
+    Raises
+    ------
+    InputError
+        Naming the folder and the file: a frequency that is not a finite number >= 0 (a bare
+        ``NaN`` in ``modes.json``), a harmonic or index that is not an integer of its range,
+        a shape array that is not finite, of another dof count than the others, or with fewer
+        columns than the modes of its (support, harmonic).
+
+    Examples
+    --------
+    >>> row = Mode("free-free", 0, 1, float("nan"), "rigid", 1, {}, None, 0.0)
+    >>> check_modal_files([row], {}, "out/modes")
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: out/modes/modes.json: mode 1 (free-free, n = 0): frequency_hz must be a finite number >= 0, got nan
+    """
+    at = f"{where}/modes.json"
+    for m in modes:
+        label = f"mode {m.index} ({m.bc}, n = {m.harmonic})"
+        if not _is_int(m.harmonic) or m.harmonic < 0 or not _is_int(m.index) or m.index < 1:
+            raise InputError(at, f"{label}: harmonic must be an integer >= 0 and index >= 1")
+        f = m.frequency_hz
+        if not isinstance(f, (int, float)) or isinstance(f, bool) or not np.isfinite(f) or f < 0:
+            raise InputError(at, f"{label}: frequency_hz must be a finite number >= 0, got {f!r}")
+    if not shapes:
+        return
+    npz = f"{where}/modes.npz"
+    rows = set()
+    for key, X in shapes.items():
+        if X.ndim != 2 or not np.issubdtype(X.dtype, np.floating) or not np.all(np.isfinite(X)):
+            raise InputError(npz, f"{key[0]}|{key[1]}: must be a finite 2-D float array, got "
+                                  f"shape {X.shape} of {X.dtype}")
+        rows.add(X.shape[0])
+    if len(rows) > 1:
+        raise InputError(npz, f"its arrays have different dof counts {sorted(rows)}: not one mesh")
+    for m in modes:
+        X = shapes.get(m.key)
+        if X is not None and X.shape[1] < m.index:
+            raise InputError(npz, f"{m.bc}|{m.harmonic} has {X.shape[1]} shapes, but modes.json "
+                                  f"lists mode {m.index} of it")

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .._io import atomic_path
+from .._io import NPZ_ERRORS, atomic_path
 from ..errors import InputError
 from ..geometry.contour import gauss_legendre
 from ..geometry.mesh import CavityMesh, triangle6_shape_functions
@@ -378,7 +378,7 @@ class ModeField:
                 bnd = {k[len("boundary_"):]: d[k] for k in d.files if k.startswith("boundary_")}
                 mesh = CavityMesh(d["nodes_m"], d["triangles"], bnd, float(d["mesh_size_mm"]))
                 return cls(mesh, d["H_phi_a_per_m"], float(d["frequency_hz"]), str(d["end_closure"]))
-        except (KeyError, ValueError, OSError) as exc:
+        except NPZ_ERRORS as exc:
             raise InputError(str(path), f"cannot be read as {FIELDS_SCHEMA}: {exc}") from None
 
     def save_vtu(self, path: str | Path) -> Path:

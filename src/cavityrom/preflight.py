@@ -182,9 +182,10 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
     elif command == "detuning":
         from .detuning.command import check_options
 
+        from .detuning.checks import check_upstream
+
         check_options(config, options)
-        if options.get("modes") is not None:
-            _load_modes_folder(options["modes"])
+        check_upstream(config, options.get("modes"), options.get("rf"))
     elif command == "run":
         from .rf.checks import check_rf_mesh
 

@@ -22,7 +22,7 @@ from ..config import Config
 from ..errors import InputError
 from ..outdir import check_out_dir, output_lock
 from .analysis import DetuningResult
-from .resolve import DEFAULT_AMPLITUDES_M
+from .resolve import DEFAULT_AMPLITUDES_M, MAX_AMPLITUDES, check_amplitudes
 from .stage import analyse, end_spring, save_outputs
 
 __all__ = ["add_arguments", "check_options", "run"]
@@ -43,36 +43,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _amplitudes(text: str) -> tuple[float, ...]:
+    items = [v for v in text.split(",") if v.strip()]
+    if len(items) > MAX_AMPLITUDES:  # refused before the values are read
+        return check_amplitudes(items)
     try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
+        values = tuple(float(v) for v in items)
     except ValueError:
-        raise InputError("--amplitudes", f"must be numbers separated by commas, got {text!r}") from None
-    if not values or not all(0 < v < 1e-2 for v in values):
-        raise InputError("--amplitudes", f"must be peak displacements in (0, 0.01) m, got {text!r}")
-    return values
-
-
-def _check_rf_folder(folder: str) -> Path:
-    path = Path(folder)
-    if not (path / "rf.json").is_file() or not (path / "fields.npz").is_file():
-        raise InputError("--rf", f"{folder} holds no rf stage (rf.json and fields.npz); the detuning "
-                                 "stage needs the rf stage's pi mode: run `cavityrom rf --out DIR` first")
-    return path
-
-
-def _load_rf(folder: str):
-    from ..rf.result import RFResult
-
-    return RFResult.load(_check_rf_folder(folder))
+        raise InputError("--amplitudes", f"must be numbers separated by commas, got {text[:80]!r}") from None
+    return check_amplitudes(values)
 
 
 def check_options(config: Config, options: dict) -> None:
     """Every check of ``cavityrom detuning`` that can fail before work (:mod:`cavityrom.preflight`):
-    the end spring, ``--amplitudes`` and an ``--rf`` folder holding an rf stage."""
+    the end spring and ``--amplitudes`` (the folders: :func:`cavityrom.detuning.checks.check_upstream`)."""
     end_spring(config)
     _amplitudes(options.get("amplitudes") or ",".join(map(str, DEFAULT_AMPLITUDES_M)))
-    if options.get("rf"):
-        _check_rf_folder(options["rf"])
 
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> DetuningResult:
@@ -82,7 +67,11 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> DetuningResult:
     out = check_out_dir(out)
     end_spring(config)                              # bad input before any work
     amplitudes = _amplitudes(getattr(args, "amplitudes", ",".join(map(str, DEFAULT_AMPLITUDES_M))))
-    rf_result = _load_rf(args.rf) if getattr(args, "rf", None) else None
+    rf_result = None
+    if getattr(args, "rf", None):
+        from ..rf.checks import check_rf_folder
+
+        rf_result = check_rf_folder(args.rf, geometry.build_geometry(config.geometry))
     if getattr(args, "modes", None):
         modal = fem.load_modes(args.modes)
     else:

@@ -26,19 +26,72 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from .._fork import in_parallel
+from ..errors import InputError
 from ..geometry.mesh import CavityMesh
 from ..rf.fields import ModeField
 from ..rf.solve import solve_tm0
 
 __all__ = ["VacuumExtension", "extend_into_vacuum", "resolved_frequency", "min_area_ratio", "fe_wall_displacement", "slater_vs_resolve",
-           "DEFAULT_AMPLITUDES_M"]
+           "DEFAULT_AMPLITUDES_M", "MAX_AMPLITUDES", "MAX_AMPLITUDE_M", "check_amplitudes"]
 
 logger = logging.getLogger(__name__)
 
 #: peak wall displacements of the check (m)
 DEFAULT_AMPLITUDES_M = (1e-6, 1e-5, 1e-4, 1e-3)
+#: most amplitudes of one check: each costs two RF re-solves per displacement case (central
+#: differences), so 12 amplitudes are 48 re-solves, about a minute on the default RF mesh
+MAX_AMPLITUDES = 12
+#: amplitudes are peak wall displacements below 1 cm (the wall is a few mm thick)
+MAX_AMPLITUDE_M = 1e-2
 #: shift of the re-solve above the old π frequency (relative): the π mode is the nearest mode
 SHIFT_REL = 1e-4
+
+
+def check_amplitudes(values, parameter: str = "--amplitudes") -> tuple[float, ...]:
+    """The amplitudes of the Slater re-solve check, if they are few, distinct and in range.
+
+    Parameters
+    ----------
+    values : sequence of float
+        Peak wall displacements (m).
+    parameter : str
+        The option named in a refusal.
+
+    Returns
+    -------
+    tuple of float
+
+    Raises
+    ------
+    InputError
+        No value, more than :data:`MAX_AMPLITUDES`, a value outside (0, :data:`MAX_AMPLITUDE_M`)
+        m, or a repeated value (it would repeat the same re-solves).
+
+    Examples
+    --------
+    >>> check_amplitudes([1e-6, 1e-5])
+    (1e-06, 1e-05)
+    >>> check_amplitudes([1e-6] * 2)
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: --amplitudes: 1e-06 m is given twice; each amplitude once
+    """
+    values = tuple(values)
+    if not values:
+        raise InputError(parameter, "must give at least one peak wall displacement (m)")
+    if len(values) > MAX_AMPLITUDES:
+        raise InputError(parameter, f"{len(values)} amplitudes given, at most {MAX_AMPLITUDES} "
+                                    "allowed (each costs four RF re-solves)")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                or not 0 < float(v) < MAX_AMPLITUDE_M:
+            raise InputError(parameter, f"must be peak displacements in (0, {MAX_AMPLITUDE_M:g}) "
+                                        f"m, got {v!r}")
+        if float(v) in out:
+            raise InputError(parameter, f"{float(v):g} m is given twice; each amplitude once")
+        out.append(float(v))
+    return tuple(out)
 
 
 class VacuumExtension:

@@ -119,6 +119,65 @@ def calibration_targets() -> None:
     write("targets_weight_zero.csv", "support,frequency_hz,weight\nfixed-free,56.9,0\n")
 
 
+def upstream_folders() -> None:
+    """Damaged or foreign rf and modes folders for `detuning --rf/--modes` (issue 20 item 10),
+    and the sweep spec and calibration targets of that round."""
+    import shutil
+
+    from cavityrom.config import load_config
+    from cavityrom.geometry import build_geometry
+    from cavityrom.rf.analysis import analyse_rf
+
+    # a complete rf stage of another geometry (one cell, coarse): refused by its contour
+    cfg = load_config(overrides=["geometry.cells=1", "rf.mesh_size_mm=10", "rf.wall_mesh_size_mm=5"])
+    good = HERE / "rf_one_cell"
+    shutil.rmtree(good, ignore_errors=True)
+    analyse_rf(build_geometry(cfg.geometry), cfg.rf).save(good)
+    (good / "fields.vtu").unlink()
+    record = json.loads((good / "rf.json").read_text())
+    stub = (good / "fields.npz").read_bytes()
+
+    def rf_folder(name: str, data: dict | str, npz: bytes = stub) -> None:
+        folder = HERE / name
+        folder.mkdir(exist_ok=True)
+        (folder / "rf.json").write_text(data if isinstance(data, str) else json.dumps(data, indent=1))
+        (folder / "fields.npz").write_bytes(npz)
+
+    rf_folder("rf_truncated_npz", record, stub[: len(stub) // 2])
+    rf_folder("rf_missing_key", {k: v for k, v in record.items() if k != "pi_mode_frequency_hz"})
+    rf_folder("rf_negative_frequency", dict(record, pi_mode_frequency_hz=-record["pi_mode_frequency_hz"]))
+    rf_folder("rf_nan", json.dumps(dict(record, passband_hz=[1.3e9]), indent=1)
+              .replace("1300000000.0", "NaN"))
+    rf_folder("rf_wrong_length", dict(record, passband_hz=record["passband_hz"] * 3))
+
+    row = {"bc": "free-free", "harmonic": 0, "index": 1, "frequency_hz": 0.0, "family": "rigid",
+           "multiplicity": 1, "energy_share": {"r": 0.0, "z": 1.0, "theta": 0.0},
+           "effective_axial_mass_kg": 21.7, "residual": 0.0}
+    rows = [dict(row, index=i + 1, frequency_hz=f) for i, f in enumerate((0.0, 142.0, 710.0))]
+    default = load_config().to_dict()
+    modes = {"schema": "cavityrom.modes/1", "config": default, "modes": rows}
+    folder = HERE / "modes_nan"
+    folder.mkdir(exist_ok=True)
+    (folder / "modes.json").write_text(json.dumps(dict(modes, modes=[dict(rows[1], frequency_hz=1.5)]),
+                                                  indent=1).replace("1.5", "NaN"))
+    folder = HERE / "modes_wrong_length"
+    folder.mkdir(exist_ok=True)
+    (folder / "modes.json").write_text(json.dumps(modes, indent=1))
+    with open(folder / "modes.npz", "wb") as fh:
+        np.savez(fh, **{"free-free|0": np.zeros((30, 2))})
+    folder = HERE / "modes_other_geometry"
+    folder.mkdir(exist_ok=True)
+    other = load_config(overrides=["geometry.cells=1"]).to_dict()
+    (folder / "modes.json").write_text(json.dumps(dict(modes, config=other), indent=1))
+
+    write("sweep_lhs_string.toml", '[sample]\n"geometry.wall_thickness_mm" = "normal(2.8, 0.1)"\n'
+          'samples = 4\nlatin_hypercube = "yes"\n')
+    write("sweep_latin1.toml", '# Wandstärke\n[vary]\n"geometry.wall_thickness_mm" = "2.6:3.0:3"\n'
+          .encode("latin-1"))
+    write("targets_duplicate_column.csv", "support,frequency_hz,frequency_hz\nfixed-free,56.9,60.1\n")
+
+
 if __name__ == "__main__":
     main()
     calibration_targets()
+    upstream_folders()

@@ -170,8 +170,8 @@ def upstream_folders() -> None:
     other = load_config(overrides=["geometry.cells=1"]).to_dict()
     (folder / "modes.json").write_text(json.dumps(dict(modes, config=other), indent=1))
 
-    write("sweep_lhs_string.toml", '[sample]\n"geometry.wall_thickness_mm" = "normal(2.8, 0.1)"\n'
-          'samples = 4\nlatin_hypercube = "yes"\n')
+    write("sweep_lhs_string.toml", 'samples = 4\nlatin_hypercube = "yes"\n[sample]\n'
+          '"geometry.wall_thickness_mm" = "normal(2.8, 0.1)"\n')
     write("sweep_latin1.toml", '# Wandstärke\n[vary]\n"geometry.wall_thickness_mm" = "2.6:3.0:3"\n'
           .encode("latin-1"))
     write("targets_duplicate_column.csv", "support,frequency_hz,frequency_hz\nfixed-free,56.9,60.1\n")

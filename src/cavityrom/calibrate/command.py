@@ -83,7 +83,11 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
 
     step_ = _number(step, "--step", 1e-6, 0.5)
     iterations = int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True))
-    workers_ = int(_number(workers, "--workers", 0, 256, True))
+    from ..sweep.engine import check_scheduler_address, check_workers
+
+    workers_ = check_workers(workers, "--workers", minimum=0) or 0
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     ts = read_targets(targets)
     check_targets(ts, config.modes.supports, config.modes.harmonics, config.modes.count)
     if not vary:

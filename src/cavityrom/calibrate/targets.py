@@ -85,6 +85,9 @@ def parse_targets(text: str, where: str) -> list[Target]:
     for c in header:
         if c not in TARGET_COLUMNS:
             raise InputError(where, f"unknown column {c!r}; allowed: {', '.join(TARGET_COLUMNS)}")
+        if header.count(c) > 1:  # one value per column: a second would silently win
+            raise InputError(where, f"the column {c!r} appears {header.count(c)} times in the "
+                                    "header; each column once")
     for c in TARGET_COLUMNS[:2]:
         if c not in header:
             raise InputError(where, f"lacks the column {c!r}")

@@ -89,6 +89,6 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     from .study import run_sweep
 
     spec = spec_from_args(args)
-    run_sweep(spec, config, out, workers=_int(args.workers, "--workers", 1),
+    run_sweep(spec, config, out, workers=args.workers,
               scheduler=args.scheduler, retries=_int(args.retries, "--retries", 0),
               figures=not args.no_figures)

@@ -22,8 +22,8 @@ from urllib.parse import urlparse
 
 from ..errors import InputError
 
-__all__ = ["check_scheduler", "connect", "run_tasks", "Progress", "CONNECT_TIMEOUT_S",
-           "WORKER_WAIT_S"]
+__all__ = ["check_scheduler", "check_scheduler_address", "check_workers", "max_workers", "connect",
+           "run_tasks", "Progress", "CONNECT_TIMEOUT_S", "WORKER_WAIT_S", "WORKERS_PER_CORE"]
 
 logger = logging.getLogger(__name__)
 
@@ -31,24 +31,99 @@ logger = logging.getLogger(__name__)
 CONNECT_TIMEOUT_S = 5.0
 #: seconds to wait for a first worker of an existing cluster
 WORKER_WAIT_S = 60.0
+#: most local worker processes per core (``--workers``): more only share the cores and the memory
+WORKERS_PER_CORE = 4
 #: BLAS/OpenMP thread variables pinned to 1 in worker processes
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                 "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
+def max_workers() -> int:
+    """The largest ``--workers``: :data:`WORKERS_PER_CORE` times ``os.cpu_count()``."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_workers(value: Any, parameter: str = "--workers", minimum: int = 1) -> int | None:
+    """``value`` as a worker count in ``[minimum, max_workers()]`` (None stays None: the default).
+
+    Parameters
+    ----------
+    value : int or str or None
+        As given on the command line or to the library.
+    parameter : str
+        The option named in a refusal.
+    minimum : int
+        The smallest count allowed (0 where 0 means "no cluster").
+
+    Returns
+    -------
+    int or None
+
+    Raises
+    ------
+    InputError
+        Not an integer, or outside the range (each worker is a process with its own FE
+        solves: far more than the cores only share them and multiply the memory).
+    """
+    if value is None:
+        return None
+    hi = max_workers()
+    allowed = (f"an integer in [{minimum}, {hi}] ({WORKERS_PER_CORE} per core of the "
+               f"{os.cpu_count() or 1} here)")
+    n = None
+    if not isinstance(value, bool):
+        try:
+            n = int(str(value).strip())  # "2.5", "two" and 2.5 are refused
+        except ValueError:
+            n = None
+    if n is None or not minimum <= n <= hi:
+        raise InputError(parameter, f"must be {allowed}, got {value!r}")
+    return n
+
+
+def check_scheduler_address(address: Any, parameter: str = "--scheduler") -> tuple[str, int]:
+    """(host, port) of a ``tcp://HOST:PORT`` address, checked without connecting.
+
+    Raises
+    ------
+    InputError
+        Not a string, another scheme, no host, or a port that is not an integer in [1, 65535].
+
+    Examples
+    --------
+    >>> check_scheduler_address("tcp://127.0.0.1:8786")
+    ('127.0.0.1', 8786)
+    >>> check_scheduler_address("tcp://127.0.0.1:99999")
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: --scheduler: must be tcp://HOST:PORT with a port in [1, 65535], got 'tcp://127.0.0.1:99999'
+    """
+    text = address.strip() if isinstance(address, str) else ""
+    form = f"must be tcp://HOST:PORT with a port in [1, 65535], got {address!r}"
+    if not text or any(c.isspace() for c in text):
+        raise InputError(parameter, form)
+    url = urlparse(text if "://" in text else f"tcp://{text}")
+    try:
+        port = url.port
+    except ValueError:  # not an integer, or out of 0-65535
+        raise InputError(parameter, form) from None
+    if url.scheme != "tcp" or not url.hostname or port is None or not 1 <= port <= 65535 \
+            or url.path not in ("", "/") or url.query or url.fragment:
+        raise InputError(parameter, form)
+    return url.hostname, port
+
+
 def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> str:
     """``address`` (``tcp://HOST:PORT``) if a TCP connection to it opens within ``timeout`` s."""
-    url = urlparse(address if "://" in address else f"tcp://{address}")
-    if url.scheme != "tcp" or not url.hostname or url.port is None:
-        raise InputError("--scheduler", f"must be tcp://HOST:PORT, got {address!r}")
+    host, port = check_scheduler_address(address)
     try:
-        with socket.create_connection((url.hostname, url.port), timeout=timeout):
+        with socket.create_connection((host, port), timeout=timeout):
             pass
-    except OSError as exc:
+    except (OSError, UnicodeError) as exc:
         raise InputError("--scheduler", f"no Dask scheduler reachable at {address} ({exc}); "
                                         "start one with `dask scheduler` or leave out --scheduler "
                                         "for a local cluster") from None
-    return f"tcp://{url.hostname}:{url.port}"
+    return f"tcp://{host}:{port}"
 
 
 @contextlib.contextmanager

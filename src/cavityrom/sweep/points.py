@@ -3,8 +3,9 @@
 :func:`prepare` turns a :class:`~cavityrom.sweep.spec.SweepSpec` over a base config into
 :class:`SamplePoint` objects. Every point's config is built by
 :func:`cavityrom.config.config_from_dict` (every key's type and range checks apply), then every
-stage the outputs need runs its ``check`` on its config part (e.g. the geometry's feasibility);
-the first failure raises :class:`~cavityrom.errors.InputError` naming the key and the point.
+stage the outputs need runs its ``check`` on its config part (e.g. the geometry's feasibility)
+and the point's own work is estimated (:func:`check_point_budget`: its mesh, harmonics and RF
+mesh against the budget); the first failure raises :class:`~cavityrom.errors.InputError` naming the key and the point.
 A point's hash covers the config parts of the stages its outputs need, the outputs and the
 package source (:func:`cavityrom.stage.source_digest`): the name of its result file.
 """
@@ -24,7 +25,7 @@ from ..stage import source_digest
 from .outputs import stages_needed
 from .spec import SweepSpec
 
-__all__ = ["SamplePoint", "prepare", "point_hash"]
+__all__ = ["SamplePoint", "prepare", "point_hash", "check_point_budget"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,52 @@ def point_hash(config: Config, stages: Sequence[str], outputs: Sequence[str]) ->
     text = json.dumps({"parts": parts, "outputs": list(outputs), "code": source_digest()},
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+#: config sections each estimate of :func:`check_point_budget` depends on
+_BUDGET_SECTIONS = {"modes": ("geometry", "mesh", "modes", "limits"), "geometry": ("geometry", "mesh", "limits"),
+                    "rf": ("geometry", "rf")}
+
+
+def check_point_budget(config: Config, stages: Sequence[str], checked: set | None = None) -> None:
+    """Refuse a sample point whose own work would not fit, before any point runs.
+
+    A point that solves modes is estimated as a ``sweep`` job (its mesh, harmonics, supports and
+    mode count: :func:`cavityrom.budget.check_budget`), one that only meshes as a ``geometry``
+    job; a point that solves the π mode has its vacuum mesh bounded
+    (:func:`cavityrom.rf.checks.check_rf_mesh`).
+
+    Parameters
+    ----------
+    config : Config
+        The point's whole config.
+    stages : sequence of str
+        The stages the point runs (:func:`~cavityrom.sweep.outputs.stages_needed`).
+    checked : set, optional
+        Estimates already made (their config sections), updated: points that share them are
+        not estimated again.
+
+    Raises
+    ------
+    InputError
+        Naming the key that drives the estimate, with the estimate and the budget.
+    """
+    from ..budget import check_budget
+    from ..rf.checks import check_rf_mesh
+
+    checked = set() if checked is None else checked
+    whole = config.to_dict()
+    plans = (["modes"] if "modes" in stages else ["geometry"] if "geometry" in stages else []) \
+        + (["rf"] if "rf" in stages else [])
+    for plan in plans:
+        tag = (plan, json.dumps({k: whole[k] for k in _BUDGET_SECTIONS[plan]}, sort_keys=True))
+        if tag in checked:
+            continue
+        if plan == "rf":
+            check_rf_mesh(config)
+        else:
+            check_budget(config, "sweep" if plan == "modes" else "geometry")
+        checked.add(tag)
 
 
 def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[SamplePoint]:
@@ -106,6 +153,7 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[Sampl
                 if tag not in checked:  # e.g. one geometry check per distinct geometry
                     st.check(part)
                     checked.add(tag)
+            check_point_budget(config, stages, checked)
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None
         points.append(SamplePoint(index, values, config, point_hash(config, stages, outputs)))

@@ -35,13 +35,53 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["Axis", "Distribution", "SweepSpec", "parse_vary", "parse_sample", "spec_from_toml",
-           "DISTRIBUTIONS"]
+           "DISTRIBUTIONS", "MAX_SWEEP_POINTS", "check_point_count"]
 
 #: distribution name -> its two parameters
 DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("lo", "hi")}
 
+#: most points of one sweep: each point is a `modes`-sized job (seconds to minutes), and every
+#: point's config is built and checked before the first runs (about 10 ms each)
+MAX_SWEEP_POINTS = 10_000
+
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+$")
 _DIST = re.compile(r"^\s*([a-z]+)\s*\(\s*([^,()]+?)\s*,\s*([^,()]+?)\s*\)\s*$")
+
+
+def check_point_count(count: int, parameter: str, what: str) -> int:
+    """Refuse a sweep of more than :data:`MAX_SWEEP_POINTS` points, before any is made.
+
+    Parameters
+    ----------
+    count : int
+        The number of points (a grid's product of axis lengths, a Monte Carlo sample count, or
+        one axis's number of values).
+    parameter : str
+        The option named in the refusal (``--vary``, ``--samples``).
+    what : str
+        What gives the count, for the message (e.g. ``"the grid"``).
+
+    Returns
+    -------
+    int
+        ``count``, when it is allowed.
+
+    Raises
+    ------
+    InputError
+
+    Examples
+    --------
+    >>> check_point_count(10**9, "--samples", "--samples")
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: --samples: --samples asks for 1000000000 points, at most 10000 allowed (each point is a modes-sized job); sweep a coarser grid or fewer samples
+    """
+    if count > MAX_SWEEP_POINTS:
+        raise InputError(parameter, f"{what} asks for {count} points, at most {MAX_SWEEP_POINTS} "
+                                    "allowed (each point is a modes-sized job); sweep a coarser "
+                                    "grid or fewer samples")
+    return count
 
 
 def _split(item: str, parameter: str) -> tuple[str, str]:
@@ -141,6 +181,7 @@ def parse_vary(item: str, parameter: str = "--vary") -> Axis:
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise InputError(parameter, f"{item}: the number of values must be an integer >= 1, "
                                         f"got {parts[2].strip()}")
+        check_point_count(num, parameter, f"{item}:")
         if num > 1 and start == stop:
             raise InputError(parameter, f"{item}: start and stop are equal, so the {num} values "
                                         "would repeat")
@@ -156,6 +197,7 @@ def parse_vary(item: str, parameter: str = "--vary") -> Axis:
             values = tuple(_scalar(v, parameter) for v in _split_commas(text))
         if not values:
             raise InputError(parameter, f"{item}: no values")
+        check_point_count(len(values), parameter, f"{item.split('=', 1)[0]}=...:")
     if len(set(map(repr, values))) != len(values):
         raise InputError(parameter, f"{item}: a value repeats")
     return Axis(key, values)
@@ -233,6 +275,20 @@ class SweepSpec:
             raise InputError("--samples", "applies to --sample (Monte Carlo), not to a --vary grid")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InputError("--seed", f"must be an integer >= 0, got {self.seed!r}")
+        if not isinstance(self.latin_hypercube, bool):
+            raise InputError("--lhs", f"latin_hypercube must be true or false, got "
+                                      f"{self.latin_hypercube!r}")
+        if self.axes and self.latin_hypercube:
+            raise InputError("--lhs", "applies to --sample (Monte Carlo), not to a --vary grid, "
+                                      "whose points are fixed")
+        if self.axes and self.seed:
+            raise InputError("--seed", "applies to --sample (Monte Carlo), not to a --vary grid, "
+                                       "which draws no random numbers")
+        if self.axes:  # the product, counted before any point is made
+            check_point_count(math.prod(len(a.values) for a in self.axes), "--vary",
+                              "the grid " + " x ".join(str(len(a.values)) for a in self.axes))
+        else:
+            check_point_count(self.samples, "--samples", "--samples")
 
     @property
     def kind(self) -> str:
@@ -288,11 +344,12 @@ def spec_from_toml(path: str | Path, parameter: str = "--spec") -> dict[str, Any
     (``"KEY" = "normal(mean, sd)"``), and optionally ``samples``, ``seed``, ``latin_hypercube``
     and ``outputs`` (a list of names).
     """
+    from ..config import read_text_file
+
     path = Path(path)
-    if not path.is_file():
-        raise InputError(parameter, f"no such file: {path}")
+    text = read_text_file(path, parameter)  # missing, oversized or not UTF-8: InputError
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(parameter, f"{path} is not valid TOML: {exc}") from None
     allowed = {"vary", "sample", "samples", "seed", "latin_hypercube", "outputs"}

@@ -98,8 +98,11 @@ def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | Non
     outputs = check_outputs(spec.outputs)
     spec = SweepSpec(spec.axes, spec.distributions, spec.samples, spec.seed, spec.latin_hypercube,
                      outputs)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError("--workers", f"must be an integer >= 1, got {workers!r}")
+    from .engine import check_scheduler_address, check_workers
+
+    workers = check_workers(workers)
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise InputError("--retries", f"must be an integer >= 0, got {retries!r}")
     points = prepare(spec, base, outputs)

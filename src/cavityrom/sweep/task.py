@@ -56,13 +56,16 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
     -------
     dict
         ``{"outputs": {column: float or None}, "code": source digest, "elapsed_s",
-        "mesh_reused", "worker"}``; a :class:`~cavityrom.errors.SolverError` gives
-        ``"error"`` and no outputs (the sample is recorded as failed, not retried).
+        "mesh_reused", "worker"}``; a :class:`~cavityrom.errors.SolverError`, or an
+        :class:`~cavityrom.errors.InputError` that only the computation finds (e.g. no TM010
+        passband below the pipe's cut-off at this point; every cheap check ran on every point
+        before the sweep started), gives ``"error"`` and no outputs (the sample is recorded
+        as failed, not retried, and the other points go on).
     """
     from threadpoolctl import threadpool_limits
 
     from ..config import config_from_dict
-    from ..errors import SolverError
+    from ..errors import InputError, SolverError
     from ..registry import stage_named
     from ..stage import source_digest, stage_digest
     from .outputs import OUTPUTS, STEPS, stages_needed
@@ -89,7 +92,7 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
                     artifacts[name] = STEPS[name](inputs, part)
             for name in outputs:
                 row.update(OUTPUTS[name].compute(artifacts, cfg))
-        except SolverError as exc:
+        except (SolverError, InputError) as exc:
             error, row = str(exc), {}
     return {"outputs": row, "error": error, "code": source_digest(),
             "elapsed_s": time.perf_counter() - t0, "mesh_reused": reused,

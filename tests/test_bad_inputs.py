@@ -26,7 +26,10 @@ CASES = tomllib.loads((HERE / "cases.toml").read_text(encoding="utf-8"))["case"]
 MAX_SECONDS = 5.0
 #: the classes of the issue's table that the corpus must cover
 ISSUE_CLASSES = {"non-finite", "overflow", "size of work", "not UTF-8", "harmonics",
-                 "simulation length", "output folder", "mesh file", "oversized ROM", "messages"}
+                 "simulation length", "output folder", "mesh file", "oversized ROM", "messages",
+                 # issue 20: items 9 and 10
+                 "unwritable output", "resources", "upstream folder", "options without effect",
+                 "values without meaning"}
 
 
 def _digest_tree(folder: Path) -> str:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 
-from .mesh import check_vacuum_mesh
+from .mesh import MAX_VACUUM_ELEMENTS, check_vacuum_mesh
 from .tuning import check_tune_options, check_tune_target
 
 __all__ = ["check_rf_mesh", "check_options", "check_rf_folder", "check_same_contour",
@@ -55,11 +55,61 @@ def check_rf_mesh(config: Any) -> float:
     InputError
         Naming the rf mesh key, or a geometry key of an infeasible geometry.
     """
+    from ..config import RFConfig
     from ..geometry import build_geometry
+    from .mesh import estimate_vacuum_elements
 
     config.rf.validate("rf")
+    default = RFConfig()
+    _check_lower_bound(config, default)  # a cavity too large to build in a second is refused first
     geom = build_geometry(config.geometry)
-    return check_vacuum_mesh(geom.segments_mm, config.rf.mesh_size_mm, config.rf.wall_mesh_size_mm)
+    try:
+        return check_vacuum_mesh(geom.segments_mm, config.rf.mesh_size_mm,
+                                 config.rf.wall_mesh_size_mm)
+    except InputError:
+        at_default = estimate_vacuum_elements(geom.segments_mm, default.mesh_size_mm,
+                                              default.wall_mesh_size_mm)
+        if at_default <= MAX_VACUUM_ELEMENTS:
+            raise
+    # even the default sizes give too large a mesh: the cavity itself is too large
+    raise InputError("geometry.cells", _too_large(geom.cells, at_default, default))
+
+
+def _check_lower_bound(config: Any, default: Any) -> None:
+    """Refuse before building the geometry when a lower bound of the vacuum mesh is over the
+    limit: the area under the contour is at least the smallest radius times its axial length,
+    and the wall layer follows the contour length (:func:`cavityrom.budget.contour_length_mm`,
+    three half-cells, no whole geometry)."""
+    from ..budget import contour_length_mm, smallest_radius_mm
+
+    g, rf = config.geometry, config.rf
+    length = contour_length_mm(g)
+    axial = sum(g.beam_pipe_length_mm) + (g.end_cell_left.L + g.end_cell_right.L
+                                          + (2 * g.cells - 2) * g.mid_cell.L if g.cells else 0.0)
+    r_min = smallest_radius_mm(g)
+
+    def bound(h: float, w: float) -> float:
+        w = min(w, h)
+        return 2.3 * (r_min * axial / h**2 + 2.5 * length / w - 2.0 * length / h)
+
+    if bound(rf.mesh_size_mm, rf.wall_mesh_size_mm) <= MAX_VACUUM_ELEMENTS:
+        return
+    at_default = bound(default.mesh_size_mm, default.wall_mesh_size_mm)
+    if at_default > MAX_VACUUM_ELEMENTS:
+        raise InputError("geometry.cells", _too_large(g.cells, at_default, default, "at least"))
+    wall = bound(rf.mesh_size_mm, rf.wall_mesh_size_mm) - bound(rf.mesh_size_mm, rf.mesh_size_mm)
+    key = "rf.wall_mesh_size_mm" if wall > bound(rf.mesh_size_mm, rf.mesh_size_mm) else "rf.mesh_size_mm"
+    raise InputError(key, f"{rf.mesh_size_mm:g} mm (wall {rf.wall_mesh_size_mm:g} mm) would give "
+                          f"at least {bound(rf.mesh_size_mm, rf.wall_mesh_size_mm):.2g} triangles in "
+                          f"the vacuum mesh, more than the {MAX_VACUUM_ELEMENTS:.3g} allowed; use a "
+                          f"larger {key}")
+
+
+def _too_large(cells: int, estimate: float, default: Any, how: str = "about") -> str:
+    return (f"a {cells}-cell cavity gives {how} {estimate:.2g} triangles in the vacuum mesh "
+            f"even at the default rf mesh sizes ({default.mesh_size_mm:g}/"
+            f"{default.wall_mesh_size_mm:g} mm), more than the {MAX_VACUUM_ELEMENTS:.3g} allowed; "
+            "use fewer cells or shorter beam pipes")
 
 
 def check_options(config: Any, options: Mapping[str, Any]) -> None:

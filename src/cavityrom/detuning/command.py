@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rf", metavar="DIR", default=None,
                         help="an rf stage folder with rf.json and fields.npz (default: solve the pi mode)")
     parser.add_argument("--amplitudes", metavar="A,B,...", default=",".join(f"{a:g}" for a in DEFAULT_AMPLITUDES_M),
-                        help="peak wall displacements (m) of the Slater re-solve check (default %(default)s)")
+                        help="peak wall displacements (m) of the Slater re-solve check, at most 12 (default %(default)s)")
     parser.add_argument("--no-check", action="store_true", help="skip the Slater re-solve check")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 

@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"default {','.join(DEFAULT_OUTPUTS)}; available: "
                              + "; ".join(f"{o.name}: {o.help}" for o in OUTPUTS.values()))
     parser.add_argument("--workers", default=None, metavar="N",
-                        help="LocalCluster worker processes, one thread each (default: core count)")
+                        help="LocalCluster worker processes, one thread each (default: core count; at most 4 per core)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="use a running Dask scheduler instead of a LocalCluster")
     parser.add_argument("--retries", default="2", metavar="N", help="reruns of a failing task")

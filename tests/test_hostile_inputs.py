@@ -249,6 +249,10 @@ def test_tune_options_and_targets():
         assert exc.value.parameter == option
     with pytest.raises(InputError, match="--min-flatness"):
         check_tune_options(True, 1.5)
+    for bad in ("/proc/cavityrom-test/tuned.toml", str(CORPUS)):
+        with pytest.raises(InputError) as exc:
+            check_tune_options(True, tuned_config=bad)
+        assert exc.value.parameter == "--tuned-config"
     for target in (1.2e9, 1.3e9, 1.5e9):
         check_tune_target(load_config(overrides=[f"rf.target_frequency_hz={target}"]))
     for target in (1e8, 1e10):

@@ -228,7 +228,9 @@ def check_tune_options(tune: bool, min_flatness: Any = None, tuned_config: Any =
     Raises
     ------
     InputError
-        Naming the option given without ``--tune``, or a flatness outside (0, 1].
+        Naming the option given without ``--tune``, a flatness outside (0, 1], or a
+        ``--tuned-config`` that cannot be written (a folder, or in a place where no file can be
+        made: :func:`cavityrom.outdir.check_out_dir` of its folder).
 
     Examples
     --------
@@ -245,6 +247,13 @@ def check_tune_options(tune: bool, min_flatness: Any = None, tuned_config: Any =
             if value is not None:
                 raise InputError(option, f"has an effect only with --tune (it names {what}); "
                                          "add --tune or leave it out")
+    if tuned_config is not None:  # written after the tuning: its folder must take a file now
+        from ..outdir import check_out_dir
+
+        path = Path(tuned_config)
+        if path.is_dir() or str(tuned_config).strip() == "":
+            raise InputError("--tuned-config", f"must name a file, got {str(tuned_config)!r}")
+        check_out_dir(path.parent, "--tuned-config")
     if min_flatness is None:
         return DEFAULT_MIN_FLATNESS
     try:

@@ -74,7 +74,7 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
     vary : sequence of str
         The config keys to fit, each ``KEY`` or ``KEY=lo:hi`` (``KEY[i]`` for one list item).
     workers : int or str
-        Dask workers for the Jacobian, 0 to 256 (0: every solve in this process).
+        Dask workers for the Jacobian, 0 to 4 x the cores (0: every solve in this process).
     scheduler : str, optional
         Address ``tcp://HOST:PORT`` of a running Dask scheduler.
     step : float or str
@@ -97,7 +97,11 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
 
     step_ = _number(step, "--step", 1e-6, 0.5)
     iterations = int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True))
-    workers_ = int(_number(workers, "--workers", 0, 256, True))
+    from ..sweep.engine import check_scheduler_address, check_workers
+
+    workers_ = check_workers(workers, "--workers", minimum=0) or 0
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     ts = read_targets(targets)
     check_targets(ts, config.modes.supports, config.modes.harmonics, config.modes.count)
     if not vary:

@@ -17,6 +17,7 @@ from ..report import Figure, Section
 from ..errors import InputError
 from ..stage import Option, Output, Stage
 from .analysis import DetuningResult, analyse_detuning
+from .resolve import MAX_AMPLITUDES, check_amplitudes
 from .figures import figure_captions, write_figures
 from .result import load_result, save_result
 from .summary import summary_markdown
@@ -82,26 +83,19 @@ def _report(result: DetuningResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in figure_captions(result)])]
 
 
-#: the most amplitudes of one Slater check (two RF re-solves each with --central)
-MAX_CHECK_AMPLITUDES = 12
-
-
 def parse_amplitudes(text: Any, flag: str = "--amplitudes") -> tuple[float, ...]:
-    """``--amplitudes 1e-6,1e-5``: peak wall displacements (m) of the Slater check, each in
-    (0, 0.01) m, at most :data:`MAX_CHECK_AMPLITUDES` of them."""
+    """``--amplitudes 1e-6,1e-5``: peak wall displacements (m) of the Slater check
+    (:func:`cavityrom.detuning.resolve.check_amplitudes`: few, distinct, in range)."""
     if not isinstance(text, str):
-        values = tuple(float(v) for v in text)
-    else:
-        try:
-            values = tuple(float(v) for v in text.split(",") if v.strip())
-        except ValueError:
-            raise InputError(flag, f"must be numbers separated by commas, got {text!r}") from None
-    if not values or not all(0 < v < 1e-2 for v in values):
-        raise InputError(flag, f"must be peak displacements in (0, 0.01) m, got {text!r}")
-    if len(values) > MAX_CHECK_AMPLITUDES:
-        raise InputError(flag, f"at most {MAX_CHECK_AMPLITUDES} amplitudes (each costs RF "
-                               f"re-solves), got {len(values)}")
-    return values
+        return check_amplitudes(tuple(text), flag)
+    items = [v for v in text.split(",") if v.strip()]
+    if len(items) > MAX_AMPLITUDES:  # refused before the values are read
+        return check_amplitudes(items, flag)
+    try:
+        values = tuple(float(v) for v in items)
+    except ValueError:
+        raise InputError(flag, f"must be numbers separated by commas, got {text[:80]!r}") from None
+    return check_amplitudes(values, flag)
 
 
 def _check(config, options) -> None:

@@ -54,14 +54,15 @@ def operators(cavity: Any, config: Any) -> ModalResult:
     return ModalResult(modes=[], config=provenance(cavity, config), cavity=cavity)
 
 
-def load_modes(folder: str | Path) -> ModalResult:
+def load_modes(folder: str | Path, result: ModalResult | None = None) -> ModalResult:
     """A modal result saved by :func:`save_outputs`, with its cavity (``mesh.msh`` and the recorded
-    geometry) attached, so that later stages can solve further modes on it."""
+    geometry) attached, so that later stages can solve further modes on it (``result``: the
+    result of ``folder``, already read)."""
     from ..config import GeometryConfig, _build
     from ..geometry import Cavity, CavityMesh, build_geometry
 
     folder = Path(folder)
-    result = ModalResult.load(folder)
+    result = ModalResult.load(folder) if result is None else result
     if "geometry" not in result.config or "material" not in result.config:
         raise InputError(str(folder / "modes.json"), "does not record its geometry and material; "
                                                      "recompute it with this version")
@@ -285,22 +286,11 @@ def _estimate(config, options):
 
 
 def _given(path: Path, config, options) -> ModalResult:
-    """A modes stage folder a user names (``--modes DIR``), with its cavity attached."""
-    if not path.is_dir() or not (path / "modes.json").is_file():
-        raise InputError(str(path), "is not a folder written by `cavityrom modes` (no modes.json)")
-    try:
-        result = load_modes(path)
-    except InputError:
-        raise
-    except Exception as exc:  # a damaged modes.npz or mesh.msh (zip, pickle or shape errors)
-        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise InputError(str(path), f"cannot be read as a `cavityrom modes` folder: {reason}") from None
-    want = config.to_dict()
-    for section in ("geometry", "mesh", "material"):
-        if result.config.get(section) != want[section]:
-            raise InputError(str(path), f"the modes were computed with a different [{section}] "
-                                        "section than this config")
-    return result
+    """A modes stage folder a user names (``--modes DIR``): read, checked, of the config's model
+    (:func:`cavityrom.fem.checks.check_modes_folder`), with its cavity attached."""
+    from .checks import check_modes_folder
+
+    return load_modes(path, check_modes_folder(path, config, "--modes"))
 
 
 OPTIONS = (

@@ -15,6 +15,7 @@ from .analysis import analyse_rf
 from .figures import write_figures
 from .result import RFResult
 from .summary import FIGURE_CAPTIONS, summary_markdown
+from .tuning import DEFAULT_MIN_FLATNESS
 
 __all__ = ["analyse", "save_outputs", "STAGE"]
 
@@ -58,30 +59,17 @@ def _report(result: RFResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in FIGURE_CAPTIONS])]
 
 
-#: the field flatness ``--tune`` reaches unless ``--min-flatness`` says otherwise
-DEFAULT_MIN_FLATNESS = 0.95
 
 
 def _check(config, options) -> None:
+    """A geometry the rf stage can solve, its vacuum mesh within bounds, and the ``--tune``
+    options (given only with ``--tune``, a target within the tuning's reach)."""
     from ..geometry import build_geometry
     from .analysis import check_rf_inputs
+    from .checks import check_options
 
     check_rf_inputs(build_geometry(config.geometry), config.rf)
-    if not options.get("tune"):
-        for name in ("min_flatness", "tuned_config"):
-            if options.get(name) is not None:
-                raise InputError(f"--{name.replace('_', '-')}", "has an effect only with --tune")
-        return
-    flat = options.get("min_flatness")
-    if flat is not None and not 0 < flat <= 1:
-        raise InputError("--min-flatness", f"must lie in (0, 1], got {flat}")
-    if options.get("tuned_config") is not None:
-        from ..outdir import check_out_dir
-
-        target = Path(options["tuned_config"])
-        if target.is_dir():
-            raise InputError("--tuned-config", f"{target} is a folder; name a .toml file")
-        check_out_dir(target.parent if str(target.parent) else ".", "--tuned-config")
+    check_options(config, options)
 
 
 def _compute(inputs, part, options) -> RFResult:
@@ -91,11 +79,11 @@ def _compute(inputs, part, options) -> RFResult:
     from types import SimpleNamespace
 
     from ..geometry import build_geometry
-    from .tuning import tune_equator
+    from .tuning import check_converged, check_tune_options, tune_equator
 
-    flat = options.get("min_flatness")
-    tuned = tune_equator(SimpleNamespace(rf=part.rf, geometry=geom.config),
-                         min_flatness=DEFAULT_MIN_FLATNESS if flat is None else flat)
+    flat = check_tune_options(True, options.get("min_flatness"))
+    tuned = check_converged(tune_equator(SimpleNamespace(rf=part.rf, geometry=geom.config),
+                                         min_flatness=flat), part.rf.target_frequency_hz, flat)
     result = analyse(build_geometry(tuned.geometry), part)
     result.tuning = tuned
     return result
@@ -135,18 +123,11 @@ def _export(result: RFResult, folder: Path, out: Path, config, options) -> None:
 
 
 def _given(path: Path, config, options) -> Any:
-    """An rf stage folder a user names (``--rf DIR``): rf.json and fields.npz, validated."""
-    if not (path / "rf.json").is_file() or not (path / "fields.npz").is_file():
-        raise InputError(str(path), "holds no rf stage (rf.json and fields.npz); the detuning "
-                                    "stage needs the rf stage's pi mode: run `cavityrom rf --out "
-                                    "DIR` first")
-    try:
-        return RFResult.load(path)
-    except InputError:
-        raise
-    except Exception as exc:  # a damaged fields.npz or rf.json
-        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise InputError(str(path), f"cannot be read as a `cavityrom rf` folder: {reason}") from None
+    """An rf stage folder a user names (``--rf DIR``): read, checked, of the config's contour."""
+    from ..geometry import build_geometry
+    from .checks import check_rf_folder
+
+    return check_rf_folder(path, build_geometry(config.geometry), "--rf")
 
 
 OPTIONS = (

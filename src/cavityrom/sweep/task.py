@@ -64,7 +64,7 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
     from threadpoolctl import threadpool_limits
 
     from ..config import config_from_dict
-    from ..errors import SolverError
+    from ..errors import InputError, SolverError
     from ..graph import evaluate as evaluate_stages
     from ..stage import source_digest
     from .outputs import OUTPUTS, stage_wants
@@ -81,7 +81,7 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
             reused = "geometry" in from_memo
             for name in outputs:
                 row.update(OUTPUTS[name].compute(artifacts, cfg))
-        except SolverError as exc:
+        except (SolverError, InputError) as exc:   # a failed sample, recorded, not retried
             error, row = str(exc), {}
     return {"outputs": row, "error": error, "code": source_digest(),
             "elapsed_s": time.perf_counter() - t0, "mesh_reused": reused,

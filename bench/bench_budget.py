@@ -1,4 +1,4 @@
-"""The resource guard's estimate against measurement (cavityrom.budget).
+"""The resource guard's estimate against measurement (cavityrom.geometry.budget).
 
 For meshes of the default TESLA cavity (and a 2-cell and a 20-cell variant) prints the estimated
 and the measured triangles, unknowns per harmonic, peak memory (ru_maxrss of a fresh process) and

@@ -266,18 +266,17 @@ def test_tune_options_and_targets():
 
 
 def test_unconverged_tuning_writes_no_tuned_file(tmp_path, monkeypatch):
-    import argparse
-
-    from cavityrom.rf import command, tuning
+    from cavityrom.cli import stage_options
+    from cavityrom.graph import run_command
+    from cavityrom.rf import tuning
 
     g = load_config().geometry
     monkeypatch.setattr(tuning, "tune_equator", lambda config, min_flatness: tuning.TuningResult(
         g, 103.0, 55.0, 55.0, 1.25e9, 0.97, False, [{}] * 16))
-    p = argparse.ArgumentParser()
-    command.add_arguments(p)
-    args = p.parse_args(["--tune", "--tuned-config", str(tmp_path / "my.toml")])
+    args = stage_options("rf", ["--tune", "--tuned-config", str(tmp_path / "my.toml")])
     with pytest.raises(SolverError):
-        command.run(args, load_config(), tmp_path / "out")
+        run_command("rf", load_config(overrides=["geometry.cells=1", "mesh.size_mm=3"]), args,
+                    tmp_path / "out", background=False)
     assert list(tmp_path.iterdir()) == []
 
 

@@ -23,6 +23,7 @@ as in a one-after-the-other run: each stage runs the same code on the same input
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 import os
@@ -43,6 +44,7 @@ from .outdir import check_out_dir, output_lock
 from .stage import MARKER, Stage, copy_stage_files, option_values, source_digest, stage_digest
 
 __all__ = ["MARKER", "StageRecord", "Plan", "plan", "check", "estimate", "execute", "evaluate",
+           "wanted_stages",
            "run_command",
            "apply_options", "digests", "Execution", "marker_problem", "copy_stage_files"]
 
@@ -205,9 +207,22 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
             "".join(_files_digest(q) for q in [p, *extra]).encode()).hexdigest()[:16]
     needed: set[str] = set()
 
+    @functools.cache
+    def fits() -> bool:
+        """The budget of every stage (its estimate builds nothing): a config far too large is
+        left to :func:`check` to refuse, before any stage's own (slower) checks run."""
+        from .geometry.budget import check_budget
+
+        try:
+            check_budget(config, "plan", lambda c: [st.estimate(c, all_options[st.name])
+                                                     for st in stages])
+        except InputError:
+            return False
+        return True
+
     def refusal(name: str) -> InputError | None:
         """Why the checks of ``name`` and its upstream refuse this config (None: they pass)."""
-        if name in given:
+        if name in given or not fits():
             return None
         st = by_name[name]
         try:
@@ -235,6 +250,26 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
                 {n: v for n, v in all_options.items() if n in needed}, given, given_digests)
 
 
+def wanted_stages(wants: Mapping[str, Any], stages: Sequence[Stage] | None = None) -> tuple[Stage, ...]:
+    """The ``wants`` stages and their upstream (an optional one only when wanted too), in
+    registry order: what :func:`evaluate` computes."""
+    if stages is None:
+        from .registry import STAGES as stages
+    by_name = {st.name: st for st in stages}
+    needed: set[str] = set()
+
+    def need(name: str) -> None:
+        if name not in needed:
+            needed.add(name)
+            st = by_name[name]
+            for u in st.upstream + tuple(u for u in st.optional_upstream if u in wants):
+                need(u)
+
+    for name in wants:
+        need(name)
+    return tuple(st for st in stages if st.name in needed)
+
+
 def evaluate(config: Config, wants: Mapping[str, Mapping[str, Any]],
              stages: Sequence[Stage] | None = None, memo: Any = None,
              memo_stages: tuple[str, ...] | None = None) -> tuple[dict[str, Any], set]:
@@ -260,22 +295,7 @@ def evaluate(config: Config, wants: Mapping[str, Mapping[str, Any]],
     (dict, set)
         Stage name -> artifact, and the names of the stages served by ``memo``.
     """
-    if stages is None:
-        from .registry import STAGES as stages
-    by_name = {st.name: st for st in stages}
-    needed: set[str] = set()
-
-    def need(name: str) -> None:
-        if name in needed:
-            return
-        needed.add(name)
-        st = by_name[name]
-        for u in st.upstream + tuple(u for u in st.optional_upstream if u in wants):
-            need(u)
-
-    for name in wants:
-        need(name)
-    chosen = tuple(st for st in stages if st.name in needed)
+    chosen = wanted_stages(wants, stages)
     options = {st.name: option_values(st.options, wants.get(st.name)) for st in chosen}
     digests_: dict[str, str] = {}
     artifacts: dict[str, Any] = {}
@@ -301,16 +321,18 @@ def check(the_plan: Plan, to_compute: Sequence[str] | None = None, label: str = 
     resource budget of the stages that will compute (all when ``to_compute`` is None)."""
     from .geometry.budget import check_budget
 
-    for st in the_plan.stages:
-        if st.check is not None:
-            st.check(the_plan.config, the_plan.stage_options(st.name))
     names = None if to_compute is None else set(to_compute)
     estimated = [st for st in the_plan.stages if names is None or st.name in names]
 
     def estimate(config: Config):
         return [st.estimate(config, the_plan.stage_options(st.name)) for st in estimated]
 
+    # the budget first: its estimate needs only the config (no geometry is built), so work far
+    # too large is refused at once; then each stage's own checks
     check_budget(the_plan.config, label, estimate)
+    for st in the_plan.stages:
+        if st.check is not None:
+            st.check(the_plan.config, the_plan.stage_options(st.name))
 
 
 def estimate(the_plan: Plan, config: Config | None = None, label: str = "run"):

@@ -78,9 +78,9 @@ def check_rf_mesh(config: Any) -> float:
 def _check_lower_bound(config: Any, default: Any) -> None:
     """Refuse before building the geometry when a lower bound of the vacuum mesh is over the
     limit: the area under the contour is at least the smallest radius times its axial length,
-    and the wall layer follows the contour length (:func:`cavityrom.budget.contour_length_mm`,
+    and the wall layer follows the contour length (:func:`cavityrom.geometry.budget.contour_length_mm`,
     three half-cells, no whole geometry)."""
-    from ..budget import contour_length_mm, smallest_radius_mm
+    from ..geometry.budget import contour_length_mm, smallest_radius_mm
 
     g, rf = config.geometry, config.rf
     length = contour_length_mm(g)

@@ -85,19 +85,6 @@ def stage_wants(names: Sequence[str]) -> dict[str, dict[str, Any]]:
 
 def stages_needed(names: Sequence[str]) -> tuple[str, ...]:
     """Registry stages the outputs need, their required upstream included, in registry order."""
-    from ..registry import STAGES
+    from ..graph import wanted_stages
 
-    wants = stage_wants(names)
-    by_name = {st.name: st for st in STAGES}
-    needed: set[str] = set()
-
-    def need(name: str) -> None:
-        if name not in needed:
-            needed.add(name)
-            st = by_name[name]
-            for u in st.upstream + tuple(u for u in st.optional_upstream if u in wants):
-                need(u)
-
-    for name in wants:
-        need(name)
-    return tuple(st.name for st in STAGES if st.name in needed)
+    return tuple(st.name for st in wanted_stages(stage_wants(names)))

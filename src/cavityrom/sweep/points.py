@@ -4,8 +4,8 @@
 :class:`SamplePoint` objects. Every point's config is built by
 :func:`cavityrom.config.config_from_dict` (every key's type and range checks apply), then every
 stage the outputs need runs its ``check`` on its config part (e.g. the geometry's feasibility)
-and the point's own work is estimated (:func:`check_point_budget`: its mesh, harmonics and RF
-mesh against the budget); the first failure raises :class:`~cavityrom.errors.InputError` naming the key and the point.
+and the point's own work is estimated (:func:`check_point_budget`: the estimates of its stages
+against the budget); the first failure raises :class:`~cavityrom.errors.InputError` naming the key and the point.
 A point's hash covers the config parts of the stages its outputs need, the outputs and the
 package source (:func:`cavityrom.stage.source_digest`): the name of its result file.
 """
@@ -22,7 +22,7 @@ from typing import Any
 from ..config import Config, config_from_dict
 from ..errors import InputError
 from ..stage import source_digest
-from .outputs import stages_needed
+from .outputs import stage_wants, stages_needed
 from .spec import SweepSpec
 
 __all__ = ["SamplePoint", "prepare", "point_hash", "check_point_budget"]
@@ -64,18 +64,15 @@ def point_hash(config: Config, stages: Sequence[str], outputs: Sequence[str]) ->
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-#: config sections each estimate of :func:`check_point_budget` depends on
-_BUDGET_SECTIONS = {"modes": ("geometry", "mesh", "modes", "limits"), "geometry": ("geometry", "mesh", "limits"),
-                    "rf": ("geometry", "rf")}
+#: config sections the stages' estimates read (:attr:`cavityrom.stage.Stage.estimate`)
+_BUDGET_SECTIONS = ("geometry", "mesh", "modes", "limits")
 
 
-def check_point_budget(config: Config, stages: Sequence[str], checked: set | None = None) -> None:
-    """Refuse a sample point whose own work would not fit, before any point runs.
-
-    A point that solves modes is estimated as a ``sweep`` job (its mesh, harmonics, supports and
-    mode count: :func:`cavityrom.budget.check_budget`), one that only meshes as a ``geometry``
-    job; a point that solves the π mode has its vacuum mesh bounded
-    (:func:`cavityrom.rf.checks.check_rf_mesh`).
+def check_point_budget(config: Config, stages: Sequence[str], checked: set | None = None,
+                       wants: dict | None = None) -> None:
+    """Refuse a sample point whose own work would not fit, before any point runs: the combined
+    estimate of the stages it evaluates (each with the options its outputs ask for) against the
+    budget (:func:`cavityrom.geometry.budget.check_budget`).
 
     Parameters
     ----------
@@ -86,28 +83,27 @@ def check_point_budget(config: Config, stages: Sequence[str], checked: set | Non
     checked : set, optional
         Estimates already made (their config sections), updated: points that share them are
         not estimated again.
+    wants : dict, optional
+        Stage -> options its outputs ask for (:func:`~cavityrom.sweep.outputs.stage_wants`).
 
     Raises
     ------
     InputError
         Naming the key that drives the estimate, with the estimate and the budget.
     """
-    from ..budget import check_budget
-    from ..rf.checks import check_rf_mesh
+    from ..geometry.budget import check_budget
+    from ..registry import stage_named
+    from ..stage import option_values
 
     checked = set() if checked is None else checked
     whole = config.to_dict()
-    plans = (["modes"] if "modes" in stages else ["geometry"] if "geometry" in stages else []) \
-        + (["rf"] if "rf" in stages else [])
-    for plan in plans:
-        tag = (plan, json.dumps({k: whole[k] for k in _BUDGET_SECTIONS[plan]}, sort_keys=True))
-        if tag in checked:
-            continue
-        if plan == "rf":
-            check_rf_mesh(config)
-        else:
-            check_budget(config, "sweep" if plan == "modes" else "geometry")
-        checked.add(tag)
+    tag = json.dumps({k: whole[k] for k in _BUDGET_SECTIONS}, sort_keys=True)
+    if tag in checked:
+        return
+    chosen = [(stage_named(n), option_values(stage_named(n).options, (wants or {}).get(n)))
+              for n in stages]
+    check_budget(config, "sweep point", lambda cfg: [st.estimate(cfg, o) for st, o in chosen])
+    checked.add(tag)
 
 
 def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[SamplePoint]:
@@ -153,7 +149,7 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[Sampl
                 if tag not in checked:  # e.g. one geometry check per distinct geometry
                     st.check(config, {})
                     checked.add(tag)
-            check_point_budget(config, stages, checked)
+            check_point_budget(config, stages, checked, stage_wants(outputs))
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None
         points.append(SamplePoint(index, values, config, point_hash(config, stages, outputs)))

@@ -30,6 +30,11 @@ __all__ = ["EigenSolution", "solve_modes", "SupportOperators", "support_operator
 
 #: eigenvalues closer than this (relative) are treated as one degenerate cluster
 DEGENERACY_GAP = 1e-7
+#: the strain-energy quotient of a mode and its Ritz value from K may differ by this (relative)
+#: plus ENERGY_MATCH_FLOOR·ε‖K‖‖φ‖²/φᵀMφ, the Ritz value's round-off; more means a K that its
+#: strain operator does not describe (:func:`_energy_quotient`)
+ENERGY_MATCH_RTOL = 1e-6
+ENERGY_MATCH_FLOOR = 100.0
 #: the lowest free-free modes must lie in the exact rigid-body subspace to this M-norm distance
 #: (an elastic mode is M-orthogonal to it, i.e. at distance 1)
 RIGID_SUBSPACE_TOL = 1e-3
@@ -363,6 +368,9 @@ def solve_modes(
     first = order[np.argmax(np.abs(Xf[order]), axis=0)]
     Xf = Xf * np.sign(Xf[first, np.arange(k)])
     KX, MX = K @ Xf, M @ Xf
+    shapes = np.zeros((system.ndof, k))
+    shapes[free] = Xf
+    lam = _energy_quotient(system, shapes, MX, lam, rigid, ops)
     # Check: the normwise backward error η = ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖) ‖φ‖) (Tisseur 2000),
     # ‖·‖ of a matrix estimated by its largest absolute column sum. The plain relative residual
     # ‖Kφ − λMφ‖ / ‖Kφ‖ is kept for information only: Kφ = λMφ is tiny for the lowest modes,
@@ -380,11 +388,44 @@ def solve_modes(
             f"{residuals[bad[0]]:.2e} > {RESIDUAL_TOL:.0e}; the eigen solve is not "
             "trustworthy"
         )
-    shapes = np.zeros((system.ndof, k))
-    shapes[free] = Xf
     frequencies = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
     frequencies[rigid] = 0.0
     return EigenSolution(frequencies, shapes, rigid, residuals, lam, relative)
+
+
+def _energy_quotient(system: HarmonicSystem, shapes: np.ndarray, MX: np.ndarray,
+                     ritz: np.ndarray, rigid: np.ndarray, ops: SupportOperators) -> np.ndarray:
+    """ω² = φᵀKφ / φᵀMφ of each mode, the numerator summed as non-negative terms.
+
+    The numerator is :meth:`HarmonicSystem.stiffness_energy` (eq. 1 of
+    :mod:`cavityrom.fem.energy`): fixed to a few ε of itself, where the Ritz value ``ritz``
+    (from K) is fixed only to about ε‖K‖‖φ‖² (1e-7 relative for the lowest modes of the default
+    cavity). The denominator is φᵀMφ (end masses included), which does not cancel: M is well
+    conditioned. Rigid modes keep ω² = 0. A system without a strain operator keeps ``ritz``.
+
+    Raises
+    ------
+    SolverError
+        When the two differ by more than :data:`ENERGY_MATCH_RTOL` plus
+        :data:`ENERGY_MATCH_FLOOR` times ε‖K‖‖φ‖² / φᵀMφ: the system's K is not the one its
+        strain operator and springs describe.
+    """
+    energy = system.stiffness_energy(shapes)
+    if energy is None:
+        return ritz
+    X = shapes[ops.free]
+    mass = np.einsum("ik,ik->k", X, MX)
+    lam = np.where(rigid, 0.0, energy / mass)
+    floor = ENERGY_MATCH_FLOOR * np.finfo(float).eps * ops.K_norm * np.einsum("ik,ik->k", X, X)
+    bad = np.flatnonzero(~rigid & ~(np.abs(lam - ritz) <= ENERGY_MATCH_RTOL * np.abs(ritz)
+                                    + floor / mass))
+    if bad.size:
+        i = int(bad[0])
+        raise SolverError(
+            f"harmonic {system.harmonic}: mode {i + 1}'s strain energy gives ω² = {lam[i]:.6e}, "
+            f"K gives {ritz[i]:.6e}; the system's K is not the sum of its strain operator and "
+            "springs")
+    return lam
 
 
 def _component_mass(system: HarmonicSystem, free: np.ndarray, M: sp.spmatrix,

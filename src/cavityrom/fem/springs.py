@@ -15,7 +15,9 @@ right end) and the left end of ``fixed-fixed`` (the tuner end; the right end sta
 ideal clamp.
 
 Hook into the fem stage: :func:`with_end_spring` returns the harmonic system with ``K + k a aᵀ``
-and the spring face's U_z removed from the clamped dofs of that support; the modal stage solves
+(the term also kept in its ``springs``, so that the frequencies' energy k (aᵀφ)² is a
+non-negative sum, :mod:`cavityrom.fem.energy`) and the spring face's U_z removed from the
+clamped dofs of that support; the modal stage solves
 that system instead of the plain one for the supports above (one line in
 :func:`cavityrom.fem.modal.compute_modes`).
 """
@@ -28,8 +30,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InputError
+from .energy import RankOneStiffness
 
-__all__ = ["SPRING_FACE", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring",
+__all__ = ["SPRING_FACE", "end_spring", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring",
            "configured_spring", "model_spring"]
 
 #: support -> end face that carries the axial spring (the others are unchanged)
@@ -67,16 +70,19 @@ def face_axial_dofs(system, name: str) -> np.ndarray:
     return np.intersect1d(dofs, system.component_dofs["z"])
 
 
-def end_spring_matrix(system, name: str, k: float) -> sp.csr_matrix:
-    """``k a aᵀ`` on the U_z dofs of face ``name`` (N/m), a the face's mean-U_z row."""
+def end_spring(system, name: str, k: float) -> RankOneStiffness:
+    """The stiffness ``k a aᵀ`` of an end spring on face ``name``, a the face's mean-U_z row."""
     from .surface import face_mean_row
 
     k = check_spring(k)
     a = face_mean_row(system, name)
     idx = np.flatnonzero(a)
-    rows, cols = np.meshgrid(idx, idx, indexing="ij")
-    vals = k * np.outer(a[idx], a[idx])
-    return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(system.ndof,) * 2)
+    return RankOneStiffness(k, idx, a[idx])
+
+
+def end_spring_matrix(system, name: str, k: float) -> sp.csr_matrix:
+    """``k a aᵀ`` on the U_z dofs of face ``name`` (N/m), a the face's mean-U_z row."""
+    return end_spring(system, name, k).matrix(system.ndof)
 
 
 def with_end_spring(system, bc: str, k: float):
@@ -91,7 +97,8 @@ def with_end_spring(system, bc: str, k: float):
     if face not in system.facets:
         raise InputError("facets", f"support {bc!r} puts its end spring on {face!r}, which the mesh lacks")
     clamped = np.setdiff1d(system.clamped_dofs(bc), face_axial_dofs(system, face))
-    new = dataclasses.replace(system, K=sp.csr_matrix(system.K + end_spring_matrix(system, face, k)),
-                              _dof_cache={})
+    spring = end_spring(system, face, k)
+    new = dataclasses.replace(system, K=sp.csr_matrix(system.K + spring.matrix(system.ndof)),
+                              springs=system.springs + (spring,), _dof_cache={})
     new._dof_cache[("clamped", bc)] = clamped
     return new

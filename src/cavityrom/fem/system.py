@@ -16,6 +16,7 @@ from skfem import Basis, ElementTriP2, ElementVector
 from ..config import MaterialConfig
 from ..errors import InputError
 from .endmass import check_end_mass, end_mass_matrix
+from .energy import RankOneStiffness, StrainEnergy
 from .forms import local_mass, local_stiffness_parts, scalar_grams
 from .supports import CLAMPED_BOUNDARIES, check_harmonic, check_support
 
@@ -42,6 +43,11 @@ class HarmonicSystem:
         Boundary name -> facet indices (``end_left``, ``end_right``, ``mid``, ...).
     material : MaterialConfig
         The material the matrices were assembled with.
+    strain_operator : StrainEnergy or None
+        The strain energy of K's volume part as a sum of non-negative terms
+        (:mod:`cavityrom.fem.energy`); None for a K given without one.
+    springs : tuple of RankOneStiffness
+        Rank-one terms k a aᵀ included in K (end springs, :mod:`cavityrom.fem.springs`).
     """
 
     harmonic: int
@@ -51,6 +57,24 @@ class HarmonicSystem:
     facets: dict[str, np.ndarray]
     material: MaterialConfig | None = None
     _dof_cache: dict = field(default_factory=dict, repr=False)
+    strain_operator: StrainEnergy | None = field(default=None, repr=False)
+    springs: tuple[RankOneStiffness, ...] = ()
+
+    def stiffness_energy(self, X: np.ndarray) -> np.ndarray | None:
+        """xᵀKx of each column of ``X`` (full-length dof vectors) as a sum of non-negative terms.
+
+        Eq. (1) of :mod:`cavityrom.fem.energy`: the strain energy of harmonic n at the assembly's
+        quadrature points plus k (aᵀx)² of each of :attr:`springs`. None when the system has no
+        :attr:`strain_operator` (callers then use K itself).
+        """
+        if self.strain_operator is None:
+            return None
+        X = np.asarray(X, dtype=float)
+        block = X.reshape(self.ndof, -1)
+        energy = self.strain_operator(block, self.harmonic)
+        for spring in self.springs:
+            energy = energy + spring.energy(block)
+        return energy if X.ndim > 1 else float(energy[0])
 
     @property
     def ndof(self) -> int:
@@ -224,21 +248,12 @@ class FourierOperators:
         self.material = material
         self.basis = harmonic_basis(mesh, intorder)
         b = self.basis
-        # each local basis function moves one component c by one scalar P2 function a; with
-        # scikit-fem's interleaved numbering its dof is 3·(node of a) + c (checked by _Pattern)
-        fields = [b.basis[i][0] for i in range(b.Nbfun)]
-        comp = np.array([int(np.argmax(np.abs(np.asarray(f)).sum(axis=(1, 2))))
-                         for f in fields])
-        local = [np.flatnonzero(comp == c) for c in range(3)]
-        nodes = b.element_dofs[local[0]] // 3                          # (nloc, E) scalar nodes
-        if not all(np.array_equal(b.element_dofs[local[c]], 3 * nodes + c) for c in range(3)):
-            raise NotImplementedError("local dofs of ElementVector not ordered node by node")
-        phi = np.stack([np.asarray(fields[i])[0] for i in local[0]])
-        dr = np.stack([np.asarray(fields[i].grad[0, 0]) for i in local[0]])
-        dz = np.stack([np.asarray(fields[i].grad[0, 1]) for i in local[0]])
-        r = np.asarray(b.global_coordinates())[0]
+        nodes, phi, dr, dz, r = _scalar_fields(b)
         G = scalar_grams(phi, dr, dz, r, b.dx)
         K0, K1, K2 = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
+        #: eq. (1) of :mod:`cavityrom.fem.energy` at the same points: the frequencies' numerator
+        self.strain_energy = StrainEnergy(nodes, phi, dr, dz, r, b.dx, material.youngs_modulus_pa,
+                                          material.poisson_ratio)
         self._pattern = _Pattern(nodes, np.array(b.split_indices()))
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
         self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
@@ -276,8 +291,37 @@ class FourierOperators:
         if n not in self._systems:
             self._systems[n] = HarmonicSystem(harmonic=n, basis=self.basis, K=self.stiffness(n),
                                               M=self.mass(n), facets=self.facets,
-                                              material=self.material, _dof_cache=self._dof_cache)
+                                              material=self.material, _dof_cache=self._dof_cache,
+                                              strain_operator=self.strain_energy)
         return self._systems[n]
+
+
+def _scalar_fields(b: Basis) -> tuple[np.ndarray, ...]:
+    """The scalar P2 functions behind a vector basis, at its quadrature points.
+
+    Each local basis function of ``ElementVector(ElementTriP2(), 3)`` moves one component c by
+    one scalar P2 function a; with scikit-fem's interleaved numbering its dof is
+    3·(node of a) + c (checked here and by :class:`_Pattern`).
+
+    Returns
+    -------
+    nodes : (nloc, E) int array
+        Scalar node of each local function.
+    phi, dr, dz : (nloc, E, Q) arrays
+        Values and r, z derivatives.
+    r : (E, Q) array
+        Radius of the points.
+    """
+    fields = [b.basis[i][0] for i in range(b.Nbfun)]
+    comp = np.array([int(np.argmax(np.abs(np.asarray(f)).sum(axis=(1, 2)))) for f in fields])
+    local = [np.flatnonzero(comp == c) for c in range(3)]
+    nodes = b.element_dofs[local[0]] // 3                              # (nloc, E) scalar nodes
+    if not all(np.array_equal(b.element_dofs[local[c]], 3 * nodes + c) for c in range(3)):
+        raise NotImplementedError("local dofs of ElementVector not ordered node by node")
+    phi = np.stack([np.asarray(fields[i])[0] for i in local[0]])
+    dr = np.stack([np.asarray(fields[i].grad[0, 0]) for i in local[0]])
+    dz = np.stack([np.asarray(fields[i].grad[0, 1]) for i in local[0]])
+    return nodes, phi, dr, dz, np.asarray(b.global_coordinates())[0]
 
 
 def _check_mesh(mesh) -> None:

@@ -370,7 +370,7 @@ def solve_modes(
     KX, MX = K @ Xf, M @ Xf
     shapes = np.zeros((system.ndof, k))
     shapes[free] = Xf
-    lam = _energy_quotient(system, shapes, MX, lam, rigid, ops)
+    lam = _energy_quotient(system, shapes, Xf, MX, lam, rigid, ops)
     # Check: the normwise backward error η = ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖) ‖φ‖) (Tisseur 2000),
     # ‖·‖ of a matrix estimated by its largest absolute column sum. The plain relative residual
     # ‖Kφ − λMφ‖ / ‖Kφ‖ is kept for information only: Kφ = λMφ is tiny for the lowest modes,
@@ -393,7 +393,7 @@ def solve_modes(
     return EigenSolution(frequencies, shapes, rigid, residuals, lam, relative)
 
 
-def _energy_quotient(system: HarmonicSystem, shapes: np.ndarray, MX: np.ndarray,
+def _energy_quotient(system: HarmonicSystem, shapes: np.ndarray, X: np.ndarray, MX: np.ndarray,
                      ritz: np.ndarray, rigid: np.ndarray, ops: SupportOperators) -> np.ndarray:
     """ω² = φᵀKφ / φᵀMφ of each mode, the numerator summed as non-negative terms.
 
@@ -401,7 +401,9 @@ def _energy_quotient(system: HarmonicSystem, shapes: np.ndarray, MX: np.ndarray,
     :mod:`cavityrom.fem.energy`): fixed to a few ε of itself, where the Ritz value ``ritz``
     (from K) is fixed only to about ε‖K‖‖φ‖² (1e-7 relative for the lowest modes of the default
     cavity). The denominator is φᵀMφ (end masses included), which does not cancel: M is well
-    conditioned. Rigid modes keep ω² = 0. A system without a strain operator keeps ``ritz``.
+    conditioned. ``shapes`` are the full-length modes, ``X`` and ``MX`` their free part and M
+    times it. Rigid modes keep ω² = 0 (their energy is not evaluated). A system without a strain
+    operator keeps ``ritz``.
 
     Raises
     ------
@@ -410,12 +412,12 @@ def _energy_quotient(system: HarmonicSystem, shapes: np.ndarray, MX: np.ndarray,
         :data:`ENERGY_MATCH_FLOOR` times ε‖K‖‖φ‖² / φᵀMφ: the system's K is not the one its
         strain operator and springs describe.
     """
-    energy = system.stiffness_energy(shapes)
-    if energy is None:
+    if system.strain_operator is None:
         return ritz
-    X = shapes[ops.free]
+    elastic = np.flatnonzero(~rigid)
     mass = np.einsum("ik,ik->k", X, MX)
-    lam = np.where(rigid, 0.0, energy / mass)
+    lam = np.zeros_like(ritz)
+    lam[elastic] = system.stiffness_energy(shapes[:, elastic]) / mass[elastic]
     floor = ENERGY_MATCH_FLOOR * np.finfo(float).eps * ops.K_norm * np.einsum("ik,ik->k", X, X)
     bad = np.flatnonzero(~rigid & ~(np.abs(lam - ritz) <= ENERGY_MATCH_RTOL * np.abs(ritz)
                                     + floor / mass))

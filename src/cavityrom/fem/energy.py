@@ -12,20 +12,19 @@ with ε_q = (A + n B) F_q the engineering strains of harmonic n at point q
 (:data:`~cavityrom.fem.forms.STRAIN_A`, :data:`~cavityrom.fem.forms.STRAIN_B`; F_q the scalar
 quantities (U, ∂_r U, ∂_z U, U/r) of each component), c_n the θ-integral
 (:func:`~cavityrom.fem.forms.harmonic_weight`) and the rank-one terms k_s a_s a_sᵀ of the end
-springs (:mod:`cavityrom.fem.springs`), is a sum of non-negative terms: each density is written
+springs (:mod:`cavityrom.fem.springs`), is a sum of non-negative terms: with D = LLᵀ
+(Cholesky; D is positive definite for any admissible material) each density is a sum of squares,
 
-    ε_qᵀ D ε_q = κ tr(ε)² + 2μ Σ_{i<=3} (ε_i − tr(ε)/3)² + μ (γ_rz² + γ_zθ² + γ_rθ²),        (2)
+    ε_qᵀ D ε_q = ‖Lᵀ ε_q‖².                                                                (2)
 
-κ = λ + 2μ/3 > 0 the bulk modulus (the deviatoric split keeps every term non-negative for any
-admissible Poisson ratio). Its float64 value is correct to a few ε of itself (measured 1.6e-14
-against long double on the default cavity), whatever ‖K‖. The points and weights are those of
-the assembly (:class:`~cavityrom.fem.system.FourierOperators`), so (1) is the assembled φᵀKφ in
-exact arithmetic.
+Its float64 value is correct to a few ε of itself (the strains cancel only to first order, the
+sum not at all; measured against long double on the default cavity), whatever ‖K‖. The points
+and weights are those of the assembly (:class:`~cavityrom.fem.system.FourierOperators`), so (1)
+is the assembled φᵀKφ in exact arithmetic.
 
-One sparse operator S, built once per mesh, evaluates (U, ∂_r U, ∂_z U) of the three components
-of a block of vectors at every quadrature point (the same for every harmonic: the harmonic only
-enters the strain combination), so the energies of all modes of one (support, harmonic) pair
-cost one sparse product and a few array operations.
+The n-free part of y_q = √(w_q r_q) Lᵀ ε_q is stored as one dense matrix per element, the same for
+every harmonic (the harmonic enters only through U/r), so the energies of all modes of one
+(support, harmonic) pair cost one batched product with the gathered element vectors.
 """
 
 from __future__ import annotations
@@ -35,12 +34,14 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from .forms import STRAIN_A, STRAIN_B, harmonic_weight, lame_parameters
+from .forms import STRAIN_A, STRAIN_B, elasticity_matrix, harmonic_weight
 
 __all__ = ["StrainEnergy", "RankOneStiffness"]
 
-#: vectors evaluated together (bounds the work arrays: 9 values per point per vector)
-BLOCK = 8
+#: vectors evaluated together (bounds the work array: 6 values per point per vector)
+BLOCK = 16
+#: elements evaluated together (a few MB of work arrays, reused from chunk to chunk)
+CHUNK = 512
 
 
 class RankOneStiffness(NamedTuple):
@@ -67,6 +68,17 @@ class RankOneStiffness(NamedTuple):
 class StrainEnergy:
     """c_n Σ_q w_q r_q ε_qᵀ D ε_q of eq. (1) (module docstring) for blocks of dof vectors.
 
+    With D = LLᵀ (Cholesky; D is positive definite for any admissible material), each point's
+    density is ‖Lᵀε_q‖², so the energy is c_n times the sum of the squares of
+
+        y_q = √(w_q r_q) Lᵀ (A + n B) F_q,
+
+    computed element by element: y_e = D_A,e x_e + n Lᵀ B F_e, with D_A,e (6Q × 18) the n-free
+    part stored for every element (the point weights and Lᵀ folded in) and the n part, which
+    holds only U/r (:data:`~cavityrom.fem.forms.STRAIN_B`), from the stored √(w r) φ_a / r.
+    The squares are summed per element, then pairwise over the elements: every term is
+    non-negative, so the sum does not cancel.
+
     Parameters
     ----------
     nodes : (nloc, E) int array
@@ -78,6 +90,8 @@ class StrainEnergy:
         Radius and quadrature weight times Jacobian at the points.
     youngs_modulus_pa, poisson_ratio : float
         The isotropic material of the stiffness.
+    ndof : int
+        Length of the dof vectors (3 × scalar nodes).
 
     Examples
     --------
@@ -92,23 +106,25 @@ class StrainEnergy:
     """
 
     def __init__(self, nodes: np.ndarray, phi: np.ndarray, dr: np.ndarray, dz: np.ndarray,
-                 r: np.ndarray, dx: np.ndarray, youngs_modulus_pa: float, poisson_ratio: float):
+                 r: np.ndarray, dx: np.ndarray, youngs_modulus_pa: float, poisson_ratio: float,
+                 ndof: int):
+        if np.any(STRAIN_B[..., :3]):
+            raise NotImplementedError("the n part of the strains must hold U/r only")
         nloc, ne = nodes.shape
-        npts = ne * phi.shape[2]
-        self.nodes = int(nodes.max()) + 1
-        self.points = npts
-        point = np.arange(npts).reshape(ne, -1)                        # (E, Q)
-        rows = np.arange(3)[:, None, None, None] * npts + point[None, None]
-        cols = np.broadcast_to(nodes[None, :, :, None], rows.shape[:1] + phi.shape)
-        rows = np.broadcast_to(rows, cols.shape)
-        values = np.stack([phi, dr, dz])                               # (3, nloc, E, Q)
-        #: rows f·P + p (f in U, ∂_r U, ∂_z U; p the point), one column per scalar node
-        self.S = sp.csr_matrix((values.ravel(), (rows.ravel(), cols.ravel())),
-                               shape=(3 * npts, self.nodes))
-        self.inv_r = 1.0 / np.asarray(r).ravel()
-        self.weight = np.asarray(r).ravel() * np.asarray(dx).ravel()  # w_q r_q > 0
-        lam, self.mu = lame_parameters(youngs_modulus_pa, poisson_ratio)
-        self.bulk = lam + 2.0 * self.mu / 3.0
+        nq = phi.shape[2]
+        self.ndof = int(ndof)
+        Lt = np.linalg.cholesky(elasticity_matrix(youngs_modulus_pa, poisson_ratio)).T
+        G = np.stack([phi, dr, dz, phi / r]) * np.sqrt(r * dx)[None, None]   # (4, nloc, E, Q)
+        WA = np.einsum("st,tcf->scf", Lt, STRAIN_A)                           # (6, 3, 4)
+        DA = (WA.reshape(18, 4) @ G.reshape(4, -1)).reshape(6, 3, nloc, ne, nq)
+        #: (E, 6Q, 18): rows (strain s, point q), columns (component c, local node a)
+        self.DA = np.ascontiguousarray(DA.transpose(3, 0, 4, 1, 2)).reshape(ne, 6 * nq, 3 * nloc)
+        #: (6, 3): Lᵀ B, the n part of y from U_c / r
+        self.WB = Lt @ STRAIN_B[:, :, 3]
+        #: (E, Q, nloc): √(w r) φ_a / r
+        self.over_r = np.ascontiguousarray(G[3].transpose(1, 2, 0))
+        #: (E, 18): the dof of each local column (c, a)
+        self.dofs = (3 * nodes.T[:, None, :] + np.arange(3)[None, :, None]).reshape(ne, 3 * nloc)
 
     def __call__(self, X: np.ndarray, n: int) -> np.ndarray:
         """c_n Σ_q w_q r_q ε_qᵀ D ε_q (eq. 1 without the springs) of each column of ``X``.
@@ -116,37 +132,35 @@ class StrainEnergy:
         Parameters
         ----------
         X : (ndof,) or (ndof, k) array
-            Full-length dof vectors (ndof = 3 × scalar nodes).
+            Full-length dof vectors.
         n : int
             Fourier harmonic of the strains.
 
         Returns
         -------
         float or (k,) array
-            Twice the strain energy of each vector (J per unit amplitude², N/m), each a sum of
-            non-negative terms (eq. 2), summed pairwise.
+            Twice the strain energy of each vector (N/m per unit amplitude²), a sum of
+            non-negative terms.
         """
         X = np.asarray(X, dtype=float)
         if X.ndim == 1:
             return float(self(X[:, None], n)[0])
-        if X.shape[0] != 3 * self.nodes:
-            raise ValueError(f"vectors of length {X.shape[0]}, not {3 * self.nodes} dofs")
-        C = STRAIN_A + n * STRAIN_B                                    # (strain, component, f)
-        terms = list(zip(*np.nonzero(C)))
+        if X.shape[0] != self.ndof:
+            raise ValueError(f"vectors of length {X.shape[0]}, not {self.ndof} dofs")
+        ne, rows, cols = self.DA.shape
+        nq, nloc = rows // 6, cols // 3
         out = np.empty(X.shape[1])
-        P = self.points
         for start in range(0, X.shape[1], BLOCK):
-            block = X[:, start:start + BLOCK]
+            block = np.ascontiguousarray(X[:, start:start + BLOCK])
             k = block.shape[1]
-            # (U, ∂_r U, ∂_z U) of component c of vector j at point p: F[f, p, c, j]
-            F = (self.S @ block.reshape(self.nodes, 3 * k)).reshape(3, P, 3, k)
-            over_r = F[0] * self.inv_r[:, None, None]                   # U/r
-            eps = np.zeros((6, P, k))
-            for s, c, f in terms:
-                eps[s] += C[s, c, f] * (over_r[:, c] if f == 3 else F[f, :, c])
-            tr = eps[0] + eps[1] + eps[2]
-            density = self.bulk * tr ** 2 + self.mu * (
-                2.0 * ((eps[:3] - tr / 3.0) ** 2).sum(axis=0) + (eps[3:] ** 2).sum(axis=0))
-            # every term >= 0: pairwise sums along the contiguous axis, no cancellation
-            out[start:start + k] = (np.ascontiguousarray(density.T) * self.weight).sum(axis=1)
+            per_element = np.empty((k, ne))
+            for e in range(0, ne, CHUNK):      # chunks: the work arrays stay small and reused
+                part = slice(e, e + CHUNK)
+                Xe = block[self.dofs[part]]                               # (e, 18, k)
+                Y = np.matmul(self.DA[part], Xe)                          # (e, 6Q, k)
+                if n:   # + n Lᵀ B F: U_c / r at the points, (e, 3, Q, k), mixed by Lᵀ B
+                    V = np.matmul(self.over_r[part, None], Xe.reshape(-1, 3, nloc, k))
+                    Y += np.matmul(n * self.WB, V.reshape(-1, 3, nq * k)).reshape(Y.shape)
+                per_element[:, part] = np.einsum("eqk,eqk->ke", Y, Y)    # squares: >= 0
+            out[start:start + k] = per_element.sum(axis=1)                # pairwise over elements
         return harmonic_weight(n) * out

@@ -253,7 +253,7 @@ class FourierOperators:
         K0, K1, K2 = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
         #: eq. (1) of :mod:`cavityrom.fem.energy` at the same points: the frequencies' numerator
         self.strain_energy = StrainEnergy(nodes, phi, dr, dz, r, b.dx, material.youngs_modulus_pa,
-                                          material.poisson_ratio)
+                                          material.poisson_ratio, ndof=b.N)
         self._pattern = _Pattern(nodes, np.array(b.split_indices()))
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
         self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))

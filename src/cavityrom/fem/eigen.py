@@ -9,6 +9,12 @@ SuperLU) serves the whole solve (passed as ``OPinv``) and one refinement step af
 Free-free rigid-body modes are verified against, then replaced by, the exact rigid fields
 (:func:`cavityrom.fem.supports.rigid_body_fields`), reported with frequency exactly 0; the
 elastic modes are made exactly M-orthogonal to them. ``count`` counts elastic modes.
+
+The reported ω² of each elastic mode is its Rayleigh quotient with the strain energy summed as
+non-negative terms (eq. 1 of :mod:`cavityrom.fem.energy`) over φᵀMφ: the K-based Ritz value
+cancels to about ε‖K‖‖φ‖² (1e-7 relative for the default cavity's 5.6 Hz bending mode, across
+solver paths), the energy sum does not (1e-14). The modes keep the order of the Ritz values
+(inside an n = 0 degenerate cluster, the order of the torsional split).
 """
 
 from __future__ import annotations
@@ -51,7 +57,7 @@ class EigenSolution(NamedTuple):
     shapes: np.ndarray          # (ndof, k)
     rigid: np.ndarray           # (k,) bool
     residuals: np.ndarray       # (k,) backward error ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖)‖φ‖), checked
-    eigenvalues: np.ndarray     # (k,) ω² (rad²/s²)
+    eigenvalues: np.ndarray     # (k,) ω² (rad²/s²): strain energy / φᵀMφ, 0 for rigid modes
     relative_residuals: np.ndarray  # (k,) ‖Kφ − λMφ‖ / ‖Kφ‖ (NaN for rigid modes), information
 
 

@@ -2,7 +2,7 @@
 
 Each test checks one rule, named in its docstring as its oracle:
 
-- a stage package imports only its upstream stages (DESIGN.md's data flow, as the registry
+- a stage package imports only its upstream stages (the data flow of docs/design.md, as the registry
   declares it);
 - the module import graph is acyclic, within packages too;
 - no upward imports between the layers base < stages < orchestration < the package ``__init__``;

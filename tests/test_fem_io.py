@@ -98,7 +98,7 @@ def test_non_converged_eigen_solve_is_a_solver_error(small):
 # ----------------------------------------------------------------------------- artifact
 def test_modal_result_round_trip(tmp_path, small):
     """Oracle: save → load reproduces every mode row and shape exactly; the JSON carries the
-    DESIGN.md schema and keys; the CSV one row per mode; the VTU one vector per mode."""
+    docs/design.md schema and keys; the CSV one row per mode; the VTU one vector per mode."""
     mesh, facets = small
     res = compute_modes(mesh, facets, NIOBIUM, [0, 1], ["free-free", "fixed-free"], 3,
                         config={"material": {"density_kg_m3": 8570.0}})

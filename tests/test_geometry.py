@@ -111,7 +111,7 @@ def test_outer_contour_is_at_wall_thickness(tesla):
 
 
 def test_mid_plane_is_middle_equator_or_iris():
-    """Oracle: DESIGN.md: odd cells -> equator of the middle cell, even -> middle iris, tube -> half."""
+    """Oracle: docs/design.md: odd cells -> equator of the middle cell, even -> middle iris, tube -> half."""
     g = default_config().geometry
     cases = {9: (120 + 55.716 + 8 * 57.7, 103.353), 2: (120 + 55.716 + 57.7, 35.0),
              1: (120 + 55.716, 103.353), 0: (120.0, 39.0)}

@@ -120,7 +120,7 @@ def _fake_stages(calls: list[str], fail: set[str] | None = None) -> tuple[Stage,
 
 
 def test_a_change_recomputes_the_stages_that_read_it_and_their_downstream(tmp_path):
-    """Oracle: the declared reads and upstream of the registry (DESIGN.md's data flow)."""
+    """Oracle: the declared reads and upstream of the registry (the data flow of docs/design.md)."""
     out, calls = tmp_path / "out", []
     fake = _fake_stages(calls)
     run_pipeline(load_config(), out, stages=fake)

@@ -80,7 +80,7 @@ def test_sturm_count_matches_the_eigen_solve(tesla):
 
 
 def test_fixed_fixed_is_refused(tube):
-    """Oracle: DESIGN.md -- a clamped end cannot be actuated, so fixed-fixed has no ROM."""
+    """Oracle: docs/design.md -- a clamped end cannot be actuated, so fixed-fixed has no ROM."""
     with pytest.raises(InputError, match="clamped end"):
         build_rom(tube, bc="fixed-fixed", modes=2)
     with pytest.raises(InputError, match="clamped end"):

@@ -1,7 +1,7 @@
 """The stage protocol: every config key is read by a stage, and a change of it recomputes exactly
 the stages that declared it and their downstream stages (no stale result can be served).
 
-Oracles: the registry's declared reads and upstream (DESIGN.md's data flow), and, end to end on
+Oracles: the registry's declared reads and upstream (the data flow of docs/design.md), and, end to end on
 a small cavity, the scaling of the reported mass with the density and the values shown in the
 report. The small run of ``test_pipeline.py`` exercises every stage's ``compute`` with a
 :class:`~cavityrom.stage.ConfigPart`, which raises on any key the stage did not declare.

@@ -143,9 +143,8 @@ class Cache:
 
     def install(self, tmp: Path, entry: Path) -> None:
         """Rename the finished ``tmp`` into place as ``entry``; if another process installed
-        the same entry first, keep that one (the same inputs and code give the same files)."""
-        if entry.exists():
-            self.discard_damaged(entry)
+        the same entry first, keep that one (the same inputs and code give the same numbers;
+        an entry in place is never replaced, so no reader sees it change)."""
         try:
             os.rename(tmp, entry)
         except OSError:

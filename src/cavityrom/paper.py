@@ -10,7 +10,7 @@ Both are transcribed from the paper in the project's ``seed`` folder,
 The columns follow the *table*, not the prose: the text calls the fixed-free column "Column 5"
 and the fixed-fixed column "Column 5" as well, and quotes a mid-fixed sixth mode of 140.107 Hz
 that the table gives as 147.42 Hz. The paper's "Free-Mid Fixed" column is this project's
-``mid-fixed`` support (DESIGN.md).
+``mid-fixed`` support (docs/design.md).
 
 The table lists the first six modes per support of a 3-D ANSYS model, all families mixed:
 near-equal pairs such as 8.649 / 8.817 Hz are bending in two planes, not longitudinal modes,

@@ -1,4 +1,4 @@
-"""The supports of DESIGN.md, by name: what each clamps and how the tuner acts on it.
+"""The supports of docs/design.md, by name: what each clamps and how the tuner acts on it.
 
 A leaf module (it imports nothing of cavityrom), so every stage can speak of supports without
 importing another stage.

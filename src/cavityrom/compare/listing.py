@@ -1,7 +1,7 @@
 """The computed modes listed as a 3-D code (ANSYS) lists them.
 
 A Fourier-harmonic mode with n >= 1 is a pair of 3-D modes of equal frequency (the cos nθ and
-sin nθ planes; DESIGN.md, "Fourier harmonic n"), so a 3-D listing shows it twice, which is why
+sin nθ planes; docs/design.md, "Fourier harmonic n"), so a 3-D listing shows it twice, which is why
 Table 2 of the paper holds near-equal pairs such as 8.649 / 8.817 Hz (two bending planes that a
 slightly non-axisymmetric 3-D model splits). Rigid-body modes are listed as zeros. The listing
 of one support is sorted by frequency.

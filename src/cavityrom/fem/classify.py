@@ -1,6 +1,6 @@
 """Mode families from kinetic-energy shares, multiplicity and effective axial mass.
 
-Family rules (DESIGN.md: decided by frequency and by the share of kinetic energy per component):
+Family rules (docs/design.md: decided by frequency and by the share of kinetic energy per component):
 
 - ``rigid``: ω² ≈ 0 (free-free only: 2 at n = 0, 2 at n = 1).
 - n = 0 holds two uncoupled families. A mode whose kinetic energy is mostly circumferential
@@ -28,7 +28,7 @@ from .system import COMPONENTS, HarmonicSystem
 
 __all__ = ["FAMILIES", "energy_shares", "effective_axial_mass", "classify", "multiplicity"]
 
-#: mode families of DESIGN.md
+#: mode families of docs/design.md
 FAMILIES = ("rigid", "longitudinal", "torsional", "bending", "shell")
 
 

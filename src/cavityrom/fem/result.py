@@ -1,6 +1,6 @@
 """The modal artifact: :class:`Mode` rows and :class:`ModalResult`, with file I/O.
 
-Files (DESIGN.md, schema ``cavityrom.modes/1``):
+Files (docs/design.md, schema ``cavityrom.modes/1``):
 
 - ``modes.json``: ``{"schema", "config", "modes": [{"bc", "harmonic", "index", "frequency_hz",
   "family", "multiplicity", "energy_share": {"r", "z", "theta"}, "effective_axial_mass_kg",

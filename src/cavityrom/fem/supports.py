@@ -1,4 +1,4 @@
-"""The four supports of DESIGN.md: which named boundary each one clamps, and its rigid modes.
+"""The four supports of docs/design.md: which named boundary each one clamps, and its rigid modes.
 
 - ``free-free``: no support.
 - ``fixed-free``: the right end face (``end_right``, largest z) clamped; left end free (eq. 15).

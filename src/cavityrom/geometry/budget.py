@@ -12,7 +12,8 @@ measurement):
   ``h``: 4/sqrt(3) = 2.3 per h^2, plus the boundary layer); rings add their plate area;
 - nodes of the quadratic mesh ``2 E + 2 L / h``; unknowns per harmonic ``N = 3 nodes``;
 - peak memory ``0.3 GB + 8 kB N (1 + 0.15 log2(N / 2e5))`` (COO assembly, the sparse LU of the
-  shift-invert solve) plus 8 bytes per unknown and stored mode shape; Gmsh ``1.5 kB`` per triangle;
+  shift-invert solve) plus 8 bytes per unknown and stored mode shape, and 0.7 kB per unknown for the
+  strain-energy operator of the frequencies; Gmsh ``1.5 kB`` per triangle;
 - time: meshing ``5e-5 s`` per triangle; assembly ``1.2e-5 N (N / 54117)^0.45 s`` per harmonic;
   eigen solve ``0.85 (N / 54117)^1.5 (k + 10) / 22 s`` for k modes.
 
@@ -250,7 +251,8 @@ def estimate_work(config: Config, harmonics: tuple[int, ...] | None = (), suppor
         time_s += len(harmonics) * (_assembly_s(n) + supports * _eigen_s(n, count))
         solves = len(harmonics) * supports
         shapes_gb = 8e-9 * n * (count + 2) * len(harmonics) * supports
-        memory_gb = max(memory_gb, 0.3 + _solver_gb(n, count) + shapes_gb)
+        energy_gb = 0.7e-6 * n   # the strain-energy operator of the frequencies (fem.energy)
+        memory_gb = max(memory_gb, 0.3 + _solver_gb(n, count) + shapes_gb + energy_gb)
     for kind in extra:
         if kind == "sensitivity":  # 8 re-solves on a mesh 3 times coarser: 1/9 of the unknowns
             time_s += 8 * (_assembly_s(n / 9) * 2 + 4 * _eigen_s(n / 9, modes.count))

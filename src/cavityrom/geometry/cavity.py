@@ -177,7 +177,7 @@ class CavityGeometry:
         }
 
     def save(self, path: str | Path, **extra: Any) -> Path:
-        """Write ``geometry.json`` (DESIGN.md keys plus the config that rebuilds it).
+        """Write ``geometry.json`` (docs/design.md keys plus the config that rebuilds it).
 
         ``extra`` adds keys such as ``mass_kg``, ``nodes``, ``elements`` from the mesh.
         """

@@ -2,7 +2,7 @@
 
 The cavity is replaced by a uniform rod of length L, mass m_rod = rho A L and an equivalent wave
 speed c_eff (fitted from the first FE longitudinal mode with :func:`fit_wave_speed`). Coordinates
-follow DESIGN.md: z in [0, L], sensor at z = 0 (left end).
+follow docs/design.md: z in [0, L], sensor at z = 0 (left end).
 
 Table 1 of the paper (n = 0, 1, 2, ...)::
 
@@ -18,7 +18,7 @@ What the paper gets right and wrong (checked here and in ``tests/test_rom_analyt
   fixed-fixed rod, with the same frequencies), so it cannot describe a clamp at L/2. Each
   mid-fixed frequency is a *double* eigenvalue (left half, right half); eq. 17 is the member with
   equal and opposite end motion -- the one a squeeze drives. In z this member is
-  cos((2n+1) pi z / L), which is what :meth:`UniformRod.mode_shape` returns for DESIGN.md's
+  cos((2n+1) pi z / L), which is what :meth:`UniformRod.mode_shape` returns for docs/design.md's
   coordinates; the other member (both ends moving the same way) has b = 0.
 * b1, b2, b3 (eqs. 26-28) come out as printed with these conventions (:func:`paper_input_vectors`):
   b1 = [0 1 0 1 ...] needs the index to start at the rigid mode n = 0 and a squeeze of u/2 on each
@@ -32,7 +32,7 @@ What the paper gets right and wrong (checked here and in ``tests/test_rom_analyt
   is collocated: every residue is positive.
 * eq. 34, H(s) = sum 1 / (m_i s^2 + k_i), is the fixed-free transfer function (b = c = 1); for
   free-free with b1 only the odd-n modes contribute.
-* With DESIGN.md's actuation (1 N on *each* end face) the true virtual work is twice the paper's
+* With the actuation of docs/design.md (1 N on *each* end face) the true virtual work is twice the paper's
   u/2 split: free-free b = 1 - (-1)^n = [2 0 2 0 ...] over the elastic modes n = 1, 2, ...;
   fixed-free b = [1 1 1 ...]; mid-fixed b = 2 for the squeeze member (0 for its partner); c = 1
   for every shape of :meth:`UniformRod.mode_shape` (unit amplitude at z = 0).
@@ -141,7 +141,7 @@ class UniformRod:
         return np.full(n_modes, self.mass_kg / 2)
 
     def input_vector(self, bc: str, n_modes: int) -> np.ndarray:
-        """True virtual work of DESIGN.md's actuation (1 N per end face) on the shapes above.
+        """True virtual work of the actuation of docs/design.md (1 N per end face) on the shapes above.
 
         free-free: +1 N at z = 0, -1 N at z = L: b_n = 1 - (-1)^n; fixed-free: +1 N at z = 0:
         b_n = 1; mid-fixed: squeeze, b_n = 2 (the driven member).
@@ -159,7 +159,7 @@ class UniformRod:
         return np.array([self.mode_shape(bc, k, 0.0) for k in range(1, n_modes + 1)])
 
     def static_compliance_m_per_n(self, bc: str) -> float:
-        """Exact static end displacement per newton of DESIGN.md actuation (rigid modes removed).
+        """Exact static end displacement per newton of docs/design.md actuation (rigid modes removed).
 
         fixed-free: L / EA; free-free and mid-fixed (squeeze, each half compressed): L / (2 EA).
         """
@@ -253,7 +253,7 @@ def rod_rom(
     static_correction: bool = True,
     source: dict[str, Any] | None = None,
 ) -> ModalROM:
-    """ModalROM of the uniform rod under DESIGN.md's actuation and sensor (paper eqs. 25-34).
+    """ModalROM of the uniform rod under the actuation of docs/design.md and sensor (paper eqs. 25-34).
 
     Only modes the end force drives are kept (for free-free the even-n modes, for mid-fixed the
     partner of each double eigenvalue, have b = 0); ``n_modes`` counts kept modes. With

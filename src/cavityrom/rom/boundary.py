@@ -1,6 +1,6 @@
 """Boundary operators of the n = 0 FE model: the tuner load vector f and the end-face sensor row s.
 
-Actuation (DESIGN.md; the paper's virtual work, eqs. 23-24): a uniform axial traction of total
+Actuation (docs/design.md; the paper's virtual work, eqs. 23-24): a uniform axial traction of total
 1 N on an end face. For a traction t_z on the annular end face of the 3-D body the virtual work is
 
     delta W = integral_face t_z delta u_z dA = integral t_z delta U_z 2 pi r ds,   t_z = 1 N / A_face,
@@ -52,7 +52,7 @@ def face_load_vector(system, name: str) -> np.ndarray:
 
 
 def actuator_load_vector(system, bc: str) -> np.ndarray:
-    """f of DESIGN.md's tuner for support ``bc`` (1 N per end face; squeeze or push).
+    """f of the tuner of docs/design.md for support ``bc`` (1 N per end face; squeeze or push).
 
     Raises
     ------

@@ -5,7 +5,7 @@ The model is the paper's eq. (25) with modal damping,
     M δ'' + D δ' + K δ = b u,    y = c δ + d_static u,
 
 M = diag(m_i), K = diag(k_i) = diag(ω_i² m_i), D = diag(2 ζ_i ω_i m_i). ``u`` is the tuner force
-(N) as DESIGN.md defines it per support, ``y`` the mean axial displacement of the left end face
+(N) as docs/design.md defines it per support, ``y`` the mean axial displacement of the left end face
 (m). ``d_static`` is the optional residual flexibility of the omitted modes (m/N).
 
 A second output row (schema ``cavityrom.rom/2``, issue 13): the detuning of the RF π mode,

@@ -63,7 +63,7 @@ KNOWN_FIGURE_CODE = {
 
 # ------------------------------------------------------------------------------- layers
 #: top-level modules that build on nothing of the package but each other
-BASE = {"_fork", "_io", "_layout", "_progress", "_version", "cache", "config", "errors", "linalg",
+BASE = {"_io", "_layout", "_progress", "_version", "cache", "config", "errors", "executor", "linalg",
         "outdir", "paper", "report", "stage", "supports"}
 #: what runs, checks, sweeps and fits stages, and the command line
 ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "graph", "pipeline",

@@ -1,30 +1,57 @@
-"""Work in forked child processes (`cavityrom._fork`) and the pipeline that uses them.
+"""The executors (`cavityrom.executor`) and the pipeline that uses them.
 
-Oracles: the child's return value and exception arrive as they were raised (type, parameter,
-message); a child killed by a signal is reported with that signal; and a run that uses the second
+Oracles: a child's return value and exception arrive as they were raised (type, parameter,
+message); a child killed by a signal is reported with that signal; a serial executor starts no
+child process (counted by an ``os.register_at_fork`` hook, and by ``multiprocessing``'s
+``Process.start``); Dask gives the results of the serial executor; and a run that uses the second
 core (files written by children, rf and table2 computed beside the main chain) writes the files
-of a run that does one stage after the other: the same JSON and CSV files, every number in them
-equal above its float64 floor (the baseline comparator, ``tests/baseline.py``: 1e-6 relative
-for results; timings and provenance skipped), every string equal, the same figures.
+of a serial run: the same JSON and CSV files, every number in them equal above its float64 floor
+(the baseline comparator, ``tests/baseline.py``: 1e-6 relative for results; timings and
+provenance skipped), every string equal, the same figures.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import multiprocessing.process
 import os
 import signal
 import subprocess
 import sys
+import threading
 
 import pytest
 
 from baseline import file_differences
-from cavityrom._fork import ForkedTask, can_fork, in_parallel
 from cavityrom.errors import InputError
+from cavityrom.executor import ProcessExecutor, SerialExecutor, can_fork, current, use
 from cavityrom.pipeline import MARKER, run_pipeline
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="forking is used on Linux only")
+
+#: os.fork calls of this process since it started (multiprocessing's fork context included)
+_FORKS = [0]
+os.register_at_fork(before=lambda: _FORKS.__setitem__(0, _FORKS[0] + 1))
+
+
+@contextlib.contextmanager
+def _no_child_process(monkeypatch):
+    """Fail if the block forks or starts a process (of any start method) or a thread."""
+    started, forks = [], _FORKS[0]
+    with monkeypatch.context() as m:
+        for cls, kind in ((multiprocessing.process.BaseProcess, "process"),
+                          (threading.Thread, "thread")):
+            m.setattr(cls, "start", lambda self, real=cls.start, kind=kind:
+                      (started.append(f"{kind} {self.name}"), real(self))[1])
+        yield
+    assert _FORKS[0] == forks, f"{_FORKS[0] - forks} forks"
+    assert started == []
+
+
+def _bad():
+    raise InputError("rf.mesh_size_mm", "must be > 0, got -1")
 
 
 def _ran_afresh(request) -> bool:
@@ -43,16 +70,15 @@ def _ran_afresh(request) -> bool:
 def test_child_result_and_exception_reach_the_parent(request):
     if _ran_afresh(request):
         return
-    assert ForkedTask(lambda: {"pid": os.getpid(), "x": [1.5, 2]}, "job").join()["x"] == [1.5, 2]
-    assert ForkedTask(lambda: os.getpid(), "job").join() != os.getpid()
-
-    def bad():
-        raise InputError("rf.mesh_size_mm", "must be > 0, got -1")
-
-    with pytest.raises(InputError) as info:
-        ForkedTask(bad, "job").join()
-    assert info.value.parameter == "rf.mesh_size_mm"
-    assert str(info.value) == "rf.mesh_size_mm: must be > 0, got -1"
+    processes = ProcessExecutor(workers=2)
+    assert processes.spawn(lambda: {"x": [1.5, 2]}, "job").join()["x"] == [1.5, 2]
+    assert processes.spawn(lambda: os.getpid(), "job").join() != os.getpid()
+    for run in (lambda: processes.spawn(_bad, "job").join(),
+                lambda: processes.map([lambda: 1, _bad], "jobs")):
+        with pytest.raises(InputError) as info:
+            run()
+        assert info.value.parameter == "rf.mesh_size_mm"
+        assert str(info.value) == "rf.mesh_size_mm: must be > 0, got -1"
 
 
 def test_early_result_arrives_before_the_child_ends(tmp_path, request):
@@ -71,7 +97,8 @@ def test_early_result_arrives_before_the_child_ends(tmp_path, request):
         (tmp_path / "files").write_text("written")
         return "files written"
 
-    task = ForkedTask(work, "stage rf", early=True)
+    processes = ProcessExecutor(workers=2)
+    task = processes.spawn(work, "stage rf", early=True)
     assert task.early_result() == {"artifact": [1.0, 2.0]}
     assert not (tmp_path / "files").exists()
     gate.write_text("")
@@ -81,18 +108,19 @@ def test_early_result_arrives_before_the_child_ends(tmp_path, request):
         raise InputError("rf.mesh_size_mm", "must be > 0, got 0")
 
     with pytest.raises(InputError, match="rf.mesh_size_mm"):
-        ForkedTask(fails, "stage rf", early=True).early_result()
+        processes.spawn(fails, "stage rf", early=True).early_result()
 
 
 def test_a_killed_child_is_reported_with_its_signal(request):
     if _ran_afresh(request):
         return
-    task = ForkedTask(lambda: os.kill(os.getpid(), signal.SIGKILL), "stage rf")
+    task = ProcessExecutor(workers=2).spawn(lambda: os.kill(os.getpid(), signal.SIGKILL),
+                                            "stage rf")
     with pytest.raises(RuntimeError, match="stage rf: its process ended with signal 9"):
         task.join()
 
 
-def test_in_parallel_keeps_the_order_and_raises_after_every_job(tmp_path, request):
+def test_map_keeps_the_order_and_raises_after_every_job(tmp_path, request):
     if _ran_afresh(request):
         return
     def write(i):
@@ -103,16 +131,32 @@ def test_in_parallel_keeps_the_order_and_raises_after_every_job(tmp_path, reques
             return i * i
         return job
 
-    assert in_parallel([write(i) for i in (0, 1, 3)], processes=3) == [0, 1, 9]
+    assert ProcessExecutor(workers=3).map([write(i) for i in (0, 1, 3)]) == [0, 1, 9]
     pids = [(tmp_path / f"{i}.txt").read_text() for i in (0, 1, 3)]
     assert pids[0] == str(os.getpid()) and len(set(pids)) == 3  # the first here, one child each
     # two processes: every second job in the child, the results still in the jobs' order
-    assert in_parallel([write(i) for i in (6, 7, 8)], processes=2) == [36, 49, 64]
+    assert ProcessExecutor(workers=2).map([write(i) for i in (6, 7, 8)]) == [36, 49, 64]
     pids = [(tmp_path / f"{i}.txt").read_text() for i in (6, 7, 8)]
     assert pids[0] == pids[2] == str(os.getpid()) != pids[1]
     with pytest.raises(ValueError, match="job 2 failed"):
-        in_parallel([write(i) for i in (4, 2, 5)], processes=3)
+        ProcessExecutor(workers=3).map([write(i) for i in (4, 2, 5)])
     assert all((tmp_path / f"{i}.txt").exists() for i in (4, 2, 5))   # the others still ran
+
+
+@pytest.mark.parametrize("executor", [SerialExecutor(), ProcessExecutor(workers=1)],
+                         ids=["serial", "one worker"])
+def test_a_serial_executor_starts_no_child_process(executor, monkeypatch):
+    """Oracle: the fork and process/thread counters; every job runs here, in order."""
+    assert current() is not executor
+    with _no_child_process(monkeypatch), use(executor):
+        assert current() is executor and current().threads == 1
+        assert current().map([lambda i=i: (i, os.getpid()) for i in range(3)]) == \
+            [(i, os.getpid()) for i in range(3)]
+        task = current().spawn(lambda send: (send("early"), os.getpid())[1], "job", early=True)
+        assert task.early_result() == "early" and task.join() == os.getpid()
+        with pytest.raises(InputError, match="rf.mesh_size_mm"):
+            current().spawn(_bad, "job")
+    assert current() is not executor
 
 
 def _run_differences(old, new):
@@ -133,18 +177,16 @@ def _run_differences(old, new):
 
 
 @pytest.mark.slow
-def test_background_run_writes_the_files_of_a_one_after_the_other_run(small_run, tmp_path,
-                                                                       monkeypatch, request):
-    """Oracle: the same stages run one after the other in this process, forking switched off
-    everywhere (the pipeline's children, and the supports, figures and RF re-solves of a stage
-    that ``in_parallel`` spreads over processes)."""
+def test_serial_run_starts_no_child_and_writes_the_files_of_the_default_run(small_run, tmp_path,
+                                                                              monkeypatch, request):
+    """Oracle: ``background=False`` forks nothing and starts no process or thread (the counters
+    of :func:`_no_child_process`), and writes the files of the default run (stages beside each
+    other, supports, figures and RF re-solves in child processes)."""
     if _ran_afresh(request):
         return
     config, out, result = small_run
     serial = tmp_path / "serial"
-    with monkeypatch.context() as m:
-        m.setattr("cavityrom._fork.can_fork", lambda: False)
-        m.setattr("cavityrom.pipeline.can_fork", lambda: False)
+    with _no_child_process(monkeypatch):
         run_pipeline(config, serial, background=False)
     assert _run_differences(serial, out) == []
     assert {p.relative_to(serial).as_posix() for p in serial.rglob("*.png")} == \
@@ -192,3 +234,22 @@ def test_a_failed_stage_stops_the_side_stages_and_keeps_the_finished_ones(tmp_pa
         assert json.loads((out / name / MARKER).read_text())["stage"] == name
     assert not (out / "table2" / MARKER).exists() and not (out / "rom" / MARKER).exists()
     assert [st.name for st in STAGES if st.beside] == ["table2", "rf"]
+
+
+def test_dask_executor_gives_the_serial_results():
+    """Oracle: the serial executor's results of the same jobs, and its InputError (with its
+    parameter) for a failing job. Last in this file: Dask leaves threads behind, after which
+    this process may not fork."""
+    distributed = pytest.importorskip("distributed")
+    from cavityrom.executor import DaskExecutor
+
+    jobs = [lambda i=i: {"i": i, "square": i * i / 3} for i in range(5)]
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster, \
+            distributed.Client(cluster) as client:
+        dask = DaskExecutor(client)
+        assert dask.map(jobs, "squares") == SerialExecutor().map(jobs)
+        assert dask.map(jobs, "squares", local=True) == SerialExecutor().map(jobs)
+        with pytest.raises(InputError) as info:
+            dask.map([jobs[0], _bad], "jobs")
+        assert info.value.parameter == "rf.mesh_size_mm"

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._fork import BACKGROUND_NICENESS, ForkedTask, can_fork, join_all
+from .executor import BACKGROUND_NICENESS, Executor, SerialExecutor, Task, current, join_all, use
 from ._io import read_json, write_json
 from .cache import Cache
 from .config import Config
@@ -387,14 +387,15 @@ class _Run:
         self.by_name = {st.name: st for st in the_plan.stages}
         self.fork, self.where = fork, where
         self.artifacts: dict[str, Any] = dict(the_plan.given)
-        self.tasks: dict[str, ForkedTask] = {}
+        self.tasks: dict[str, Task] = {}
         self.load_s: dict[str, float] = {}
 
     def folder(self, name: str) -> Path:
         return self.where.folders[name]
 
-    def _can_fork(self) -> bool:
-        return self.fork and can_fork()
+    def _executor(self) -> Executor:
+        """The run's executor (:func:`cavityrom.executor.current`; serial without ``background``)."""
+        return current() if self.fork else SerialExecutor()
 
     def need(self, name: str) -> Any:
         """The artifact of stage ``name``, waiting for (and loading) a side stage's child."""
@@ -438,8 +439,9 @@ class _Run:
         return inputs, part, options, args
 
     def launch(self, st: Stage) -> None:
-        """Compute side stage ``st`` in a child process (or here, when forking is not safe)."""
-        if not self._can_fork():
+        """Compute side stage ``st`` in the background (or here, when the executor is serial)."""
+        executor = self._executor()
+        if not executor.background:
             self.compute(st)
             return
         inputs, part, options, (st_, cfg, opts, tmp, folder, digest, t0, where) = self._start(st, True)
@@ -452,24 +454,22 @@ class _Run:
                 os.nice(BACKGROUND_NICENESS)
             _write_stage(st_, cfg, opts, artifact, tmp, folder, digest, t0, where)
 
-        self.tasks[st.name] = ForkedTask(work, f"stage {st.name}", early=awaited,
-                                         niceness=0 if awaited else BACKGROUND_NICENESS)
+        self.tasks[st.name] = executor.spawn(work, f"stage {st.name}", early=awaited,
+                                             niceness=0 if awaited else BACKGROUND_NICENESS)
 
     def compute(self, st: Stage) -> None:
-        """Compute ``st`` here; write its files in a child process while the next stage computes
-        (or here, when forking is not safe)."""
+        """Compute ``st`` here; write its files in the background while the next stage computes
+        (or here, when the executor is serial)."""
+        executor = self._executor()
         inputs, part, options, (st_, cfg, opts, tmp, folder, digest, t0, where) = self._start(st, False)
-        artifact = st.compute(inputs, part, options)
-        self.artifacts[st.name] = artifact
-        args = (st_, cfg, opts, artifact, tmp, folder, digest, t0, where)
-        if self._can_fork():
-            self.tasks[st.name] = ForkedTask(lambda: _write_stage(*args), f"stage {st.name}",
-                                             niceness=BACKGROUND_NICENESS)
-        else:
-            _write_stage(*args)
+        with use(executor):   # the stage's own parallel work asks the same executor
+            self.artifacts[st.name] = artifact = st.compute(inputs, part, options)
+            args = (st_, cfg, opts, artifact, tmp, folder, digest, t0, where)
+            self.tasks[st.name] = executor.spawn(lambda: _write_stage(*args), f"stage {st.name}",
+                                                 niceness=BACKGROUND_NICENESS)
 
     def join(self, quiet: bool = False) -> None:
-        """Wait for every child process; raise the first failure after all have ended (or,
+        """Wait for every background task; raise the first failure after all have ended (or,
         ``quiet``, only log it: another failure is on its way up, and the side stages still
         computing are stopped, while the writers of finished stages complete)."""
         if quiet:

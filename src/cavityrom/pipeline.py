@@ -58,9 +58,11 @@ def run_pipeline(config: Config, out: str | Path, force: bool = False,
     background : bool
         Use the second core: write each stage's files and figures in a child process while the
         next stage computes, and compute side stages (:attr:`Stage.beside`: rf, table2) in
-        child processes beside the others. Only on Linux and from a process without other Python
-        threads (:func:`cavityrom._fork.can_fork`); otherwise, or with ``False``, the stages run
-        one after the other. The files and numbers are the same either way.
+        child processes beside the others, through the current executor
+        (:func:`cavityrom.executor.current`; forks only on Linux and from a process without
+        other Python threads). ``False`` is serial everywhere (a
+        :class:`~cavityrom.executor.SerialExecutor`: no child process, no thread). The files
+        and numbers are the same either way.
     cache : Cache, True or None
         The shared stage cache to fetch from and publish to (True: :meth:`Cache.default`;
         None or False: none).

@@ -163,7 +163,7 @@ class ControlStudy:
 
     def save(self, out: str | Path) -> list[Path]:
         """Write design.json, response.csv, summary.md and the figures into ``out``."""
-        from .._fork import in_parallel
+        from ..executor import current
         from .curves import detuning_spectrum, frequency_curves
         from .figures import plot_detuning_spectrum, write_frequency_figures, write_time_figures
 
@@ -177,7 +177,7 @@ class ControlStudy:
         if self.detuning is not None:
             jobs.append(lambda: [plot_detuning_spectrum(detuning_spectrum(self), out / DETUNING_FIGURE[1])])
         with timed(logger, "control figures"):   # independent figures: one process each
-            for part in in_parallel(jobs, "control figures"):
+            for part in current().map(jobs, "control figures", local=True):
                 paths += part
         paths.append(write_text(out / "summary.md", summary_markdown(self)))
         return paths

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .._fork import in_parallel
+from ..executor import current
 from ..geometry.mesh import CavityMesh
 from ..rf.fields import ModeField
 from ..rf.solve import solve_tm0
@@ -165,10 +165,10 @@ def slater_vs_resolve(rf, system, ops, cases: dict[str, np.ndarray], cavity_mesh
         wall_u = fe_wall_displacement(cavity_mesh, system, x)(pts)
         peak = float(np.abs(wall_u).max())
         moved[name] = (extend(wall_u / peak), peak, float(ops.g @ x) / peak)
-    # the re-solves are independent: all at once, one process each (cavityrom._fork)
+    # the re-solves are independent: all at once, one process each (the run's executor)
     shifts = [(name, a, sign) for name in cases for a in amplitudes
               for sign in ((1.0, -1.0) if central else (1.0,))]
-    solved = dict(zip(shifts, in_parallel(
+    solved = dict(zip(shifts, current().map(
         [functools.partial(resolved_frequency, field, sign * a * moved[name][0], rf.end_closure)
          for name, a, sign in shifts], "RF re-solves")))
     for name in cases:

@@ -8,10 +8,8 @@ BLAS itself single-threaded (no oversubscription on a loaded or many-core machin
 from __future__ import annotations
 
 import logging
-import os
 import time
 from collections.abc import Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import skfem
@@ -19,6 +17,7 @@ import skfem
 from .._progress import timed
 from ..config import MaterialConfig
 from ..errors import InputError
+from ..executor import available_cores, current, thread_map
 from ..linalg import single_threaded_blas
 from .classify import classify, effective_axial_mass, energy_shares, multiplicity
 from .eigen import plan_support, solve_modes
@@ -30,14 +29,6 @@ from .system import COMPONENTS, FourierOperators, HarmonicSystem
 __all__ = ["compute_modes", "assemble_operators", "modes_of", "available_cores"]
 
 logger = logging.getLogger(__name__)
-
-
-def available_cores() -> int:
-    """Cores this process may run on (its CPU affinity, else ``os.cpu_count()``)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def modes_of(system: HarmonicSystem, bc: str, count: int, **solver) -> tuple[list[Mode], np.ndarray]:
@@ -103,8 +94,9 @@ def compute_modes(
     operators : FourierOperators, optional
         K0, K1, K2, M of this mesh and material, when already assembled (else built here).
     workers : int, optional
-        Threads for the (harmonic, support) solves (default: one per available core, at most
-        one per pair). The results do not depend on it.
+        Threads for the (harmonic, support) solves (default: the run's executor's
+        :attr:`~cavityrom.executor.Executor.threads`, 1 when serial, at most one per pair). The
+        results do not depend on it.
     end_mass_kg : (float, float), optional
         Lumped masses on the end faces (``geometry.end_mass_kg``), kg, added to M
         (:mod:`cavityrom.fem.endmass`); default none. Given ``operators`` carry their own
@@ -157,14 +149,10 @@ def compute_modes(
         rows, X = modes_of(solved[task], task[1], count)
         return rows, X, time.perf_counter() - t
 
-    workers = min(len(tasks), available_cores()) if workers is None else max(1, int(workers))
+    workers = min(len(tasks), current().threads) if workers is None else max(1, int(workers))
     with timed(logger, f"eigen solves: {len(tasks)} (harmonic, support) pairs, {count} elastic "
                f"modes, {workers} threads"), single_threaded_blas():
-        if workers == 1:
-            results = [solve(t) for t in tasks]
-        else:
-            with ThreadPoolExecutor(max_workers=workers) as pool:
-                results = list(pool.map(solve, tasks))
+        results = thread_map(solve, tasks, workers)
     modes: list[Mode] = []
     shapes: dict[tuple[str, int], np.ndarray] = {}
     by_support: dict[str, list[Mode]] = {bc: [] for bc in supports}

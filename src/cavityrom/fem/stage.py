@@ -147,7 +147,7 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
 
     ``result.cavity`` (the mesh the shapes live on) must be attached.
     """
-    from .._fork import in_parallel
+    from ..executor import current
     from . import figures as figs
     from .export import write_vtu
     from .system import harmonic_basis
@@ -184,7 +184,7 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
         first = [n for n in names if n in ("bending_3d.png", "frequencies.png")]
         jobs = [lambda: files() + draw(first)(), draw([n for n in names if n not in first])]
         with timed(logger, "files and figures"):
-            for part in in_parallel(jobs, "modes files and figures"):
+            for part in current().map(jobs, "modes files and figures", local=True):
                 paths += part
     else:
         paths += files()

@@ -20,15 +20,13 @@ live here as well, since both are direct solves with the same operators.
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import splu
 
 from ..errors import InputError, SolverError
+from ..executor import current, thread_map
 from ..fem.surface import face_area_m2, face_mean_row
 from .model import check_rom_bc
 
@@ -288,5 +286,4 @@ def _direct_response(K, M, f, s, z, freqs, bc) -> np.ndarray:
             raise SolverError(f"harmonic response ({bc}) singular at {freqs[i]:g} Hz: {exc}") from None
         return complex(s @ x)
 
-    with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
-        return np.array(list(pool.map(response, range(z.size))), dtype=complex)
+    return np.array(thread_map(response, range(z.size), min(4, current().threads)), dtype=complex)

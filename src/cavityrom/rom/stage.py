@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .._fork import in_parallel
+from ..executor import current
 from ..report import Figure, Section
 from ..errors import InputError
 from ..stage import Option, Stage, copy_stage_files
@@ -79,12 +79,12 @@ def _compute(inputs, part, options) -> RomSet:
                 detuning_plant(modes, part, bc, detuning=detuning, solution=solution))
 
     # each support's ROM and checks, and the spillover models, are independent: one process each
-    # (cavityrom._fork; in turn where forking is not safe), the same numbers either way
+    # (the run's executor, cavityrom.executor; in turn when serial), the same numbers either way
     jobs = [functools.partial(analyse, modes, part, bc=s,
                               check_frequencies=check_bc if s == bc else OTHER_CHECK_FREQUENCIES,
                               mass_check_modes=MASS_CHECK_MODES, detuning=detuning)
             for s in ACTUATED_SUPPORTS]
-    *analyses, (full, plant) = in_parallel(jobs + [spillover], "ROM of each support")
+    *analyses, (full, plant) = current().map(jobs + [spillover], "ROM of each support")
     return RomSet(bc=bc, analyses=dict(zip(ACTUATED_SUPPORTS, analyses)), full=full,
                   detuning_plant=plant)
 

@@ -210,14 +210,14 @@ def test_a_failed_stage_stops_the_side_stages_and_keeps_the_finished_ones(tmp_pa
     from cavityrom.stage import Stage
 
     def make(real: Stage) -> Stage:
-        def compute(inputs, part):
+        def compute(inputs, part, options):
             if real.name == "table2":
                 time.sleep(60)
             if real.name == "rom":
                 raise RuntimeError("rom failed")
             return {"stage": real.name}
 
-        def save(artifact, folder):
+        def save(artifact, folder, options):
             (folder / "out.json").write_text(json.dumps(artifact))
 
         return dataclasses.replace(

@@ -154,50 +154,45 @@ class ForkedTask(Task):
                                         args=(fn, what, early, niceness, os.getpid(), out))
         self._process.start()
         out.close()
-        self._joined, self._final = False, None   # _final: a last message read by early_result
+        self._outcome: tuple[str, object] | None = None   # ("done", value) or ("error", exc)
 
-    def _next(self) -> tuple[str, object] | None:
+    def _receive(self) -> None:
+        """Read the child's next message (its end of a signal or exit code, when none comes)."""
         try:
-            return pickle.loads(self._pipe.recv_bytes())
+            kind, value = pickle.loads(self._pipe.recv_bytes())
         except EOFError:
-            return None
+            self._process.join()
+            code = self._process.exitcode
+            kind, value = "error", RuntimeError(f"{self.what}: its process ended with " + (
+                f"signal {-code}" if code < 0 else f"exit code {code}"))
+        if kind == "early":
+            self._sent.append(value)
+        else:
+            self._outcome = (kind, value)
 
     def early_result(self) -> object:
         """The value the child sent early (waiting for it); its exception if it failed first."""
-        if not self._sent:
-            message = self._next() if not self._joined else None
-            if message is not None and message[0] == "early":
-                self._sent.append(message[1])
-            else:   # it ended (or failed) without sending one: join reports how
-                self._final = message
-                self.join()
+        while not self._sent and self._outcome is None:
+            self._receive()
+        if not self._sent:   # it ended (or failed) without sending one: join raises how
+            self.join()
         return super().early_result()
 
     def terminate(self) -> None:
         """Stop the child (SIGTERM) if it is still running; :meth:`join` then reports it."""
-        if not self._joined:
-            self._process.terminate()
+        self._process.terminate()
 
     def join(self) -> object:
         """Wait for the child; return its result, or raise its exception (the first call; later
         calls return the result again, or None after a failure)."""
-        if self._joined:
-            return self._value
-        self._joined = True
-        message = self._final or self._next()
-        while message is not None and message[0] == "early":
-            self._sent.append(message[1])
-            message = self._next()
+        while self._outcome is None:
+            self._receive()
         self._pipe.close()
         self._process.join()
-        if message is None:
-            code = self._process.exitcode
-            raise RuntimeError(f"{self.what}: its process ended with "
-                               + (f"signal {-code}" if code < 0 else f"exit code {code}"))
-        kind, value = message
+        kind, value = self._outcome
         if kind == "error":
+            self._outcome = ("done", None)
             raise value
-        self._value = value
         return value
 
 

@@ -394,7 +394,7 @@ class _Run:
         return self.where.folders[name]
 
     def _executor(self) -> Executor:
-        """The run's executor (:func:`cavityrom.executor.current`; serial without ``background``)."""
+        """The run's executor (:func:`~cavityrom.executor.current`; serial without background)."""
         return current() if self.fork else SerialExecutor()
 
     def need(self, name: str) -> Any:

@@ -24,9 +24,13 @@ import threading
 import pytest
 
 from baseline import file_differences
+from cavityrom import load_config
+from cavityrom.cache import Cache
 from cavityrom.errors import InputError
 from cavityrom.executor import ProcessExecutor, SerialExecutor, can_fork, current, use
+from cavityrom.graph import run_command
 from cavityrom.pipeline import MARKER, run_pipeline
+from conftest import SMALL_RUN_OVERRIDES
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="forking is used on Linux only")
@@ -195,6 +199,16 @@ def test_serial_run_starts_no_child_and_writes_the_files_of_the_default_run(smal
                                                  run_pipeline(config, serial).records]
 
 
+def test_a_serial_command_starts_no_child_process(tmp_path, monkeypatch):
+    """Oracle: the counters of :func:`_no_child_process` around ``cavityrom modes`` of the small
+    cavity with ``background=False`` (its upstream geometry, eigen solves, files and figures)."""
+    config = load_config(overrides=SMALL_RUN_OVERRIDES)
+    with _no_child_process(monkeypatch):
+        run_command("modes", config, {}, tmp_path / "out", cache=Cache(tmp_path / "cache"),
+                    background=False)
+    assert (tmp_path / "out" / "modes.json").is_file()
+
+
 def test_a_failed_stage_stops_the_side_stages_and_keeps_the_finished_ones(tmp_path, request):
     """Oracle: the markers. Stand-in stages (instant, except table2, a side stage that would
     take 60 s); rom fails: the run raises at once, the stages before rom are complete and
@@ -204,7 +218,6 @@ def test_a_failed_stage_stops_the_side_stages_and_keeps_the_finished_ones(tmp_pa
     import dataclasses
     import time
 
-    from cavityrom import load_config
     from cavityrom.registry import STAGES
     from cavityrom.report import Section
     from cavityrom.stage import Stage

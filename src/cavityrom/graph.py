@@ -34,11 +34,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .executor import BACKGROUND_NICENESS, Executor, SerialExecutor, Task, current, join_all, use
 from ._io import read_json, write_json
 from .cache import Cache
 from .config import Config
 from .errors import InputError
+from .executor import BACKGROUND_NICENESS, Executor, SerialExecutor, Task, current, join_all, use
 from .outdir import check_out_dir, output_lock
 from .stage import MARKER, Stage, copy_stage_files, option_values, source_digest, stage_digest
 

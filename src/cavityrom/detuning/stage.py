@@ -15,8 +15,9 @@ from .._io import write_text
 from ..fem.springs import configured_spring
 from ..report import Figure, Section
 from ..errors import InputError
-from ..stage import Option, Stage
+from ..stage import Option, Output, Stage
 from .analysis import DetuningResult, analyse_detuning
+from .resolve import MAX_AMPLITUDES, check_amplitudes
 from .figures import figure_captions, write_figures
 from .result import load_result, save_result
 from .summary import summary_markdown
@@ -82,26 +83,19 @@ def _report(result: DetuningResult, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in figure_captions(result)])]
 
 
-#: the most amplitudes of one Slater check (two RF re-solves each with --central)
-MAX_CHECK_AMPLITUDES = 12
-
-
 def parse_amplitudes(text: Any, flag: str = "--amplitudes") -> tuple[float, ...]:
-    """``--amplitudes 1e-6,1e-5``: peak wall displacements (m) of the Slater check, each in
-    (0, 0.01) m, at most :data:`MAX_CHECK_AMPLITUDES` of them."""
+    """``--amplitudes 1e-6,1e-5``: peak wall displacements (m) of the Slater check
+    (:func:`cavityrom.detuning.resolve.check_amplitudes`: few, distinct, in range)."""
     if not isinstance(text, str):
-        values = tuple(float(v) for v in text)
-    else:
-        try:
-            values = tuple(float(v) for v in text.split(",") if v.strip())
-        except ValueError:
-            raise InputError(flag, f"must be numbers separated by commas, got {text!r}") from None
-    if not values or not all(0 < v < 1e-2 for v in values):
-        raise InputError(flag, f"must be peak displacements in (0, 0.01) m, got {text!r}")
-    if len(values) > MAX_CHECK_AMPLITUDES:
-        raise InputError(flag, f"at most {MAX_CHECK_AMPLITUDES} amplitudes (each costs RF "
-                               f"re-solves), got {len(values)}")
-    return values
+        return check_amplitudes(tuple(text), flag)
+    items = [v for v in text.split(",") if v.strip()]
+    if len(items) > MAX_AMPLITUDES:  # refused before the values are read
+        return check_amplitudes(items, flag)
+    try:
+        values = tuple(float(v) for v in items)
+    except ValueError:
+        raise InputError(flag, f"must be numbers separated by commas, got {text[:80]!r}") from None
+    return check_amplitudes(values, flag)
 
 
 def _check(config, options) -> None:
@@ -126,10 +120,37 @@ OPTIONS = (
     Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
 )
 
+#: a study's sample: the static figures and Slater's vector (no re-solve check, no figures) on
+#: the operators of the modes stage
+STATICS_ONLY = {"modes": {"solve": False}, "detuning": {"check": False, "figures": False}}
+_KL_COLUMNS = {"both-clamped": "both_clamped", "one-free": "one_free", "end-spring": "end_spring"}
+
+OUTPUTS = (
+    Output("stiffness", STATICS_ONLY,
+           lambda a, c: {"axial_stiffness_kn_per_mm": a["detuning"].axial_stiffness_n_per_m * 1e-6},
+           "axial stiffness (kN/mm): equal and opposite end forces, one end clamped"),
+    Output("tuning", STATICS_ONLY,
+           lambda a, c: {"tuning_sensitivity_khz_per_mm":
+                         a["detuning"].tuning_sensitivity_hz_per_m * 1e-6},
+           "tuning sensitivity df/dL of the pi mode (kHz/mm)"),
+    Output("lorentz", STATICS_ONLY,
+           lambda a, c: {f"lorentz_{col}_hz_per_mv_m2": float(kl[key])
+                         for kl in [a["detuning"].lorentz_coefficient_hz_per_mv_m2]
+                         for key, col in _KL_COLUMNS.items() if key in kl},
+           "Lorentz-force detuning K_L (Hz/(MV/m)^2): both ends clamped, one end free, and at "
+           "supports.end_spring_n_per_m when supports.end_spring is on"),
+    Output("pressure", STATICS_ONLY,
+           lambda a, c: {"pressure_sensitivity_hz_per_mbar":
+                         a["detuning"].pressure_sensitivity_hz_per_mbar},
+           "helium-pressure sensitivity df/dp (Hz/mbar): 1 mbar on the outer wall, ends clamped"),
+)
+
+
 STAGE = Stage(name="detuning", title="Detuning", reads=("supports",), upstream=("modes", "rf"),
               compute=_compute,
               save=lambda result, folder, options: save_outputs(result, folder,
                                                                 figures=options.get("figures", True)),
               load=lambda folder, inputs: load_result(folder), report=_report, check=_check,
               options=OPTIONS, command="detuning",
-              help="detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz")
+              help="detuning of the pi mode: df/dL, stiffness, K_L, df/dp, per-mode Hz",
+              outputs=OUTPUTS)

@@ -25,7 +25,7 @@ from .._io import write_text
 from .._progress import timed
 from ..errors import InputError
 from ..report import Figure, Section
-from ..stage import Option, Stage, section_dict
+from ..stage import Option, Output, Stage, section_dict
 from .classify import FAMILIES
 from .modal import compute_modes
 from .springs import model_spring
@@ -54,14 +54,15 @@ def operators(cavity: Any, config: Any) -> ModalResult:
     return ModalResult(modes=[], config=provenance(cavity, config), cavity=cavity)
 
 
-def load_modes(folder: str | Path) -> ModalResult:
+def load_modes(folder: str | Path, result: ModalResult | None = None) -> ModalResult:
     """A modal result saved by :func:`save_outputs`, with its cavity (``mesh.msh`` and the recorded
-    geometry) attached, so that later stages can solve further modes on it."""
+    geometry) attached, so that later stages can solve further modes on it (``result``: the
+    result of ``folder``, already read)."""
     from ..config import GeometryConfig, _build
     from ..geometry import Cavity, CavityMesh, build_geometry
 
     folder = Path(folder)
-    result = ModalResult.load(folder)
+    result = ModalResult.load(folder) if result is None else result
     if "geometry" not in result.config or "material" not in result.config:
         raise InputError(str(folder / "modes.json"), "does not record its geometry and material; "
                                                      "recompute it with this version")
@@ -198,6 +199,8 @@ def save_outputs(result: ModalResult, folder: str | Path, figures: bool = True) 
 
 # ---------------------------------------------------------------------------- the stage
 def _compute(inputs, part, options) -> ModalResult:
+    if not options.get("solve", True):   # the operators alone: later stages solve what they need
+        return operators(inputs["geometry"], part)
     return solve(inputs["geometry"], part)
 
 
@@ -283,22 +286,11 @@ def _estimate(config, options):
 
 
 def _given(path: Path, config, options) -> ModalResult:
-    """A modes stage folder a user names (``--modes DIR``), with its cavity attached."""
-    if not path.is_dir() or not (path / "modes.json").is_file():
-        raise InputError(str(path), "is not a folder written by `cavityrom modes` (no modes.json)")
-    try:
-        result = load_modes(path)
-    except InputError:
-        raise
-    except Exception as exc:  # a damaged modes.npz or mesh.msh (zip, pickle or shape errors)
-        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise InputError(str(path), f"cannot be read as a `cavityrom modes` folder: {reason}") from None
-    want = config.to_dict()
-    for section in ("geometry", "mesh", "material"):
-        if result.config.get(section) != want[section]:
-            raise InputError(str(path), f"the modes were computed with a different [{section}] "
-                                        "section than this config")
-    return result
+    """A modes stage folder a user names (``--modes DIR``): read, checked, of the config's model
+    (:func:`cavityrom.fem.checks.check_modes_folder`), with its cavity attached."""
+    from .checks import check_modes_folder
+
+    return load_modes(path, check_modes_folder(path, config, "--modes"))
 
 
 OPTIONS = (
@@ -311,11 +303,34 @@ OPTIONS = (
     Option("mesh", "reuse a mesh.msh from `cavityrom geometry` instead of meshing",
            metavar="FILE", given="geometry"),
     Option("figures", "skip the PNG figures", type=bool, default=True, flag="--no-figures"),
+    Option("solve", "solve the modes (False: the operators alone, for a study whose outputs "
+           "solve what they need)", type=bool, default=True, cli=False),
 )
+
+#: harmonic -> the families whose lowest frequency the ``lowest`` output reports
+LOWEST_FAMILIES = {0: ("longitudinal", "torsional"), 1: ("bending",)}
+
+
+def _lowest_output(artifacts, config) -> dict:
+    modes = artifacts["modes"]
+    row: dict = {}
+    for bc in config.modes.supports:
+        for n in config.modes.harmonics:
+            for fam in LOWEST_FAMILIES.get(n, ()):
+                f = [m.frequency_hz for m in modes.select(bc=bc, harmonic=n, family=fam)]
+                row[f"f_{fam}_{bc}_hz"] = float(min(f)) if f else None
+    return row
+
+
+OUTPUTS = (Output("lowest", {"modes": {}}, _lowest_output,
+                  "lowest frequency per support and family: longitudinal, torsional (n = 0), "
+                  "bending (n = 1)"),)
+
 
 STAGE = Stage(name="modes", title="Mode spectra", reads=("material", "modes", "supports"),
               upstream=("geometry",), compute=_compute,
               save=lambda result, folder, options: save_outputs(result, folder,
                                                                 figures=options.get("figures", True)),
               load=_load, report=_report, check=_check, estimate=_estimate, options=OPTIONS,
-              given=_given, command="modes", help="Fourier-harmonic axisymmetric modal analysis")
+              given=_given, command="modes", help="Fourier-harmonic axisymmetric modal analysis",
+              outputs=OUTPUTS)

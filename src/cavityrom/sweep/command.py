@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"default {','.join(DEFAULT_OUTPUTS)}; available: "
                              + "; ".join(f"{o.name}: {o.help}" for o in OUTPUTS.values()))
     parser.add_argument("--workers", default=None, metavar="N",
-                        help="LocalCluster worker processes, one thread each (default: core count)")
+                        help="LocalCluster worker processes, one thread each (default: core count; at most 4 per core)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="use a running Dask scheduler instead of a LocalCluster")
     parser.add_argument("--retries", default="2", metavar="N", help="reruns of a failing task")
@@ -93,6 +93,6 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     check_out_dir(out)
     check(plan(config, "modes"), label="sweep")   # the base point: a modes-sized job at most
     spec = spec_from_args(args)
-    run_sweep(spec, config, out, workers=_int(args.workers, "--workers", 1),
+    run_sweep(spec, config, out, workers=args.workers,
               scheduler=args.scheduler, retries=_int(args.retries, "--retries", 0),
               figures=not args.no_figures)

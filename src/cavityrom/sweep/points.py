@@ -3,8 +3,9 @@
 :func:`prepare` turns a :class:`~cavityrom.sweep.spec.SweepSpec` over a base config into
 :class:`SamplePoint` objects. Every point's config is built by
 :func:`cavityrom.config.config_from_dict` (every key's type and range checks apply), then every
-stage the outputs need runs its ``check`` on its config part (e.g. the geometry's feasibility);
-the first failure raises :class:`~cavityrom.errors.InputError` naming the key and the point.
+stage the outputs need runs its ``check`` on its config part (e.g. the geometry's feasibility)
+and the point's own work is estimated (:func:`check_point_budget`: the estimates of its stages
+against the budget); the first failure raises :class:`~cavityrom.errors.InputError` naming the key and the point.
 A point's hash covers the config parts of the stages its outputs need, the outputs and the
 package source (:func:`cavityrom.stage.source_digest`): the name of its result file.
 """
@@ -21,10 +22,10 @@ from typing import Any
 from ..config import Config, config_from_dict
 from ..errors import InputError
 from ..stage import source_digest
-from .outputs import stages_needed
+from .outputs import stage_wants, stages_needed
 from .spec import SweepSpec
 
-__all__ = ["SamplePoint", "prepare", "point_hash"]
+__all__ = ["SamplePoint", "prepare", "point_hash", "check_point_budget"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,48 @@ def point_hash(config: Config, stages: Sequence[str], outputs: Sequence[str]) ->
     text = json.dumps({"parts": parts, "outputs": list(outputs), "code": source_digest()},
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+#: config sections the stages' estimates read (:attr:`cavityrom.stage.Stage.estimate`)
+_BUDGET_SECTIONS = ("geometry", "mesh", "modes", "limits")
+
+
+def check_point_budget(config: Config, stages: Sequence[str], checked: set | None = None,
+                       wants: dict | None = None) -> None:
+    """Refuse a sample point whose own work would not fit, before any point runs: the combined
+    estimate of the stages it evaluates (each with the options its outputs ask for) against the
+    budget (:func:`cavityrom.geometry.budget.check_budget`).
+
+    Parameters
+    ----------
+    config : Config
+        The point's whole config.
+    stages : sequence of str
+        The stages the point runs (:func:`~cavityrom.sweep.outputs.stages_needed`).
+    checked : set, optional
+        Estimates already made (their config sections), updated: points that share them are
+        not estimated again.
+    wants : dict, optional
+        Stage -> options its outputs ask for (:func:`~cavityrom.sweep.outputs.stage_wants`).
+
+    Raises
+    ------
+    InputError
+        Naming the key that drives the estimate, with the estimate and the budget.
+    """
+    from ..geometry.budget import check_budget
+    from ..registry import stage_named
+    from ..stage import option_values
+
+    checked = set() if checked is None else checked
+    whole = config.to_dict()
+    tag = json.dumps({k: whole[k] for k in _BUDGET_SECTIONS}, sort_keys=True)
+    if tag in checked:
+        return
+    chosen = [(stage_named(n), option_values(stage_named(n).options, (wants or {}).get(n)))
+              for n in stages]
+    check_budget(config, "sweep point", lambda cfg: [st.estimate(cfg, o) for st, o in chosen])
+    checked.add(tag)
 
 
 def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[SamplePoint]:
@@ -106,6 +149,7 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[Sampl
                 if tag not in checked:  # e.g. one geometry check per distinct geometry
                     st.check(config, {})
                     checked.add(tag)
+            check_point_budget(config, stages, checked, stage_wants(outputs))
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None
         points.append(SamplePoint(index, values, config, point_hash(config, stages, outputs)))

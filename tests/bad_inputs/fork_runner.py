@@ -48,6 +48,8 @@ def main(jobs_path: str, results_path: str, parallel: int = 2) -> None:
 
     for module, _ in COMMANDS.values():   # every command's imports, once, before the forks
         importlib.import_module(module)
+    for module in ("cavityrom.registry", "cavityrom.graph"):   # the stage commands' too
+        importlib.import_module(module)
     jobs = json.loads(open(jobs_path, encoding="utf-8").read())
     results, running, pending = {}, {}, list(jobs)
     while pending or running:

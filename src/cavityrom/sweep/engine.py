@@ -128,7 +128,22 @@ def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> str:
 
 @contextlib.contextmanager
 def connect(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
-    """A ``distributed.Client``: of a new LocalCluster, or of the scheduler at ``scheduler``."""
+    """A ``distributed.Client``: of a new LocalCluster, or of the scheduler at ``scheduler``, or,
+    when neither is asked for and the run's executor is a Dask one
+    (:func:`cavityrom.executor.current`), that executor's client. While it is open, the run's
+    executor is that client (:class:`~cavityrom.executor.DaskExecutor`)."""
+    from ..executor import DaskExecutor, current, use
+
+    chosen = current()
+    if workers is None and scheduler is None and isinstance(chosen, DaskExecutor):
+        yield chosen.client
+        return
+    with _client(workers, scheduler) as client, use(DaskExecutor(client)):
+        yield client
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:

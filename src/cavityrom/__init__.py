@@ -18,14 +18,12 @@ Examples
 from __future__ import annotations
 
 import importlib
+import logging as _logging
 from typing import Any
 
-__version__ = "0.1.0"
-
-import logging as _logging  # noqa: E402
-
-from .config import Config, default_config, load_config  # noqa: E402
-from .errors import InputError, SolverError  # noqa: E402
+from ._version import __version__
+from .config import Config, default_config, load_config
+from .errors import InputError, SolverError
 
 # the library is silent unless the application configures logging (the CLI does)
 _logging.getLogger(__name__).addHandler(_logging.NullHandler())

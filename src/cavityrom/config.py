@@ -45,6 +45,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ._version import __version__
 from .errors import InputError
 from .supports import ACTUATED_SUPPORTS, SUPPORTS
 
@@ -568,8 +569,6 @@ class Config:
 
     def digest(self, *extra: str) -> str:
         """Content hash of the config (without ``[limits]``) and the code version (stage reuse)."""
-        from . import __version__
-
         data = self.to_dict()
         data.pop("limits", None)  # a budget changes no result
         text = json.dumps(data, sort_keys=True) + __version__ + "".join(extra)

@@ -57,7 +57,7 @@ def test_api_rejects_bad_input(small):
     system = assemble(mesh, facets, NIOBIUM, 0)
     with pytest.raises(InputError, match="count"):
         solve_modes(system, "free-free", 0)
-    with pytest.raises(InputError, match="unknown support"):
+    with pytest.raises(InputError, match="must be one of free-free"):
         solve_modes(system, "pinned", 3)
     with pytest.raises(InputError, match="lacks"):
         solve_modes(assemble(mesh, {"end_left": facets["end_left"]}, NIOBIUM, 0), "mid-fixed", 3)

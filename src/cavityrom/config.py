@@ -57,6 +57,8 @@ __all__ = [
     "key_spec",
     "key_specs",
     "validate_value",
+    "check_value",
+    "build_section",
     "describe_keys",
     "ConfigSection",
     "HalfCellConfig",
@@ -140,6 +142,10 @@ class Bound:
         Allowed number of entries of a list key (min, max).
     why : str
         Reason appended to a refusal (e.g. why fixed-fixed has no ROM).
+    auto : float, optional
+        The value that selects the automatic choice (or "off"), e.g. ``control.gamma = 0``. A
+        command-line option standing for the key gives a value itself and refuses it
+        (:meth:`given`).
     """
 
     doc: str
@@ -151,6 +157,16 @@ class Bound:
     choices: tuple[str, ...] | None = None
     items: tuple[int, int] | None = None
     why: str = ""
+    auto: float | None = None
+
+    def given(self) -> "Bound":
+        """The bound of an explicit value: :attr:`auto` excluded (``[0, 1e9]`` -> ``(0, 1e9]``)."""
+        if self.auto is None:
+            return self
+        if self.auto != self.lo:  # pragma: no cover - declaration error
+            raise TypeError(f"auto = {self.auto} must be the lower end of the range")
+        return dataclasses.replace(self, lo_open=True, auto=None,
+                                   why=self.why or f"{_num(self.auto)} = automatic, a config value only")
 
     def range_text(self) -> str:
         """``(0, 100] mm``, ``>= 0 Hz``, or ``""`` when unbounded."""
@@ -175,6 +191,7 @@ class Bound:
         return f"{noun} in {rng}" if rng[0] in "([" else f"{noun} {rng}"
 
     def in_range(self, x: float) -> bool:
+        """True when ``x`` lies in the declared range."""
         if self.lo is not None and not (x > self.lo if self.lo_open else x >= self.lo):
             return False
         return self.hi is None or (x < self.hi if self.hi_open else x <= self.hi)
@@ -192,10 +209,22 @@ class KeySpec:
 
 def spec(doc: str, unit: str = "", *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
-         items: tuple[int, int] | None = None, why: str = "", default: Any = dataclasses.MISSING,
-         default_factory: Any = dataclasses.MISSING) -> Any:
-    """A dataclass field carrying its :class:`Bound` (the one place a key is declared)."""
-    bound = Bound(doc, unit, lo, hi, lo_open, hi_open, choices, items, why)
+         items: tuple[int, int] | None = None, why: str = "", auto: float | None = None,
+         default: Any = dataclasses.MISSING, default_factory: Any = dataclasses.MISSING) -> Any:
+    """A dataclass field carrying its :class:`Bound` (the one place a key is declared).
+
+    Parameters
+    ----------
+    doc, unit, lo, hi, lo_open, hi_open, choices, items, why, auto
+        The fields of :class:`Bound`.
+    default, default_factory
+        As :func:`dataclasses.field`.
+
+    Returns
+    -------
+    dataclasses.Field
+    """
+    bound = Bound(doc, unit, lo, hi, lo_open, hi_open, choices, items, why, auto)
     return field(default=default, default_factory=default_factory, metadata={"bound": bound})
 
 
@@ -290,11 +319,6 @@ class ConfigSection:
 
     def cross_check(self, prefix: str) -> None:
         """Checks that involve more than one key (none by default)."""
-
-
-def _positive(name: str, value: float, unit: str = "") -> None:
-    if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
-        raise InputError(name, f"must be a finite number > 0{(' ' + unit) if unit else ''}, got {_fmt(value)}")
 
 
 def _mm(doc: str, hi: float = 2000.0, **kw: Any) -> Any:
@@ -419,9 +443,9 @@ class RomConfig(ConfigSection):
                    why="a clamped end cannot be actuated, so fixed-fixed has no ROM",
                    default="mid-fixed")
     modes: int = spec("longitudinal modes kept (used when fmax_hz = 0)", lo=0,
-                      hi=MAX_DESIGN_ROM_MODES, default=3)
+                      hi=MAX_DESIGN_ROM_MODES, auto=0, default=3)
     fmax_hz: float = spec("keep the longitudinal modes up to this frequency instead; 0 = off",
-                          "Hz", lo=0.0, hi=1e5, default=0.0)
+                          "Hz", lo=0.0, hi=1e5, auto=0.0, default=0.0)
     damping_ratio: float = spec("modal damping ratio", lo=0.0, hi=1.0, hi_open=True, default=0.01)
     normalisation: str = spec("mass (M = I) or sensor (c = [1 ... 1], eq. 30)",
                               choices=("mass", "sensor"), default="mass")
@@ -453,7 +477,7 @@ class ControlConfig(ConfigSection):
     """
 
     gamma: float = spec("Lyapunov velocity-feedback gain; 0 = automatic", "N s/m", lo=0.0,
-                        hi=1e9, default=0.0)
+                        hi=1e9, auto=0.0, default=0.0)
     target_attenuation_db: float = spec("automatic gain: attenuation at every kept mode", "dB",
                                         lo=0.0, lo_open=True, hi=80.0, default=24.0)
     observer: str = spec("Luenberger pole placement or Kalman filter", choices=("place", "kalman"),
@@ -471,7 +495,7 @@ class ControlConfig(ConfigSection):
     disturbance_force_n: float = spec("amplitude of each measured microphonic line", "N", lo=0.0,
                                       hi=1e6, default=1.0)
     duration_s: float = spec("simulated time; 0 = long enough for the slowest transient", "s",
-                             lo=0.0, hi=60.0, default=0.0)
+                             lo=0.0, hi=60.0, auto=0.0, default=0.0)
     spillover_fmax_hz: float = spec("full-model check: longitudinal modes up to this frequency",
                                     "Hz", lo=0.0, lo_open=True, hi=20000.0, default=5000.0)
 
@@ -493,8 +517,9 @@ class LimitsConfig(ConfigSection):
     """
 
     memory_gb: float = spec("memory budget; 0 = 80 % of the memory available at start", "GB",
-                            lo=0.0, hi=1e5, default=0.0)
-    time_s: float = spec("estimated-time budget; 0 = 3600 s", "s", lo=0.0, hi=1e7, default=0.0)
+                            lo=0.0, hi=1e5, auto=0.0, default=0.0)
+    time_s: float = spec("estimated-time budget; 0 = 3600 s", "s", lo=0.0, hi=1e7, auto=0.0,
+                         default=0.0)
 
 
 @dataclass(frozen=True)
@@ -514,7 +539,7 @@ class RFConfig(ConfigSection):
     target_frequency_hz: float = spec("pi-mode frequency that `cavityrom rf --tune` aims at", "Hz",
                                       lo=1e6, hi=1e12, default=1.3e9)
     modes: int = spec("TM0 modes computed from the lowest up; 0 = one per cell (the passband)",
-                      lo=0, hi=200, default=0)
+                      lo=0, hi=200, auto=0, default=0)
     loaded_q: float = spec("assumed loaded Q (input coupler): half bandwidth f/(2 Q_L)",
                            lo=1.0, hi=1e13, default=1e6)
 
@@ -621,10 +646,60 @@ def key_spec(key: str) -> KeySpec:
     raise InputError(key, "is a section, not a key")
 
 
-def validate_value(key: str, value: Any) -> Any:
+def check_value(parameter: str, value: Any, tp: Any, bound: Bound) -> Any:
+    """Check ``value`` against a type annotation and a :class:`Bound`; the generic checker.
+
+    Parameters
+    ----------
+    parameter : str
+        Named in the message (a key, an option, a file's field).
+    value : Any
+        The value as given (a TOML, JSON or Python value).
+    tp : type
+        ``float``, ``int``, ``bool``, ``str``, ``tuple[float, ...]``, ``tuple[float, float]``.
+    bound : Bound
+        What is allowed.
+
+    Returns
+    -------
+    Any
+        The value as the config holds it (ints as floats for float keys, lists as tuples).
+
+    Raises
+    ------
+    InputError
+        Naming ``parameter``, with the value and what is allowed.
+    """
+    coerced = _coerce(parameter, value, tp)
+    _check_value(parameter, coerced, tp, bound)
+    return coerced
+
+
+def validate_value(key: str, value: Any, parameter: str | None = None, *, item: bool = False,
+                   given: bool = False) -> Any:
     """Check one value for ``key`` (type, finiteness, range; not the cross-key checks).
 
-    Returns the value as the config holds it (ints as floats for float keys, lists as tuples).
+    The one rule of a key serves the config, the command-line options that stand for it and the
+    library functions that take the same quantity.
+
+    Parameters
+    ----------
+    key : str
+        Dotted config key, e.g. ``"control.gamma"``.
+    value : Any
+        The value to check.
+    parameter : str, optional
+        The name the user typed (``"--gamma"``), named in the message; default ``key``.
+    item : bool
+        ``value`` is one entry of a list key (one harmonic of ``modes.harmonics``).
+    given : bool
+        An explicit value (an option, a function argument): the key's automatic value
+        (:attr:`Bound.auto`, e.g. ``control.gamma = 0``) is refused.
+
+    Returns
+    -------
+    Any
+        The value as the config holds it (ints as floats for float keys, lists as tuples).
 
     Examples
     --------
@@ -634,11 +709,14 @@ def validate_value(key: str, value: Any) -> Any:
     Traceback (most recent call last):
     ...
     cavityrom.errors.InputError: material.density_kg_m3: must be a finite number in (0, 30000] kg/m^3, got inf
+    >>> validate_value("control.gamma", 0, "--gamma", given=True)
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: --gamma: must be a number in (0, 1e+09] N s/m, got 0.0 (0 = automatic, a config value only)
     """
     s = key_spec(key)
-    coerced = _coerce(key, value, s.type)
-    _check_value(key, coerced, s.type, s.bound)
-    return coerced
+    tp = typing.get_args(s.type)[0] if item else s.type
+    return check_value(parameter or key, value, tp, s.bound.given() if given else s.bound)
 
 
 def describe_keys() -> str:
@@ -665,17 +743,17 @@ def _coerce(name: str, value: Any, tp: Any) -> Any:
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise InputError(name, f"must be a table of keys, got {_fmt(value)}")
-        return _build(tp, value, name)
+        return build_section(tp, value, name)
     if tp is bool:
         if not isinstance(value, bool):
             raise InputError(name, f"must be true or false, got {_fmt(value)}")
         return value
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             raise InputError(name, f"must be an integer, got {_fmt(value)}")
-        return value
+        return int(value)
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise InputError(name, f"must be a number, got {_fmt(value)}")
         try:
             return float(value)
@@ -698,7 +776,25 @@ def _coerce(name: str, value: Any, tp: Any) -> Any:
     raise TypeError(f"unsupported config type {tp!r} for {name}")  # programming error
 
 
-def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
+def build_section(cls: type, data: dict[str, Any], prefix: str) -> Any:
+    """A config dataclass (a section, or :class:`Config`) from a complete nested dict.
+
+    Every key of ``cls`` must be given and no other; values are type-checked and coerced
+    (not range-checked: call the result's ``validate``).
+
+    Parameters
+    ----------
+    cls : type
+        :class:`Config` or a section, e.g. :class:`GeometryConfig`.
+    data : dict
+        As read from TOML or JSON (a ``geometry.json``'s ``config``).
+    prefix : str
+        The section's dotted name, used in the messages (``"geometry"``).
+
+    Returns
+    -------
+    An instance of ``cls``.
+    """
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
@@ -790,7 +886,7 @@ def read_text_file(path: str | Path, parameter: str, max_bytes: int = MAX_CONFIG
 
 def config_from_dict(data: dict[str, Any]) -> Config:
     """Build and validate a :class:`Config` from a (partial) nested dict over the defaults."""
-    cfg = _build(Config, _merge(_default_dict(), data), "")
+    cfg = build_section(Config, _merge(_default_dict(), data), "")
     cfg.validate()
     return cfg
 
@@ -823,7 +919,7 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
         data = _merge(data, user)
     for item in overrides or []:
         data = _merge(data, _parse_override(item))
-    cfg = _build(Config, data, "")
+    cfg = build_section(Config, data, "")
     cfg.validate()
     return cfg
 

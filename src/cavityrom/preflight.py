@@ -24,7 +24,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from .config import MAX_DESIGN_ROM_MODES, Config
+from .config import MAX_DESIGN_ROM_MODES, Config, validate_value
 from .errors import InputError
 from .outdir import check_out_dir
 
@@ -35,17 +35,6 @@ logger = logging.getLogger(__name__)
 
 #: command-line options that bound the work, and their largest values
 TABLE2_MAX_FMAX_HZ = 5000.0     # the listing doubles its mode count until it reaches fmax
-ROM_MAX_CHECK_FREQUENCIES = 5000  # one direct FE solve each (0.1 s on the default mesh)
-
-
-def _as_key(option: str, value: Any, key: str) -> Any:
-    """Check an option's value against the declaration of the config key it stands for."""
-    from .config import validate_value
-
-    try:
-        return validate_value(key, value)
-    except InputError as exc:
-        raise InputError(option, exc.message) from None
 
 
 def check_rom_file(path: Any, parameter: str, max_modes: int):
@@ -71,7 +60,6 @@ def _control(config: Config, options: Mapping[str, Any]) -> str | None:
 
     if options.get("gamma") is not None:
         check_gamma(options["gamma"], "--gamma")
-        _as_key("--gamma", options["gamma"], "control.gamma")
     rom = check_rom_file(options.get("rom"), "--rom", MAX_DESIGN_ROM_MODES)
     full = check_rom_file(options.get("full_rom"), "--full-rom", MAX_ROM_MODES)
     if rom is not None and full is not None and full.bc != rom.bc:
@@ -168,7 +156,8 @@ def preflight(command: str, config: Config, options: Mapping[str, Any]) -> None:
     elif command == "table2":
         _check_table2(config, options)
     elif command == "rom":
-        _check_rom_options(options)
+        from .rom.options import check_rom_options
+        check_rom_options(options)
     elif command == "calibrate":  # targets, --vary and the box of the bounds, before the budget
         from .calibrate.command import prepare_job
 
@@ -208,28 +197,13 @@ def _check_table2(config: Config, options: Mapping[str, Any]) -> None:
 
         from .budget import check_budget
 
-        _as_key("--sensitivity-size-mm", size, "mesh.size_mm")
+        validate_value("mesh.size_mm", size, "--sensitivity-size-mm")
         try:
             check_budget(replace(config, mesh=replace(config.mesh, size_mm=float(size))), "modes")
         except InputError as exc:
             raise InputError("--sensitivity-size-mm", exc.message) from None
     if options.get("modes") is not None:
         check_same_model(_load_modes_folder(options["modes"]), config, "--modes")
-
-
-def _check_rom_options(options: Mapping[str, Any]) -> None:
-    """``rom``: --modes within a ROM file's bound, --fmax like rom.fmax_hz, --check-frequencies."""
-    from .rom.model import MAX_ROM_MODES
-
-    modes = options.get("modes")
-    if modes is not None and not 0 < modes <= MAX_ROM_MODES:
-        raise InputError("--modes", f"must be an integer in [1, {MAX_ROM_MODES}], got {modes}")
-    if options.get("fmax") is not None:
-        _as_key("--fmax", options["fmax"], "rom.fmax_hz")
-    n = options.get("check_frequencies")
-    if n is not None and not 0 <= n <= ROM_MAX_CHECK_FREQUENCIES:
-        raise InputError("--check-frequencies", f"must be an integer in [0, "
-                                                f"{ROM_MAX_CHECK_FREQUENCIES}], got {n}")
 
 
 def _load_modes_folder(folder: Any):

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..config import validate_value
 from ..rom.model import ModalROM
 
 __all__ = ["check_gamma", "velocity_feedback_gain", "added_damping_ratio", "lyapunov_function",
@@ -42,14 +42,25 @@ __all__ = ["check_gamma", "velocity_feedback_gain", "added_damping_ratio", "lyap
 
 
 def check_gamma(gamma: float, parameter: str = "control.gamma") -> float:
-    """Return γ as float; raise :class:`InputError` unless it is a finite number > 0."""
-    try:
-        g = float(gamma)
-    except (TypeError, ValueError):
-        raise InputError(parameter, f"must be a number > 0 N s/m, got {gamma!r}") from None
-    if not np.isfinite(g) or g <= 0:
-        raise InputError(parameter, f"must be > 0 N s/m (velocity feedback gain), got {gamma!r}")
-    return g
+    """Return an explicit gain γ as float: the rule of ``control.gamma`` without its automatic 0.
+
+    Parameters
+    ----------
+    gamma : float
+        The gain (N s/m).
+    parameter : str
+        The name the user typed (``--gamma``, ``control.gamma``), named in the refusal.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InputError
+        Not a finite number in the range of ``control.gamma`` or not > 0.
+    """
+    return validate_value("control.gamma", gamma, parameter, given=True)
 
 
 def velocity_feedback_gain(rom: ModalROM, gamma: float) -> np.ndarray:

@@ -27,6 +27,7 @@ import dataclasses
 import numpy as np
 import scipy.sparse as sp
 
+from ..config import validate_value
 from ..errors import InputError
 
 __all__ = ["SPRING_FACE", "end_spring_matrix", "face_axial_dofs", "with_end_spring", "check_spring",
@@ -37,11 +38,25 @@ SPRING_FACE: dict[str, str] = {"fixed-free": "end_right", "fixed-fixed": "end_le
 
 
 def check_spring(k: float, parameter: str = "supports.end_spring_n_per_m") -> float:
-    """Return ``k`` if it is a finite number > 0 N/m, else :class:`InputError`."""
-    if isinstance(k, bool) or not isinstance(k, (int, float, np.floating)) or not np.isfinite(k) \
-            or not k > 0:
-        raise InputError(parameter, f"must be a finite axial stiffness > 0 N/m, got {k!r}")
-    return float(k)
+    """Return the stiffness ``k`` (N/m) as float: the rule of ``supports.end_spring_n_per_m``.
+
+    Parameters
+    ----------
+    k : float
+        Axial stiffness of the end spring (N/m).
+    parameter : str
+        The name in the refusal.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InputError
+        Not a finite number in the key's range.
+    """
+    return validate_value("supports.end_spring_n_per_m", k, parameter)
 
 
 def configured_spring(config) -> float | None:

@@ -55,7 +55,7 @@ def operators(cavity: Any, config: Any) -> ModalResult:
 def load_modes(folder: str | Path) -> ModalResult:
     """A modal result saved by :func:`save_outputs`, with its cavity (``mesh.msh`` and the recorded
     geometry) attached, so that later stages can solve further modes on it."""
-    from ..config import GeometryConfig, _build
+    from ..config import GeometryConfig, build_section
     from ..geometry import Cavity, CavityMesh, build_geometry
 
     folder = Path(folder)
@@ -63,7 +63,7 @@ def load_modes(folder: str | Path) -> ModalResult:
     if "geometry" not in result.config or "material" not in result.config:
         raise InputError(str(folder / "modes.json"), "does not record its geometry and material; "
                                                      "recompute it with this version")
-    geom = build_geometry(_build(GeometryConfig, result.config["geometry"], "geometry"))
+    geom = build_geometry(build_section(GeometryConfig, result.config["geometry"], "geometry"))
     mesh = CavityMesh.load(folder / "mesh.msh")
     mesh.size_mm = float(result.config["mesh"]["size_mm"])
     rho = result.material.density_kg_m3

@@ -10,11 +10,9 @@ Clamping fixes all three components (U_r, U_z, U_θ).
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 
-from ..errors import InputError
+from ..config import validate_value
 from ..supports import CLAMPED_BOUNDARIES, SUPPORTS
 
 __all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "check_count",
@@ -22,37 +20,54 @@ __all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", 
 
 
 def check_support(bc: str, parameter: str = "bc") -> str:
-    """Return ``bc`` if it is one of :data:`SUPPORTS`, else raise :class:`InputError`."""
-    if bc not in CLAMPED_BOUNDARIES:
-        raise InputError(parameter, f"unknown support {bc!r}; allowed: {', '.join(SUPPORTS)}")
-    return bc
+    """Return ``bc`` if it is one of :data:`SUPPORTS`: the rule of an entry of ``modes.supports``.
 
+    Parameters
+    ----------
+    bc : str
+        A support name.
+    parameter : str
+        The name in the refusal.
 
-def _as_integer(value) -> int | None:
-    """``value`` as int if it is an integral real number (``3``, ``3.0``, not ``True``), else None."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        return None
-    try:
-        as_int = int(value)
-    except (ValueError, OverflowError):  # nan, inf
-        return None
-    return as_int if as_int == value else None
+    Returns
+    -------
+    str
+    """
+    return validate_value("modes.supports", bc, parameter, item=True)
 
 
 def check_harmonic(n, parameter: str = "harmonic") -> int:
-    """Return ``n`` as int if it is an integer >= 0, else raise :class:`InputError`."""
-    value = _as_integer(n)
-    if value is None or value < 0:
-        raise InputError(parameter, f"Fourier harmonic must be an integer >= 0, got {n!r}")
-    return value
+    """Return ``n`` as int: the rule of an entry of ``modes.harmonics`` (an integer in range).
+
+    Parameters
+    ----------
+    n : int
+        A Fourier harmonic.
+    parameter : str
+        The name in the refusal.
+
+    Returns
+    -------
+    int
+    """
+    return validate_value("modes.harmonics", n, parameter, item=True)
 
 
 def check_count(count, parameter: str = "count") -> int:
-    """Return ``count`` (elastic modes wanted) as int if it is an integer > 0, else raise."""
-    value = _as_integer(count)
-    if value is None or value <= 0:
-        raise InputError(parameter, f"must be an integer > 0 (elastic modes), got {count!r}")
-    return value
+    """Return ``count`` (elastic modes wanted) as int: the rule of ``modes.count``.
+
+    Parameters
+    ----------
+    count : int
+        Elastic modes per harmonic and support.
+    parameter : str
+        The name in the refusal.
+
+    Returns
+    -------
+    int
+    """
+    return validate_value("modes.count", count, parameter)
 
 
 def rigid_mode_count(bc: str, harmonic: int) -> int:

@@ -19,10 +19,12 @@ from __future__ import annotations
 import numpy as np
 from skfem import MeshTri, MeshTri2
 
-from ..config import _positive
+from ..config import Bound, check_value
 from ..errors import InputError
 
 __all__ = ["tube_mesh"]
+
+_LENGTH = Bound("a tube dimension", "m", lo=0.0, lo_open=True)
 
 
 def tube_mesh(
@@ -52,7 +54,7 @@ def tube_mesh(
     """
     for name, value in (("inner_radius_m", inner_radius_m), ("thickness_m", thickness_m),
                         ("length_m", length_m)):
-        _positive(name, value, "m")
+        check_value(name, value, float, _LENGTH)
     for name, value in (("n_radial", n_radial), ("n_axial", n_axial)):
         if not value >= 1:
             raise InputError(name, f"must be >= 1 (elements in that direction), got {value!r}")

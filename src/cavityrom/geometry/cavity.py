@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .._io import read_json, write_json
-from ..config import GeometryConfig, StiffeningRingsConfig, _build
+from ..config import GeometryConfig, StiffeningRingsConfig, build_section
 from ..errors import InputError
 from .contour import Line, Segment, contour_distance, gauss_legendre
 from .halfcell import HalfCell, solve_half_cell
@@ -192,7 +192,7 @@ class CavityGeometry:
         if not isinstance(data, dict) or data.get("schema") != SCHEMA or not isinstance(
                 data.get("config"), dict):
             raise InputError(str(path), f"is not a {SCHEMA} file")
-        cfg = _build(GeometryConfig, data["config"], "geometry")
+        cfg = build_section(GeometryConfig, data["config"], "geometry")
         return build_geometry(cfg)
 
 

@@ -15,14 +15,13 @@ Examples
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 from ..config import Config
-from ..errors import InputError
 from ..outdir import check_out_dir, output_lock
 from ..supports import ACTUATED_SUPPORTS
 from .build import KEEP_CHOICES
+from .options import check_rom_options
 
 __all__ = ["add_arguments", "run"]
 
@@ -53,12 +52,7 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     from .reduction import analyse, rom_options
 
     out = check_out_dir(out)
-    if args.modes is not None and args.modes <= 0:
-        raise InputError("--modes", f"must be an integer > 0, got {args.modes}")
-    if args.fmax is not None and not (math.isfinite(args.fmax) and args.fmax > 0):
-        raise InputError("--fmax", f"must be > 0 Hz, got {args.fmax}")
-    if args.check_frequencies < 0:
-        raise InputError("--check-frequencies", f"must be >= 0, got {args.check_frequencies}")
+    check_rom_options(vars(args))
     options = dict(modes=args.modes, fmax_hz=args.fmax, normalisation=args.normalisation,
                    keep=args.keep, static_correction=False if args.no_static_correction else None)
     rom_options(config.rom, args.bc, parameter="--bc", **options)  # validated before any work

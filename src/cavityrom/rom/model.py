@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .._io import read_json, write_json
-from ..config import ACTUATED_SUPPORTS
+from ..config import ACTUATED_SUPPORTS, validate_value
 from ..errors import InputError
 
 __all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc", "MAX_ROM_MODES", "ROM_LIMITS"]
@@ -46,17 +46,26 @@ ROM_BCS = ACTUATED_SUPPORTS
 
 
 def check_rom_bc(bc: Any, parameter: str = "rom.bc") -> str:
-    """Return ``bc`` if a ROM can belong to it; else :class:`InputError` naming ``parameter``.
+    """Return ``bc`` if a ROM can belong to it: the rule of ``rom.bc`` (:func:`validate_value`).
 
-    ``fixed-fixed`` is refused with the reason (a clamped end cannot carry the tuner), any other
-    name with the list of allowed supports (:data:`ROM_BCS`).
+    Parameters
+    ----------
+    bc : Any
+        A support name.
+    parameter : str
+        The name the user typed (``--bc``, ``rom.bc``), named in the refusal.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        Not one of :data:`ROM_BCS`; ``fixed-fixed`` with the reason (a clamped end cannot carry
+        the tuner).
     """
-    if bc == "fixed-fixed":
-        raise InputError(parameter, "fixed-fixed has no ROM: a clamped end cannot be actuated "
-                                    f"(allowed: {', '.join(ROM_BCS)})")
-    if bc not in ROM_BCS:
-        raise InputError(parameter, f"must be one of {', '.join(ROM_BCS)}, got {bc!r}")
-    return bc
+    return validate_value("rom.bc", bc, parameter)
 
 
 def _key(where: str, key: str) -> str:

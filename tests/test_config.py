@@ -237,3 +237,159 @@ def test_messages_show_numbers_as_the_user_writes_them():
 
     err = InputError("control.observer_poles", f"pole {np.float64(-0.0418)!r} and {np.int64(3)!r}")
     assert str(err) == "control.observer_poles: pole -0.0418 and 3"
+
+
+# ---------------------------------------------------------------- one declaration (issue 20)
+import json  # noqa: E402
+
+import jsonschema  # noqa: E402
+
+from cavityrom.cli import main  # noqa: E402
+from cavityrom.config import effective_config  # noqa: E402
+from cavityrom.config_schema import config_toml, json_schema  # noqa: E402
+
+SCHEMA = json_schema()
+VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
+
+
+def _node(key):
+    node = SCHEMA
+    for part in key.split("."):
+        node = node["properties"][part]
+    return node
+
+
+def _scalar_node(node):
+    while node["type"] == "array":
+        node = node["items"] if isinstance(node["items"], dict) else node["prefixItems"][0]
+    return node
+
+
+def test_schema_is_draft_2020_12_and_accepts_the_defaults():
+    """Oracle: the jsonschema package's own check of the schema, and of the default config."""
+    jsonschema.Draft202012Validator.check_schema(SCHEMA)
+    assert SCHEMA["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    json.dumps(SCHEMA, allow_nan=False)  # strict JSON
+    VALIDATOR.validate(DEFAULTS)
+    VALIDATOR.validate(tomllib.loads(resources.files("cavityrom").joinpath("default.toml")
+                                     .read_text(encoding="utf-8")))
+    VALIDATOR.validate({"geometry": {"cells": 3}})  # a partial file: nothing is required
+    assert not VALIDATOR.is_valid({"geometry": {"cell": 3}})  # a typo: unknown key
+
+
+def test_schema_states_every_declared_key_with_its_bounds():
+    """Oracle: the declaration (key_specs) -- every key, its bounds, choices, default, unit."""
+    for s in SPECS:
+        node = _node(s.key)
+        assert node["default"] == _default(s.key), s.key
+        assert s.bound.doc in node["description"] and s.bound.unit in node["description"]
+        scalar, b = _scalar_node(node), s.bound
+        lo = "exclusiveMinimum" if b.lo_open else "minimum"
+        hi = "exclusiveMaximum" if b.hi_open else "maximum"
+        assert scalar.get(lo) == b.lo and scalar.get(hi) == b.hi, s.key
+        assert scalar.get("enum") == (list(b.choices) if b.choices else None), s.key
+        assert scalar["type"] == {int: "integer", float: "number", bool: "boolean",
+                                  str: "string"}[_scalar_type(s.type)]
+        if b.items:
+            assert (node["minItems"], node["maxItems"]) == b.items, s.key
+    assert _node("control.gamma") == {"type": "number", "minimum": 0.0, "maximum": 1e9,
+                                      "description": "Lyapunov velocity-feedback gain; 0 = "
+                                                     "automatic [N s/m]", "default": 0.0}
+
+
+@pytest.mark.parametrize("key", NUMBER_KEYS)
+def test_schema_and_loader_refuse_the_same_bound(key, tmp_path):
+    """Oracle: one declaration gives both -- a TOML file with a value just outside the bound the
+    schema states is refused by the schema and by load_config (naming the key); a closed end
+    itself is accepted by the schema and by the key's check."""
+    scalar = _scalar_node(_node(key))
+    tp = _scalar_type(key_spec(key).type)
+    section, leaf = key.rsplit(".", 1)
+    f = tmp_path / "c.toml"
+    for side, step in (("Minimum", -1), ("Maximum", +1)):
+        exclusive = f"exclusive{side}" in scalar
+        end = scalar[f"exclusive{side}" if exclusive else side.lower()]
+        outside = end if exclusive else end + step * (1 if tp is int else max(abs(end) * 1e-6, 1e-9))
+        f.write_text(f"[{section}]\n{leaf} = {_toml(_with_first(_default(key), tp(outside)))}\n")
+        assert not VALIDATOR.is_valid(tomllib.loads(f.read_text())), (key, outside)
+        with pytest.raises(InputError) as err:
+            load_config(f)
+        assert err.value.parameter == key
+        if not exclusive:
+            value = _with_first(_default(key), tp(end))
+            f.write_text(f"[{section}]\n{leaf} = {_toml(value)}\n")
+            assert VALIDATOR.is_valid(tomllib.loads(f.read_text())), (key, end)
+            validate_value(key, value)
+
+
+def test_show_reports_where_each_value_came_from(tmp_path, capsys):
+    """Oracle: the layers given -- a --set key is from --set (also over the file), a file key
+    from the file, every other key default; the printed TOML reads back to the same config."""
+    f = tmp_path / "c.toml"
+    f.write_text("[geometry]\ncells = 3\n[mesh]\nsize_mm = 4.0\n")
+    args = ["config", "--show", "--config", str(f), "--set", "mesh.size_mm=5",
+            "--set", "rom.bc=fixed-free", "--out", str(tmp_path / "out")]
+    assert main([*args, "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    sources = shown["sources"]
+    assert sources.pop("geometry.cells") == "file"
+    assert sources.pop("mesh.size_mm") == "--set" and sources.pop("rom.bc") == "--set"
+    assert set(sources.values()) == {"default"} and len(sources) == len(SPECS) - 3
+    assert shown["config"]["mesh"]["size_mm"] == 5.0 and shown["config"]["geometry"]["cells"] == 3
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "cells = 3  # file" in text and "size_mm = 5.0  # --set" in text
+    assert "wall_thickness_mm = 2.8  # default" in text
+    assert tomllib.loads(text) == load_config(f, ["mesh.size_mm=5", "rom.bc=fixed-free"]).to_dict()
+    assert not (tmp_path / "out").exists()
+
+
+def test_schema_command_prints_the_schema(tmp_path, capsys):
+    assert main(["config", "--schema", "--out", str(tmp_path / "out")]) == 0
+    assert json.loads(capsys.readouterr().out) == SCHEMA
+    assert main(["config", "--schema", "--json"]) == 2  # an option without effect is refused
+    assert "--json" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_config_toml_round_trips_every_default():
+    cfg, sources = effective_config()
+    assert tomllib.loads(config_toml(cfg)) == cfg.to_dict()
+    assert set(sources) == {s.key for s in SPECS}
+
+
+@pytest.mark.parametrize("check, key, parameter", [
+    ("cavityrom.control.lyapunov:check_gamma", "control.gamma", "--gamma"),
+    ("cavityrom.fem.springs:check_spring", "supports.end_spring_n_per_m", "k_end"),
+    ("cavityrom.fem.supports:check_count", "modes.count", "--count"),
+])
+def test_library_checks_are_the_keys_rules(check, key, parameter):
+    """Oracle: the declaration -- a library check refuses just beyond the key's declared upper
+    bound and accepts the bound itself, naming the parameter it is given, not the key."""
+    import importlib
+
+    module, name = check.split(":")
+    fn = getattr(importlib.import_module(module), name)
+    b = key_spec(key).bound
+    assert fn(b.hi, parameter) == b.hi
+    with pytest.raises(InputError) as err:
+        fn(type(b.hi)(b.hi * 1.5), parameter)
+    assert err.value.parameter == parameter and f"{b.hi:g}]" in err.value.message
+
+
+def test_explicit_values_refuse_the_automatic_zero():
+    """Oracle: the declaration -- control.gamma = 0 means automatic in the config, and an
+    explicit gain (--gamma, check_gamma) or --fmax / --modes of the rom command must be > 0."""
+    from cavityrom.control.lyapunov import check_gamma
+    from cavityrom.rom.options import check_rom_options
+
+    assert load_config(overrides=["control.gamma=0"]).control.gamma == 0.0
+    with pytest.raises(InputError, match=r"^--gamma: must be a number in \(0, 1e\+09\] N s/m"):
+        check_gamma(0, "--gamma")
+    for option, value in (("fmax", 0.0), ("modes", 0), ("modes", 31), ("check_frequencies", -1),
+                          ("check_frequencies", 5001), ("bc", "fixed-fixed")):
+        with pytest.raises(InputError) as err:
+            check_rom_options({option: value})
+        assert err.value.parameter == "--" + option.replace("_", "-")
+    check_rom_options({"modes": key_spec("rom.modes").bound.hi, "fmax": 1e5,
+                       "check_frequencies": 5000, "bc": "mid-fixed"})

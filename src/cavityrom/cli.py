@@ -28,6 +28,7 @@ COMMANDS = {
     "control": ("cavityrom.control.command", "observer-based Lyapunov controller and closed loop"),
     "sweep": ("cavityrom.sweep.command", "grid or Monte Carlo study of config keys on Dask"),
     "calibrate": ("cavityrom.calibrate.command", "fit config keys to measured frequencies (FE model updating)"),
+    "config": ("cavityrom.config_command", "print the config's JSON Schema, or the effective config and where each value came from"),
     "run": ("cavityrom.command", "the whole job: geometry -> modes -> table2 -> rf -> detuning -> rom -> control -> report"),
 }
 
@@ -72,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         # issue 11: every check that can fail (output folder, input files, resource budget,
         # geometry) before the command's first progress line or file
         from .preflight import preflight
-        preflight(args.command, config, vars(args))
+        if getattr(module, "PREFLIGHT", True):
+            preflight(args.command, config, vars(args))
         module.run(args, config, Path(args.out))
     except InputError as exc:
         print(f"cavityrom {args.command}: error: {exc}", file=sys.stderr)

@@ -79,6 +79,8 @@ __all__ = [
     "ROM_KEEP_CHOICES",
     "MAX_DESIGN_ROM_MODES",
     "load_config",
+    "effective_config",
+    "SOURCES",
     "default_config",
     "config_from_dict",
     "read_text_file",
@@ -891,6 +893,67 @@ def config_from_dict(data: dict[str, Any]) -> Config:
     return cfg
 
 
+def _read_toml(path: str | Path) -> dict[str, Any]:
+    """A user config file as a nested dict; unreadable or invalid files name ``--config``."""
+    text = read_text_file(path, "--config")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("--config", f"{path} is not valid TOML: {exc}") from None
+    except (ValueError, RecursionError) as exc:  # e.g. an integer of more than 4300 digits
+        raise InputError("--config", f"{path} holds a value that cannot be read: {exc}") from None
+
+
+def _leaf_keys(data: dict[str, Any], prefix: str = "") -> Iterator[str]:
+    for key, value in data.items():
+        name = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict):
+            yield from _leaf_keys(value, name)
+        else:
+            yield name
+
+
+#: where a value of the effective config came from (:func:`effective_config`)
+SOURCES = ("default", "file", "--set")
+
+
+def effective_config(path: str | Path | None = None, overrides: list[str] | None = None
+                     ) -> tuple[Config, dict[str, str]]:
+    """:func:`load_config`, and where each key's value came from.
+
+    Parameters
+    ----------
+    path, overrides
+        As :func:`load_config`.
+
+    Returns
+    -------
+    config : Config
+        The validated configuration.
+    sources : dict
+        Dotted key -> ``"default"``, ``"file"`` (``path``) or ``"--set"`` (the last layer that
+        gave it), for every leaf key of the config.
+
+    Examples
+    --------
+    >>> cfg, sources = effective_config(overrides=["mesh.size_mm=2"])
+    >>> sources["mesh.size_mm"], sources["geometry.cells"]
+    ('--set', 'default')
+    """
+    layers = [("default", _default_dict())]
+    if path is not None:
+        layers.append(("file", _read_toml(path)))
+    layers += [("--set", _parse_override(item)) for item in overrides or []]
+    data: dict[str, Any] = layers[0][1]
+    sources = dict.fromkeys(_leaf_keys(data), "default")
+    for source, layer in layers[1:]:
+        data = _merge(data, layer)
+        sources.update(dict.fromkeys(_leaf_keys(layer), source))
+    cfg = build_section(Config, data, "")
+    cfg.validate()
+    return cfg, sources
+
+
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
     """Read a TOML file over the built-in defaults, apply ``KEY=VALUE`` overrides, validate.
 
@@ -901,27 +964,17 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     overrides : list of str, optional
         ``"section.key=value"`` items, values in TOML syntax (bare words are strings).
 
+    Returns
+    -------
+    Config
+
     Raises
     ------
     InputError
         Unreadable file (not UTF-8, not TOML), unknown key, wrong type, a non-finite value or a
         value outside its declared range; the message names the file or the key.
     """
-    data = _default_dict()
-    if path is not None:
-        text = read_text_file(path, "--config")
-        try:
-            user = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError("--config", f"{path} is not valid TOML: {exc}") from None
-        except (ValueError, RecursionError) as exc:  # e.g. an integer of more than 4300 digits
-            raise InputError("--config", f"{path} holds a value that cannot be read: {exc}") from None
-        data = _merge(data, user)
-    for item in overrides or []:
-        data = _merge(data, _parse_override(item))
-    cfg = build_section(Config, data, "")
-    cfg.validate()
-    return cfg
+    return effective_config(path, overrides)[0]
 
 
 def default_config() -> Config:

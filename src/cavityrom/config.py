@@ -58,6 +58,7 @@ __all__ = [
     "key_specs",
     "validate_value",
     "check_value",
+    "check_array",
     "build_section",
     "describe_keys",
     "ConfigSection",
@@ -672,9 +673,49 @@ def check_value(parameter: str, value: Any, tp: Any, bound: Bound) -> Any:
     InputError
         Naming ``parameter``, with the value and what is allowed.
     """
+    if tp in (int, float) and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
+        _refuse(parameter, bound, f"must be {bound.allowed(tp)}, got {_fmt(value)}")
     coerced = _coerce(parameter, value, tp)
     _check_value(parameter, coerced, tp, bound)
     return coerced
+
+
+def check_array(parameter: str, values: Any, bound: Bound) -> Any:
+    """Check an array of numbers against a :class:`Bound` (finite, in range), vectorised.
+
+    Parameters
+    ----------
+    parameter : str
+        Named in the message (a file's field: ``"out/rom.json: b"``).
+    values : numpy.ndarray
+        Float array (any shape).
+    bound : Bound
+        Range of every entry.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``values``.
+
+    Raises
+    ------
+    InputError
+        Naming ``parameter``, the first bad entry, its value and what is allowed.
+    """
+    import numpy as np
+
+    flat = np.asarray(values, dtype=float).ravel()
+    ok = np.isfinite(flat)
+    with np.errstate(invalid="ignore"):
+        if bound.lo is not None:
+            ok &= flat > bound.lo if bound.lo_open else flat >= bound.lo
+        if bound.hi is not None:
+            ok &= flat < bound.hi if bound.hi_open else flat <= bound.hi
+    if not ok.all():
+        i = int(np.argmin(ok))
+        allowed = bound.allowed(float).replace("a number", "a finite number", 1)
+        _refuse(parameter, bound, f"entry {i} = {_fmt(float(flat[i]))} is not {allowed}")
+    return values
 
 
 def validate_value(key: str, value: Any, parameter: str | None = None, *, item: bool = False,

@@ -17,6 +17,7 @@ detuning per N of tuner force. ``cavityrom.rom/1`` files (no detuning row) are s
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,10 +25,11 @@ from typing import Any
 import numpy as np
 
 from .._io import read_json, write_json
-from ..config import ACTUATED_SUPPORTS, validate_value
+from ..config import ACTUATED_SUPPORTS, Bound, check_array, check_value, key_spec, validate_value
 from ..errors import InputError
 
-__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc", "MAX_ROM_MODES", "ROM_LIMITS"]
+__all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc", "MAX_ROM_MODES", "ROM_LIMITS",
+           "ROM_FIELDS", "RomField", "check_rom_fields"]
 
 ROM_SCHEMA = "cavityrom.rom/2"
 #: schemas :meth:`ModalROM.from_dict` reads (``/1``: no detuning row)
@@ -35,14 +37,51 @@ ROM_SCHEMAS_READ = ("cavityrom.rom/1", "cavityrom.rom/2")
 #: Most modes a ROM file may hold (the spillover model of the TESLA cavity up to 5 kHz has 18;
 #: the controller's closed loop and its simulations grow as the cube of the mode count).
 MAX_ROM_MODES = 200
-#: Largest magnitude of each per-mode field (and of the feedthroughs): far beyond any cavity, small
-#: enough that (2 pi f)^2 m and every product of the state-space model stay finite (the TESLA
-#: detuning row is about 1e9 Hz per unit mass-normalised coordinate, 3e8 Hz/m of end motion).
-ROM_LIMITS = {"frequencies_hz": 1e6, "modal_mass_kg": 1e12, "b": 1e12, "c": 1e12,
-              "feedthrough_m_per_n": 1e3, "c_detuning_hz_per_unit": 1e16,
-              "detuning_feedthrough_hz_per_n": 1e12}
 #: Supports a ROM can belong to (a clamped end cannot carry the tuner: no fixed-fixed ROM).
 ROM_BCS = ACTUATED_SUPPORTS
+
+
+#: :attr:`RomField.default` of a field every ROM must give
+REQUIRED = "required"
+
+
+@dataclass(frozen=True)
+class RomField:
+    """The declaration of one numeric field of a ROM (a row of :data:`ROM_FIELDS`).
+
+    ``per_mode``: a list of numbers, one per mode (else one number); ``default``: the value of an
+    absent field (``None``: the field is optional and may be ``null``; :data:`REQUIRED`).
+    """
+
+    bound: Bound
+    per_mode: bool = True
+    default: Any = REQUIRED
+
+
+#: The numeric fields of a ROM (``rom.json`` and :class:`ModalROM`), declared once and checked by
+#: :func:`check_rom_fields`. The magnitudes lie far beyond any cavity, small enough that
+#: (2 pi f)^2 m and every product of the state-space model stay finite (the TESLA detuning row is
+#: about 1e9 Hz per unit mass-normalised coordinate, 3e8 Hz/m of end motion).
+ROM_FIELDS = {
+    "frequencies_hz": RomField(Bound("natural frequencies", "Hz", lo=0.0, lo_open=True, hi=1e6,
+                                     why="rigid modes are not part of a ROM")),
+    "modal_mass_kg": RomField(Bound("modal masses", "kg", lo=0.0, lo_open=True, hi=1e12)),
+    "damping_ratio": RomField(key_spec("rom.damping_ratio").bound),
+    "b": RomField(Bound("actuator vector", lo=-1e12, hi=1e12)),
+    "c": RomField(Bound("sensor row", lo=-1e12, hi=1e12)),
+    "c_detuning_hz_per_unit": RomField(Bound("detuning row", lo=-1e16, hi=1e16), default=None),
+    "modal_stiffness_n_per_m": RomField(Bound("modal stiffnesses", lo=0.0, lo_open=True),
+                                        default=None),
+    "feedthrough_m_per_n": RomField(Bound("residual flexibility", "m/N", lo=-1e3, hi=1e3),
+                                    per_mode=False, default=0.0),
+    "detuning_feedthrough_hz_per_n": RomField(Bound("static detuning", "Hz/N", lo=-1e12, hi=1e12),
+                                              per_mode=False, default=0.0),
+}
+#: The fields of a ROM that are config keys' values, checked by those keys' rules (``rom.bc``, ...)
+ROM_KEYS = ("bc", "normalisation")
+#: Largest magnitude of each numeric field (from :data:`ROM_FIELDS`).
+ROM_LIMITS = {name: f.bound.hi for name, f in ROM_FIELDS.items() if f.bound.hi is not None
+              and name != "damping_ratio"}
 
 
 def check_rom_bc(bc: Any, parameter: str = "rom.bc") -> str:
@@ -73,10 +112,68 @@ def _key(where: str, key: str) -> str:
     return f"{where}.{key}" if where == "rom" else f"{where}: {key}"
 
 
-def _is_number_list(value: Any) -> bool:
-    """A JSON list of numbers (``bool`` is not a number here)."""
-    return isinstance(value, list) and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+def _per_mode(parameter: str, value: Any) -> np.ndarray:
+    """A JSON list of numbers (``bool`` is not a number here) or a 1-D array, as floats."""
+    if not (isinstance(value, np.ndarray) or isinstance(value, list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise InputError(parameter, "must be a list of numbers (one per mode)")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except OverflowError:  # an integer beyond the float range
+        raise InputError(parameter, "must be finite numbers (an integer beyond the float range)") from None
+    if arr.ndim != 1:
+        raise InputError(parameter, f"must be a list of numbers (one per mode), got shape {arr.shape}")
+    return arr
+
+
+def check_rom_fields(data: Mapping[str, Any], where: str = "rom",
+                     max_modes: int | None = None) -> dict[str, Any]:
+    """Check the fields of a ROM against :data:`ROM_FIELDS` and the ``rom.*`` config rules.
+
+    Parameters
+    ----------
+    data : mapping
+        A ``rom.json`` object, or the fields of a :class:`ModalROM`.
+    where : str
+        ``"rom"`` (a model in memory) or the file, named in the messages.
+    max_modes : int, optional
+        Most modes allowed (checked before any other per-mode field).
+
+    Returns
+    -------
+    dict
+        ``bc``, ``normalisation`` and every field of :data:`ROM_FIELDS` (arrays, floats, None).
+
+    Raises
+    ------
+    InputError
+        Naming the field (``path: field``), the value and what is allowed.
+    """
+    for name in (*ROM_KEYS, *ROM_FIELDS):
+        if name not in data and getattr(ROM_FIELDS.get(name), "default", REQUIRED) == REQUIRED:
+            raise InputError(_key(where, name), "missing")
+    out = {name: validate_value(f"rom.{name}", data[name], _key(where, name)) for name in ROM_KEYS}
+    k = None
+    for name, f in ROM_FIELDS.items():
+        parameter = _key(where, name)
+        value = data.get(name, f.default)
+        if value is None and f.default is None:
+            out[name] = None
+        elif not f.per_mode:
+            out[name] = check_value(parameter, value, float, f.bound)
+        else:
+            arr = _per_mode(parameter, value)
+            if k is None:  # frequencies_hz, the first: the number of modes
+                k = arr.size
+                if k == 0:
+                    raise InputError(parameter, "the ROM has no modes")
+                if max_modes is not None and k > max_modes:
+                    raise InputError(parameter, f"holds {k} modes; at most {max_modes} are "
+                                                "allowed here")
+            elif arr.size != k:
+                raise InputError(parameter, f"must have {k} entries (one per mode), got {arr.size}")
+            out[name] = check_array(parameter, arr, f.bound)
+    return out
 
 
 @dataclass
@@ -132,48 +229,15 @@ class ModalROM:
 
     # ---------------------------------------------------------------- checks
     def validate(self) -> None:
-        """Shapes, finiteness, positive masses and stiffnesses; raises :class:`InputError`."""
-        k = self.frequencies_hz.size
-        if k == 0:
-            raise InputError("rom.frequencies_hz", "the ROM has no modes")
-        for name in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
-            arr = getattr(self, name)
-            if arr.ndim != 1 or arr.size != k:
-                raise InputError(f"rom.{name}", f"must have {k} entries (one per mode), got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise InputError(f"rom.{name}", "must be finite numbers")
-            limit = ROM_LIMITS.get(name)
-            if limit is not None and np.any(np.abs(arr) > limit):
-                i = int(np.argmax(np.abs(arr)))
-                raise InputError(f"rom.{name}", f"entry {i} = {float(arr[i]):g} exceeds the bound "
-                                                f"{limit:g} in magnitude")
-        if np.any(self.frequencies_hz <= 0):
-            raise InputError("rom.frequencies_hz", "must be > 0 Hz (rigid modes are not part of a ROM)")
-        if np.any(self.modal_mass_kg <= 0):
-            raise InputError("rom.modal_mass_kg", "must be > 0")
-        if np.any(self.damping_ratio < 0) or np.any(self.damping_ratio >= 1):
-            raise InputError("rom.damping_ratio", "must lie in [0, 1)")
-        for name, unit in (("feedthrough_m_per_n", "m/N"), ("detuning_feedthrough_hz_per_n", "Hz/N")):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and abs(value) <= ROM_LIMITS[name]):
-                raise InputError(f"rom.{name}", f"must be a finite number of magnitude <= "
-                                 f"{ROM_LIMITS[name]:g} {unit}, got {value:g}")
-        cd = self.c_detuning_hz_per_unit
-        if cd is not None and (cd.ndim != 1 or cd.size != k or not np.all(np.isfinite(cd))):
-            raise InputError("rom.c_detuning_hz_per_unit", f"must be {k} finite numbers (one per mode)")
-        if cd is not None and np.any(np.abs(cd) > ROM_LIMITS["c_detuning_hz_per_unit"]):
-            i = int(np.argmax(np.abs(cd)))
-            raise InputError("rom.c_detuning_hz_per_unit", f"entry {i} = {float(cd[i]):g} exceeds "
-                             f"the bound {ROM_LIMITS['c_detuning_hz_per_unit']:g} in magnitude")
-        if self.normalisation not in ("mass", "sensor"):
-            raise InputError("rom.normalisation", f"must be 'mass' or 'sensor', got {self.normalisation!r}")
-        check_rom_bc(self.bc, "rom.bc")
+        """Every field against :func:`check_rom_fields`; raises :class:`InputError`."""
+        check_rom_fields({**vars(self), "modal_stiffness_n_per_m": None})
         if not isinstance(self.source, dict):
             raise InputError("rom.source", "must be a JSON object")
         if not isinstance(self.mode_info, list) or not all(isinstance(m, dict) for m in self.mode_info):
             raise InputError("rom.mode_info", "must be a list of JSON objects (one per mode)")
-        if self.mode_info and len(self.mode_info) != k:
-            raise InputError("rom.mode_info", f"must have {k} entries (one per mode), got {len(self.mode_info)}")
+        if self.mode_info and len(self.mode_info) != self.n_modes:
+            raise InputError("rom.mode_info", f"must have {self.n_modes} entries (one per mode), "
+                                              f"got {len(self.mode_info)}")
 
     # ---------------------------------------------------------------- derived
     @property
@@ -299,55 +363,15 @@ class ModalROM:
         if data.get("schema") not in ROM_SCHEMAS_READ:
             raise InputError(_key(where, "schema"), f"must be one of {', '.join(ROM_SCHEMAS_READ)}, "
                                                     f"got {data.get('schema')!r}")
-        required = ("bc", "normalisation", "frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c")
-        for key in required:
-            if key not in data:
-                raise InputError(_key(where, key), "missing")
-        kwargs = {key: data[key] for key in required}
-        for key in ("bc", "normalisation"):
-            if not isinstance(kwargs[key], str):
-                raise InputError(_key(where, key), f"must be a string, got {kwargs[key]!r}")
-        for key in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
-            if not _is_number_list(kwargs[key]):
-                raise InputError(_key(where, key), "must be a list of numbers (one per mode)")
-        n_modes = len(kwargs["frequencies_hz"])
-        if n_modes > max_modes:
-            raise InputError(_key(where, "frequencies_hz"), f"holds {n_modes} modes; at most "
-                                                        f"{max_modes} are allowed here")
-        fd = data.get("feedthrough_m_per_n", 0.0)
-        if isinstance(fd, bool) or not isinstance(fd, (int, float)):
-            raise InputError(_key(where, "feedthrough_m_per_n"), f"must be a number (m/N), got {fd!r}")
-        cdet = data.get("c_detuning_hz_per_unit")
-        if cdet is not None and not _is_number_list(cdet):
-            raise InputError(_key(where, "c_detuning_hz_per_unit"),
-                             "must be null or a list of numbers (one per mode)")
-        ddet = data.get("detuning_feedthrough_hz_per_n", 0.0)
-        if isinstance(ddet, bool) or not isinstance(ddet, (int, float)):
-            raise InputError(_key(where, "detuning_feedthrough_hz_per_n"),
-                             f"must be a number (Hz/N), got {ddet!r}")
+        fields = check_rom_fields(data, where, max_modes)
+        k_file = fields.pop("modal_stiffness_n_per_m")
         try:
-            rom = cls(**kwargs, feedthrough_m_per_n=fd,
-                      source=data.get("source", {}), mode_info=data.get("mode_info", []),
-                      c_detuning_hz_per_unit=cdet, detuning_feedthrough_hz_per_n=ddet)
+            rom = cls(**fields, source=data.get("source", {}), mode_info=data.get("mode_info", []))
         except InputError as exc:
             raise InputError(_key(where, exc.parameter.removeprefix("rom.")), exc.message) from None
-        except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: int beyond float
-            raise InputError(where, f"bad field values: {exc}") from None
-        if "modal_stiffness_n_per_m" in data:
-            k_list = data["modal_stiffness_n_per_m"]
-            if not _is_number_list(k_list):
-                raise InputError(_key(where, "modal_stiffness_n_per_m"), "must be a list of numbers (one per mode)")
-            try:
-                k_file = np.asarray(k_list, dtype=float)
-            except OverflowError:
-                raise InputError(_key(where, "modal_stiffness_n_per_m"), "must be finite numbers > 0") from None
-            if np.any(~np.isfinite(k_file)) or np.any(k_file <= 0):
-                raise InputError(_key(where, "modal_stiffness_n_per_m"), "must be finite numbers > 0")
-            if k_file.shape != rom.modal_stiffness_n_per_m.shape or not np.allclose(
-                k_file, rom.modal_stiffness_n_per_m, rtol=1e-9
-            ):
-                raise InputError(_key(where, "modal_stiffness_n_per_m"),
-                                 "disagrees with (2 pi frequencies_hz)^2 * modal_mass_kg")
+        if k_file is not None and not np.allclose(k_file, rom.modal_stiffness_n_per_m, rtol=1e-9):
+            raise InputError(_key(where, "modal_stiffness_n_per_m"),
+                             "disagrees with (2 pi frequencies_hz)^2 * modal_mass_kg")
         return rom
 
     def save(self, path: str | Path) -> Path:

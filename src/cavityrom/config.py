@@ -258,30 +258,33 @@ def _check_value(name: str, value: Any, tp: Any, bound: Bound, where: str = "") 
         for i, (v, t) in enumerate(zip(value, types)):
             _check_value(name, v, t, bound, f"{where}item {i} ")
         return
-    got = f", got {_fmt(value)}"
-    must = f"{where}must be " if where else "must be "
+    def refuse(allowed: str) -> None:
+        _refuse(name, bound, f"{where}must be {allowed}, got {_fmt(value)}")
+
     if tp is bool:
         if not isinstance(value, bool):
-            _refuse(name, bound, f"{must}true or false{got}")
+            refuse("true or false")
         return
     if tp is str:
         if not isinstance(value, str):
-            _refuse(name, bound, f"{must}a string{got}")
+            refuse("a string")
         if bound.choices is not None and value not in bound.choices:
-            _refuse(name, bound, f"{must}{bound.allowed(str)}{got}")
+            refuse(bound.allowed(str))
         return
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            _refuse(name, bound, f"{must}{bound.allowed(int)}{got}")
+        if type(value) is not int and (isinstance(value, bool)
+                                       or not isinstance(value, numbers.Integral)):
+            refuse(bound.allowed(int))
     elif tp is float:
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            _refuse(name, bound, f"{must}{bound.allowed(float)}{got}")
-        if not math.isfinite(float(value)):
-            _refuse(name, bound, f"{must}a finite number{(' in ' + bound.range_text()) if bound.range_text() else ''}{got}")
+        if type(value) is not float and (isinstance(value, bool)
+                                         or not isinstance(value, numbers.Real)):
+            refuse(bound.allowed(float))
+        if not math.isfinite(value):
+            refuse(bound.allowed(float).replace("a number", "a finite number", 1))
     else:  # pragma: no cover - programming error
         raise TypeError(f"unsupported config type {tp!r} for {name}")
     if not bound.in_range(value):
-        _refuse(name, bound, f"{must}{bound.allowed(tp)}{got}")
+        refuse(bound.allowed(tp))
 
 
 def check_fields(obj: Any, prefix: str) -> None:
@@ -620,9 +623,14 @@ def _leaves(cls: type, prefix: str) -> Iterator[KeySpec]:
             yield KeySpec(name, hints[f.name], f.metadata.get("bound", _UNDECLARED), default)
 
 
+@functools.lru_cache(maxsize=1)
+def _key_table() -> dict[str, KeySpec]:
+    return {s.key: s for s in _leaves(Config, "")}
+
+
 def key_specs() -> list[KeySpec]:
     """The declaration of every leaf key of :class:`Config`, in TOML order."""
-    return list(_leaves(Config, ""))
+    return list(_key_table().values())
 
 
 def key_spec(key: str) -> KeySpec:
@@ -633,9 +641,8 @@ def key_spec(key: str) -> KeySpec:
     InputError
         Unknown key (the message lists the keys allowed at that level).
     """
-    for s in key_specs():
-        if s.key == key:
-            return s
+    if key in _key_table():
+        return _key_table()[key]
     cls: Any = Config  # unknown: name the level where it goes wrong and what is allowed there
     parts = key.split(".")
     for i, part in enumerate(parts):
@@ -673,7 +680,8 @@ def check_value(parameter: str, value: Any, tp: Any, bound: Bound) -> Any:
     InputError
         Naming ``parameter``, with the value and what is allowed.
     """
-    if tp in (int, float) and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
+    if tp in (int, float) and type(value) not in (int, float) and (
+            isinstance(value, bool) or not isinstance(value, numbers.Real)):
         _refuse(parameter, bound, f"must be {bound.allowed(tp)}, got {_fmt(value)}")
     coerced = _coerce(parameter, value, tp)
     _check_value(parameter, coerced, tp, bound)
@@ -782,6 +790,8 @@ def describe_keys() -> str:
 
 
 def _coerce(name: str, value: Any, tp: Any) -> Any:
+    if type(value) is tp and tp in (float, int, str, bool):  # the common case, at once
+        return value
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):

@@ -22,9 +22,12 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_path, read_json, write_json, write_text
+from ..config import Bound, check_value, validate_value
 from ..errors import InputError
+from .classify import FAMILIES
+from .system import COMPONENTS
 
-__all__ = ["Mode", "ModalResult", "MODES_SCHEMA"]
+__all__ = ["Mode", "ModalResult", "MODES_SCHEMA", "MODE_FIELDS", "check_mode_row"]
 
 MODES_SCHEMA = "cavityrom.modes/1"
 
@@ -54,6 +57,61 @@ class Mode:
     @property
     def key(self) -> tuple[str, int]:
         return (self.bc, self.harmonic)
+
+
+#: A row of ``modes.json``, declared: field -> (type, Bound), checked by :func:`check_mode_row`
+#: (``bc`` and ``harmonic`` by the rules of ``modes.supports`` and ``modes.harmonics``).
+MODE_FIELDS = {
+    "index": (int, Bound("mode number within its (support, harmonic), rigid modes first", lo=1)),
+    "frequency_hz": (float, Bound("natural frequency", "Hz", lo=0.0)),
+    "family": (str, Bound("mode family", choices=FAMILIES)),
+    "multiplicity": (int, Bound("3-D modes the row stands for (2: the sin/cos pair)", lo=1, hi=2)),
+    "effective_axial_mass_kg": (float, Bound("effective axial mass (null for n >= 1)", "kg",
+                                             lo=0.0)),
+    "residual": (float, Bound("relative residual of the eigenpair", lo=0.0)),
+}
+#: each entry of a row's ``energy_share`` (``r``, ``z``, ``theta``)
+ENERGY_SHARE = Bound("kinetic-energy share of one displacement component")
+
+
+def check_mode_row(row: Any, where: str) -> Mode:
+    """A :class:`Mode` from one row of ``modes.json``, every field checked by its declaration.
+
+    Parameters
+    ----------
+    row : Any
+        The JSON value of the row.
+    where : str
+        The file and row (``"out/modes.json: modes[3]"``), named in the messages.
+
+    Returns
+    -------
+    Mode
+
+    Raises
+    ------
+    InputError
+        Naming the row and field, the value and what is allowed.
+    """
+    if not isinstance(row, dict):
+        raise InputError(where, "must be a JSON object (a mode row)")
+    for name in Mode.__dataclass_fields__:
+        if name not in row:
+            raise InputError(f"{where}.{name}", "missing")
+    values = {"bc": validate_value("modes.supports", row["bc"], f"{where}.bc", item=True),
+              "harmonic": validate_value("modes.harmonics", row["harmonic"], f"{where}.harmonic",
+                                         item=True)}
+    for name, (tp, bound) in MODE_FIELDS.items():
+        nullable = name == "effective_axial_mass_kg"
+        values[name] = None if nullable and row[name] is None else \
+            check_value(f"{where}.{name}", row[name], tp, bound)
+    share = row["energy_share"]
+    if not isinstance(share, dict) or sorted(share) != sorted(COMPONENTS):
+        raise InputError(f"{where}.energy_share", f"must be an object with the keys "
+                                                  f"{', '.join(COMPONENTS)}, got {share!r}"[:200])
+    values["energy_share"] = {c: check_value(f"{where}.energy_share.{c}", share[c], float,
+                                             ENERGY_SHARE) for c in COMPONENTS}
+    return Mode(**values)
 
 
 @dataclass
@@ -212,11 +270,11 @@ class ModalResult:
             raise InputError(str(directory / "modes.json"),
                              f"not a {MODES_SCHEMA} file (schema {data.get('schema')!r})"
                              if isinstance(data, dict) else f"not a {MODES_SCHEMA} file")
-        fields = Mode.__dataclass_fields__
-        try:
-            modes = [Mode(**{k: row[k] for k in fields}) for row in data["modes"]]
-        except (KeyError, TypeError) as exc:
-            raise InputError(str(directory / "modes.json"), f"malformed mode row: {exc}") from None
+        rows = data.get("modes")
+        if not isinstance(rows, list):
+            raise InputError(f"{directory / 'modes.json'}: modes", "must be a list of mode rows")
+        modes = [check_mode_row(row, f"{directory / 'modes.json'}: modes[{i}]")
+                 for i, row in enumerate(rows)]
         shapes = {}
         npz = directory / "modes.npz"
         if npz.is_file():

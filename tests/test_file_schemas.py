@@ -1,13 +1,16 @@
-"""The declared schema of a ROM (rom/model.py ROM_FIELDS): every field checked by one table.
+"""The declared schemas of the ROM file (rom/model.py ROM_FIELDS) and of a modes.json row
+(fem/result.py MODE_FIELDS): every field checked by one table and one generic checker.
 
-Oracle: the declaration table itself (each bound is refused just outside and accepted at its
-closed end, in a rom.json and in a ModalROM built in memory) and the limits of the hand-written
-checks it replaced (issue 11's values, pinned below).
+Oracle: the declaration tables themselves (each bound is refused just outside and accepted at its
+closed end, in a rom.json and in a ModalROM built in memory), the limits of the hand-written
+checks they replaced (issue 11's values, pinned below) and a modes.json the fem stage wrote.
 """
 
 from __future__ import annotations
 
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -99,3 +102,59 @@ def test_messages_say_what_is_allowed(change, message, data):
         ModalROM.from_dict(data | change, where="x/rom.json")
     assert message in err.value.message
     assert err.value.parameter == f"x/rom.json: {next(iter(change))}"
+
+
+MODES_DIR = Path(__file__).parent / "data" / "baseline_small"
+
+
+def _modes_folder(tmp_path, row, change):
+    data = json.loads((MODES_DIR / "modes.json").read_text(encoding="utf-8"))
+    if change is None:
+        data["modes"][row] = "not a row"
+    else:
+        data["modes"][row].update(change)
+    (tmp_path / "modes.json").write_text(json.dumps(data))  # bare NaN as Python's json writes it
+    return tmp_path
+
+
+def test_modes_rows_of_the_fem_stage_pass_their_declaration():
+    from cavityrom.fem.result import ModalResult
+
+    result = ModalResult.load(MODES_DIR)
+    assert len(result.modes) == 100 and result.modes[0].family == "rigid"
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("frequency_hz", float("nan"), "must be a finite number >= 0 Hz, got nan"),
+    ("frequency_hz", -1.0, "must be a number >= 0 Hz, got -1.0"),
+    ("bc", "pinned", "must be one of free-free, fixed-free, mid-fixed, fixed-fixed"),
+    ("harmonic", 1.5, "must be an integer"),
+    ("index", 0, "must be an integer >= 1, got 0"),
+    ("family", "wobble", "must be one of rigid, longitudinal, torsional, bending, shell"),
+    ("multiplicity", 3, "must be an integer in [1, 2], got 3"),
+    ("energy_share", {"r": 1.0}, "must be an object with the keys r, z, theta"),
+    ("residual", "small", "must be a number >= 0, got 'small'"),
+    (None, None, "must be a JSON object"),
+])
+def test_a_bad_modes_row_names_the_folder_row_and_field(field, value, message, tmp_path):
+    """Oracle: MODE_FIELDS and the modes.* rules -- refused naming file, row and field."""
+    from cavityrom.fem.result import ModalResult
+
+    folder = _modes_folder(tmp_path, 7, None if field is None else {field: value})
+    with pytest.raises(InputError) as err:
+        ModalResult.load(folder)
+    where = f"{folder / 'modes.json'}: modes[7]"
+    assert err.value.parameter == (where if field is None else f"{where}.{field}")
+    assert message in err.value.message
+
+
+def test_a_missing_modes_field_is_named(tmp_path):
+    from cavityrom.fem.result import ModalResult
+
+    shutil.copy(MODES_DIR / "modes.json", tmp_path / "modes.json")
+    data = json.loads((tmp_path / "modes.json").read_text())
+    del data["modes"][3]["residual"]
+    (tmp_path / "modes.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="missing") as err:
+        ModalResult.load(tmp_path)
+    assert err.value.parameter.endswith("modes.json: modes[3].residual")

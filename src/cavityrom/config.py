@@ -955,13 +955,10 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
         raise InputError("--config", f"{path} holds a value that cannot be read: {exc}") from None
 
 
-def _leaf_keys(data: dict[str, Any], prefix: str = "") -> Iterator[str]:
-    for key, value in data.items():
-        name = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict):
-            yield from _leaf_keys(value, name)
-        else:
-            yield name
+def _leaf_keys(data: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted names of the values of a nested dict that are not tables."""
+    return [name for key, value in data.items() for name in (
+        _leaf_keys(value, f"{prefix}{key}.") if isinstance(value, dict) else [prefix + key])]
 
 
 #: where a value of the effective config came from (:func:`effective_config`)

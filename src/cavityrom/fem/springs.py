@@ -38,7 +38,8 @@ SPRING_FACE: dict[str, str] = {"fixed-free": "end_right", "fixed-fixed": "end_le
 
 
 def check_spring(k: float, parameter: str = "supports.end_spring_n_per_m") -> float:
-    """Return the stiffness ``k`` (N/m) as float: the rule of ``supports.end_spring_n_per_m``.
+    """Return the stiffness ``k`` (N/m) as float, or :class:`InputError` naming ``parameter``:
+    the rule of ``supports.end_spring_n_per_m`` (a finite number in its declared range).
 
     Parameters
     ----------
@@ -50,11 +51,6 @@ def check_spring(k: float, parameter: str = "supports.end_spring_n_per_m") -> fl
     Returns
     -------
     float
-
-    Raises
-    ------
-    InputError
-        Not a finite number in the key's range.
     """
     return validate_value("supports.end_spring_n_per_m", k, parameter)
 

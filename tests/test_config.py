@@ -328,7 +328,7 @@ def test_show_reports_where_each_value_came_from(tmp_path, capsys):
     f = tmp_path / "c.toml"
     f.write_text("[geometry]\ncells = 3\n[mesh]\nsize_mm = 4.0\n")
     args = ["config", "--show", "--config", str(f), "--set", "mesh.size_mm=5",
-            "--set", "rom.bc=fixed-free", "--out", str(tmp_path / "out")]
+            "--set", "rom.bc=fixed-free"]
     assert main([*args, "--json"]) == 0
     shown = json.loads(capsys.readouterr().out)
     sources = shown["sources"]
@@ -341,15 +341,15 @@ def test_show_reports_where_each_value_came_from(tmp_path, capsys):
     assert "cells = 3  # file" in text and "size_mm = 5.0  # --set" in text
     assert "wall_thickness_mm = 2.8  # default" in text
     assert tomllib.loads(text) == load_config(f, ["mesh.size_mm=5", "rom.bc=fixed-free"]).to_dict()
-    assert not (tmp_path / "out").exists()
 
 
-def test_schema_command_prints_the_schema(tmp_path, capsys):
-    assert main(["config", "--schema", "--out", str(tmp_path / "out")]) == 0
+def test_schema_command_prints_the_schema(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["config", "--schema"]) == 0
     assert json.loads(capsys.readouterr().out) == SCHEMA
     assert main(["config", "--schema", "--json"]) == 2  # an option without effect is refused
     assert "--json" in capsys.readouterr().err
-    assert not (tmp_path / "out").exists()
+    assert list(tmp_path.iterdir()) == []  # the command writes no file
 
 
 def test_config_toml_round_trips_every_default():
@@ -378,18 +378,24 @@ def test_library_checks_are_the_keys_rules(check, key, parameter):
 
 
 def test_explicit_values_refuse_the_automatic_zero():
-    """Oracle: the declaration -- control.gamma = 0 means automatic in the config, and an
-    explicit gain (--gamma, check_gamma) or --fmax / --modes of the rom command must be > 0."""
+    """Oracle: the declaration -- control.gamma = 0 means automatic in the config; an explicit
+    gain (check_gamma, --gamma) and the rom command's --fmax / --modes, aliases of rom.fmax_hz /
+    rom.modes, must be > 0 and within the key's declared bound, the refusal naming the option."""
     from cavityrom.control.lyapunov import check_gamma
-    from cavityrom.rom.options import check_rom_options
+    from cavityrom.graph import apply_options
+    from cavityrom.registry import STAGES
 
     assert load_config(overrides=["control.gamma=0"]).control.gamma == 0.0
     with pytest.raises(InputError, match=r"^--gamma: must be a number in \(0, 1e\+09\] N s/m"):
         check_gamma(0, "--gamma")
-    for option, value in (("fmax", 0.0), ("modes", 0), ("modes", 31), ("check_frequencies", -1),
-                          ("check_frequencies", 5001), ("bc", "fixed-fixed")):
+    rom = next(st for st in STAGES if st.name == "rom")
+    hi = key_spec("rom.modes").bound.hi
+    for option, value in (("fmax", 0.0), ("modes", 0), ("modes", hi + 1), ("fmax", 1e5 * 1.01),
+                          ("bc", "fixed-fixed")):
         with pytest.raises(InputError) as err:
-            check_rom_options({option: value})
-        assert err.value.parameter == "--" + option.replace("_", "-")
-    check_rom_options({"modes": key_spec("rom.modes").bound.hi, "fmax": 1e5,
-                       "check_frequencies": 5000, "bc": "mid-fixed"})
+            apply_options(rom, load_config(), {option: value})
+        assert err.value.parameter == "--" + option
+    config, _ = apply_options(rom, load_config(), {"modes": hi})
+    assert (config.rom.modes, config.rom.fmax_hz) == (hi, 0.0)
+    config, _ = apply_options(rom, load_config(), {"fmax": 1e5})
+    assert config.rom.fmax_hz == 1e5

@@ -18,12 +18,14 @@ Examples
 from __future__ import annotations
 
 import importlib
-import logging as _logging
 from typing import Any
 
-from ._version import __version__
-from .config import Config, default_config, load_config
-from .errors import InputError, SolverError
+from ._version import __version__  # noqa: E402
+
+import logging as _logging  # noqa: E402
+
+from .config import Config, default_config, load_config  # noqa: E402
+from .errors import InputError, SolverError  # noqa: E402
 
 # the library is silent unless the application configures logging (the CLI does)
 _logging.getLogger(__name__).addHandler(_logging.NullHandler())
@@ -50,6 +52,8 @@ _LAZY = {
     "design_controller": ("cavityrom.control", "design_controller"),
     "run_control_study": ("cavityrom.control", "run_control_study"),
     "run_pipeline": ("cavityrom.pipeline", "run_pipeline"),
+    "run_command": ("cavityrom.graph", "run_command"),
+    "Cache": ("cavityrom.cache", "Cache"),
     "STAGES": ("cavityrom.registry", "STAGES"),
 }
 

@@ -1,4 +1,3 @@
-"""The version of cavityrom: a leaf module (imports nothing), so that any module can read it
-without importing the package ``__init__`` (re-exported there as ``cavityrom.__version__``)."""
+"""The package version (a leaf module: anything may import it)."""
 
 __version__ = "0.1.0"

@@ -169,7 +169,8 @@ class Bound:
         if self.auto != self.lo:  # pragma: no cover - declaration error
             raise TypeError(f"auto = {self.auto} must be the lower end of the range")
         return dataclasses.replace(self, lo_open=True, auto=None,
-                                   why=self.why or f"{_num(self.auto)} = automatic, a config value only")
+                                   why=self.why or f"{_num(self.auto)} = automatic or off: a config value, "
+                                                   "not an explicit one")
 
     def range_text(self) -> str:
         """``(0, 100] mm``, ``>= 0 Hz``, or ``""`` when unbounded."""
@@ -763,7 +764,7 @@ def validate_value(key: str, value: Any, parameter: str | None = None, *, item: 
     >>> validate_value("control.gamma", 0, "--gamma", given=True)
     Traceback (most recent call last):
     ...
-    cavityrom.errors.InputError: --gamma: must be a number in (0, 1e+09] N s/m, got 0.0 (0 = automatic, a config value only)
+    cavityrom.errors.InputError: --gamma: must be a number in (0, 1e+09] N s/m, got 0.0 (0 = automatic or off: a config value, not an explicit one)
     """
     s = key_spec(key)
     tp = typing.get_args(s.type)[0] if item else s.type

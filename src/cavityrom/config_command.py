@@ -1,6 +1,6 @@
 """``cavityrom config``: the config's JSON Schema, or the effective config and its sources.
 
-Writes nothing into ``--out``; prints to stdout.
+Takes no ``--out`` and writes no file; prints to stdout.
 
 Examples
 --------
@@ -20,10 +20,7 @@ from .config import Config, effective_config
 from .config_schema import config_toml, json_schema
 from .errors import InputError
 
-__all__ = ["add_arguments", "run", "PREFLIGHT"]
-
-#: no work, no files: the command needs none of the checks run before a command's work
-PREFLIGHT = False
+__all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,8 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --show: JSON {config, sources} instead of annotated TOML")
 
 
-def run(args: argparse.Namespace, config: Config, out: Path) -> None:
-    """Print the schema or the effective config to stdout (``out`` is not used)."""
+def run(args: argparse.Namespace, config: Config, out: Path | None) -> None:
+    """Print the schema or the effective config to stdout (``out`` is None: no files)."""
     if args.json and not args.show:
         raise InputError("--json", "applies to --show only (--schema is always JSON)")
     if args.schema:

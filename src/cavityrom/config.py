@@ -11,7 +11,15 @@ Every key declares, next to its documentation, its type, its unit and its allowe
 integers must be integers, numbers must lie in their range, strings among their choices. Checks
 that involve two keys (``Req > Ri``, ...) live in each section's :meth:`~ConfigSection.cross_check`.
 The same declarations serve ``--set``, TOML files, sweep specs and calibration bounds:
-:func:`key_spec` returns a key's declaration and :func:`validate_value` checks one value.
+:func:`key_spec` returns a key's declaration and :func:`validate_value` checks one value. They
+are the only statement of each rule: the command-line options that stand for a key and the
+library functions that take the same quantity (``check_gamma``, ``check_rom_bc``,
+``check_spring``, ``check_harmonic`` ...) call :func:`validate_value` with the name the user
+typed (``parameter="--gamma"``); :func:`check_value` / :func:`check_array` check a value against
+any :class:`Bound` (the ROM and modes files declare theirs the same way).
+:mod:`cavityrom.config_schema` turns the declarations into a JSON Schema, and
+:func:`effective_config` tells where each value came from (``cavityrom config --schema``,
+``cavityrom config --show``).
 
 A new section (e.g. ``[rf]``) subclasses :class:`ConfigSection`, declares each field with
 :func:`spec` and adds itself to :class:`Config`; its keys are then checked like all others.

@@ -37,16 +37,9 @@ PACKAGE = "cavityrom"
 # ------------------------------------------------------------------------------- known faults
 #: (importer, imported) edges that break the layering (and close the cycles they make)
 KNOWN_UPWARD = {
-    # config.py: fixed on branch configdecl (config.digest imports __version__ from the package __init__)
-    ("cavityrom.config", "cavityrom"),
 }
 #: (importer, private name used) across packages
-KNOWN_PRIVATE = {
-    # config.py: fixed on branch configdecl (config._build and config._positive become public)
-    ("cavityrom.fem.stage", "cavityrom.config._build"),
-    ("cavityrom.fem.tube", "cavityrom.config._positive"),
-    ("cavityrom.geometry.cavity", "cavityrom.config._build"),
-}
+KNOWN_PRIVATE: set[tuple[str, str]] = set()
 #: (command module, name) of library code in command modules
 KNOWN_COMMAND_CODE = {
     # the sweep command's spec builder (item 3 of issue 20 moves it into the sweep library)
@@ -63,11 +56,11 @@ KNOWN_FIGURE_CODE = {
 
 # ------------------------------------------------------------------------------- layers
 #: top-level modules that build on nothing of the package but each other
-BASE = {"_io", "_layout", "_progress", "_version", "cache", "config", "errors", "executor", "linalg",
-        "outdir", "paper", "report", "stage", "supports"}
+BASE = {"_io", "_layout", "_progress", "_version", "cache", "config", "config_schema", "errors",
+        "executor", "linalg", "outdir", "paper", "report", "stage", "supports"}
 #: what runs, checks, sweeps and fits stages, and the command line
-ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "graph", "pipeline",
-                 "registry", "sweep"}
+ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "config_command", "graph",
+                 "pipeline", "registry", "sweep"}
 
 
 def _package_of(stage) -> str:

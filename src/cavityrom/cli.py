@@ -27,6 +27,7 @@ COMMANDS = {
     "sweep": ("cavityrom.sweep.command", "grid or Monte Carlo study of config keys on Dask"),
     "calibrate": ("cavityrom.calibrate.command", "fit config keys to measured frequencies (FE model updating)"),
     "cache": ("cavityrom.cache_command", "show or clear the shared stage cache"),
+    "config": ("cavityrom.config_command", "print the config's JSON Schema, or the effective config and where each value came from"),
 }
 
 #: commands that take no --out (they write nothing but their answer)

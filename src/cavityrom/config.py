@@ -11,7 +11,15 @@ Every key declares, next to its documentation, its type, its unit and its allowe
 integers must be integers, numbers must lie in their range, strings among their choices. Checks
 that involve two keys (``Req > Ri``, ...) live in each section's :meth:`~ConfigSection.cross_check`.
 The same declarations serve ``--set``, TOML files, sweep specs and calibration bounds:
-:func:`key_spec` returns a key's declaration and :func:`validate_value` checks one value.
+:func:`key_spec` returns a key's declaration and :func:`validate_value` checks one value. They
+are the only statement of each rule: the command-line options that stand for a key and the
+library functions that take the same quantity (``check_gamma``, ``check_rom_bc``,
+``check_spring``, ``check_harmonic`` ...) call :func:`validate_value` with the name the user
+typed (``parameter="--gamma"``); :func:`check_value` / :func:`check_array` check a value against
+any :class:`Bound` (the ROM and modes files declare theirs the same way).
+:mod:`cavityrom.config_schema` turns the declarations into a JSON Schema, and
+:func:`effective_config` tells where each value came from (``cavityrom config --schema``,
+``cavityrom config --show``).
 
 A new section (e.g. ``[rf]``) subclasses :class:`ConfigSection`, declares each field with
 :func:`spec` and adds itself to :class:`Config`; its keys are then checked like all others.
@@ -45,6 +53,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ._version import __version__
 from .errors import InputError
 from .supports import ACTUATED_SUPPORTS, SUPPORTS
 
@@ -56,6 +65,9 @@ __all__ = [
     "key_spec",
     "key_specs",
     "validate_value",
+    "check_value",
+    "check_array",
+    "build_section",
     "describe_keys",
     "ConfigSection",
     "HalfCellConfig",
@@ -76,6 +88,8 @@ __all__ = [
     "ROM_KEEP_CHOICES",
     "MAX_DESIGN_ROM_MODES",
     "load_config",
+    "effective_config",
+    "SOURCES",
     "default_config",
     "config_from_dict",
     "read_text_file",
@@ -139,6 +153,10 @@ class Bound:
         Allowed number of entries of a list key (min, max).
     why : str
         Reason appended to a refusal (e.g. why fixed-fixed has no ROM).
+    auto : float, optional
+        The value that selects the automatic choice (or "off"), e.g. ``control.gamma = 0``. A
+        command-line option standing for the key gives a value itself and refuses it
+        (:meth:`given`).
     """
 
     doc: str
@@ -150,6 +168,17 @@ class Bound:
     choices: tuple[str, ...] | None = None
     items: tuple[int, int] | None = None
     why: str = ""
+    auto: float | None = None
+
+    def given(self) -> "Bound":
+        """The bound of an explicit value: :attr:`auto` excluded (``[0, 1e9]`` -> ``(0, 1e9]``)."""
+        if self.auto is None:
+            return self
+        if self.auto != self.lo:  # pragma: no cover - declaration error
+            raise TypeError(f"auto = {self.auto} must be the lower end of the range")
+        return dataclasses.replace(self, lo_open=True, auto=None,
+                                   why=self.why or f"{_num(self.auto)} = automatic or off: a config value, "
+                                                   "not an explicit one")
 
     def range_text(self) -> str:
         """``(0, 100] mm``, ``>= 0 Hz``, or ``""`` when unbounded."""
@@ -174,6 +203,7 @@ class Bound:
         return f"{noun} in {rng}" if rng[0] in "([" else f"{noun} {rng}"
 
     def in_range(self, x: float) -> bool:
+        """True when ``x`` lies in the declared range."""
         if self.lo is not None and not (x > self.lo if self.lo_open else x >= self.lo):
             return False
         return self.hi is None or (x < self.hi if self.hi_open else x <= self.hi)
@@ -191,10 +221,22 @@ class KeySpec:
 
 def spec(doc: str, unit: str = "", *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
-         items: tuple[int, int] | None = None, why: str = "", default: Any = dataclasses.MISSING,
-         default_factory: Any = dataclasses.MISSING) -> Any:
-    """A dataclass field carrying its :class:`Bound` (the one place a key is declared)."""
-    bound = Bound(doc, unit, lo, hi, lo_open, hi_open, choices, items, why)
+         items: tuple[int, int] | None = None, why: str = "", auto: float | None = None,
+         default: Any = dataclasses.MISSING, default_factory: Any = dataclasses.MISSING) -> Any:
+    """A dataclass field carrying its :class:`Bound` (the one place a key is declared).
+
+    Parameters
+    ----------
+    doc, unit, lo, hi, lo_open, hi_open, choices, items, why, auto
+        The fields of :class:`Bound`.
+    default, default_factory
+        As :func:`dataclasses.field`.
+
+    Returns
+    -------
+    dataclasses.Field
+    """
+    bound = Bound(doc, unit, lo, hi, lo_open, hi_open, choices, items, why, auto)
     return field(default=default, default_factory=default_factory, metadata={"bound": bound})
 
 
@@ -225,30 +267,33 @@ def _check_value(name: str, value: Any, tp: Any, bound: Bound, where: str = "") 
         for i, (v, t) in enumerate(zip(value, types)):
             _check_value(name, v, t, bound, f"{where}item {i} ")
         return
-    got = f", got {_fmt(value)}"
-    must = f"{where}must be " if where else "must be "
+    def refuse(allowed: str) -> None:
+        _refuse(name, bound, f"{where}must be {allowed}, got {_fmt(value)}")
+
     if tp is bool:
         if not isinstance(value, bool):
-            _refuse(name, bound, f"{must}true or false{got}")
+            refuse("true or false")
         return
     if tp is str:
         if not isinstance(value, str):
-            _refuse(name, bound, f"{must}a string{got}")
+            refuse("a string")
         if bound.choices is not None and value not in bound.choices:
-            _refuse(name, bound, f"{must}{bound.allowed(str)}{got}")
+            refuse(bound.allowed(str))
         return
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            _refuse(name, bound, f"{must}{bound.allowed(int)}{got}")
+        if type(value) is not int and (isinstance(value, bool)
+                                       or not isinstance(value, numbers.Integral)):
+            refuse(bound.allowed(int))
     elif tp is float:
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            _refuse(name, bound, f"{must}{bound.allowed(float)}{got}")
-        if not math.isfinite(float(value)):
-            _refuse(name, bound, f"{must}a finite number{(' in ' + bound.range_text()) if bound.range_text() else ''}{got}")
+        if type(value) is not float and (isinstance(value, bool)
+                                         or not isinstance(value, numbers.Real)):
+            refuse(bound.allowed(float))
+        if not math.isfinite(value):
+            refuse(bound.allowed(float).replace("a number", "a finite number", 1))
     else:  # pragma: no cover - programming error
         raise TypeError(f"unsupported config type {tp!r} for {name}")
     if not bound.in_range(value):
-        _refuse(name, bound, f"{must}{bound.allowed(tp)}{got}")
+        refuse(bound.allowed(tp))
 
 
 def check_fields(obj: Any, prefix: str) -> None:
@@ -289,11 +334,6 @@ class ConfigSection:
 
     def cross_check(self, prefix: str) -> None:
         """Checks that involve more than one key (none by default)."""
-
-
-def _positive(name: str, value: float, unit: str = "") -> None:
-    if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
-        raise InputError(name, f"must be a finite number > 0{(' ' + unit) if unit else ''}, got {_fmt(value)}")
 
 
 def _mm(doc: str, hi: float = 2000.0, **kw: Any) -> Any:
@@ -418,9 +458,9 @@ class RomConfig(ConfigSection):
                    why="a clamped end cannot be actuated, so fixed-fixed has no ROM",
                    default="mid-fixed")
     modes: int = spec("longitudinal modes kept (used when fmax_hz = 0)", lo=0,
-                      hi=MAX_DESIGN_ROM_MODES, default=3)
+                      hi=MAX_DESIGN_ROM_MODES, auto=0, default=3)
     fmax_hz: float = spec("keep the longitudinal modes up to this frequency instead; 0 = off",
-                          "Hz", lo=0.0, hi=1e5, default=0.0)
+                          "Hz", lo=0.0, hi=1e5, auto=0.0, default=0.0)
     damping_ratio: float = spec("modal damping ratio", lo=0.0, hi=1.0, hi_open=True, default=0.01)
     normalisation: str = spec("mass (M = I) or sensor (c = [1 ... 1], eq. 30)",
                               choices=("mass", "sensor"), default="mass")
@@ -452,7 +492,7 @@ class ControlConfig(ConfigSection):
     """
 
     gamma: float = spec("Lyapunov velocity-feedback gain; 0 = automatic", "N s/m", lo=0.0,
-                        hi=1e9, default=0.0)
+                        hi=1e9, auto=0.0, default=0.0)
     target_attenuation_db: float = spec("automatic gain: attenuation at every kept mode", "dB",
                                         lo=0.0, lo_open=True, hi=80.0, default=24.0)
     observer: str = spec("Luenberger pole placement or Kalman filter", choices=("place", "kalman"),
@@ -470,7 +510,7 @@ class ControlConfig(ConfigSection):
     disturbance_force_n: float = spec("amplitude of each measured microphonic line", "N", lo=0.0,
                                       hi=1e6, default=1.0)
     duration_s: float = spec("simulated time; 0 = long enough for the slowest transient", "s",
-                             lo=0.0, hi=60.0, default=0.0)
+                             lo=0.0, hi=60.0, auto=0.0, default=0.0)
     spillover_fmax_hz: float = spec("full-model check: longitudinal modes up to this frequency",
                                     "Hz", lo=0.0, lo_open=True, hi=20000.0, default=5000.0)
 
@@ -492,8 +532,9 @@ class LimitsConfig(ConfigSection):
     """
 
     memory_gb: float = spec("memory budget; 0 = 80 % of the memory available at start", "GB",
-                            lo=0.0, hi=1e5, default=0.0)
-    time_s: float = spec("estimated-time budget; 0 = 3600 s", "s", lo=0.0, hi=1e7, default=0.0)
+                            lo=0.0, hi=1e5, auto=0.0, default=0.0)
+    time_s: float = spec("estimated-time budget; 0 = 3600 s", "s", lo=0.0, hi=1e7, auto=0.0,
+                         default=0.0)
 
 
 @dataclass(frozen=True)
@@ -513,7 +554,7 @@ class RFConfig(ConfigSection):
     target_frequency_hz: float = spec("pi-mode frequency that `cavityrom rf --tune` aims at", "Hz",
                                       lo=1e6, hi=1e12, default=1.3e9)
     modes: int = spec("TM0 modes computed from the lowest up; 0 = one per cell (the passband)",
-                      lo=0, hi=200, default=0)
+                      lo=0, hi=200, auto=0, default=0)
     loaded_q: float = spec("assumed loaded Q (input coupler): half bandwidth f/(2 Q_L)",
                            lo=1.0, hi=1e13, default=1e6)
 
@@ -568,8 +609,6 @@ class Config:
 
     def digest(self, *extra: str) -> str:
         """Content hash of the config (without ``[limits]``) and the code version (stage reuse)."""
-        from . import __version__
-
         data = self.to_dict()
         data.pop("limits", None)  # a budget changes no result
         text = json.dumps(data, sort_keys=True) + __version__ + "".join(extra)
@@ -593,9 +632,14 @@ def _leaves(cls: type, prefix: str) -> Iterator[KeySpec]:
             yield KeySpec(name, hints[f.name], f.metadata.get("bound", _UNDECLARED), default)
 
 
+@functools.lru_cache(maxsize=1)
+def _key_table() -> dict[str, KeySpec]:
+    return {s.key: s for s in _leaves(Config, "")}
+
+
 def key_specs() -> list[KeySpec]:
     """The declaration of every leaf key of :class:`Config`, in TOML order."""
-    return list(_leaves(Config, ""))
+    return list(_key_table().values())
 
 
 def key_spec(key: str) -> KeySpec:
@@ -606,9 +650,8 @@ def key_spec(key: str) -> KeySpec:
     InputError
         Unknown key (the message lists the keys allowed at that level).
     """
-    for s in key_specs():
-        if s.key == key:
-            return s
+    if key in _key_table():
+        return _key_table()[key]
     cls: Any = Config  # unknown: name the level where it goes wrong and what is allowed there
     parts = key.split(".")
     for i, part in enumerate(parts):
@@ -622,10 +665,101 @@ def key_spec(key: str) -> KeySpec:
     raise InputError(key, "is a section, not a key")
 
 
-def validate_value(key: str, value: Any) -> Any:
+def check_value(parameter: str, value: Any, tp: Any, bound: Bound) -> Any:
+    """Check ``value`` against a type annotation and a :class:`Bound`; the generic checker.
+
+    Parameters
+    ----------
+    parameter : str
+        Named in the message (a key, an option, a file's field).
+    value : Any
+        The value as given (a TOML, JSON or Python value).
+    tp : type
+        ``float``, ``int``, ``bool``, ``str``, ``tuple[float, ...]``, ``tuple[float, float]``.
+    bound : Bound
+        What is allowed.
+
+    Returns
+    -------
+    Any
+        The value as the config holds it (ints as floats for float keys, lists as tuples).
+
+    Raises
+    ------
+    InputError
+        Naming ``parameter``, with the value and what is allowed.
+    """
+    if tp in (int, float) and type(value) not in (int, float) and (
+            isinstance(value, bool) or not isinstance(value, numbers.Real)):
+        _refuse(parameter, bound, f"must be {bound.allowed(tp)}, got {_fmt(value)}")
+    coerced = _coerce(parameter, value, tp)
+    _check_value(parameter, coerced, tp, bound)
+    return coerced
+
+
+def check_array(parameter: str, values: Any, bound: Bound) -> Any:
+    """Check an array of numbers against a :class:`Bound` (finite, in range), vectorised.
+
+    Parameters
+    ----------
+    parameter : str
+        Named in the message (a file's field: ``"out/rom.json: b"``).
+    values : numpy.ndarray
+        Float array (any shape).
+    bound : Bound
+        Range of every entry.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``values``.
+
+    Raises
+    ------
+    InputError
+        Naming ``parameter``, the first bad entry, its value and what is allowed.
+    """
+    import numpy as np
+
+    flat = np.asarray(values, dtype=float).ravel()
+    ok = np.isfinite(flat)
+    with np.errstate(invalid="ignore"):
+        if bound.lo is not None:
+            ok &= flat > bound.lo if bound.lo_open else flat >= bound.lo
+        if bound.hi is not None:
+            ok &= flat < bound.hi if bound.hi_open else flat <= bound.hi
+    if not ok.all():
+        i = int(np.argmin(ok))
+        allowed = bound.allowed(float).replace("a number", "a finite number", 1)
+        _refuse(parameter, bound, f"entry {i} = {_fmt(float(flat[i]))} is not {allowed}")
+    return values
+
+
+def validate_value(key: str, value: Any, parameter: str | None = None, *, item: bool = False,
+                   given: bool = False) -> Any:
     """Check one value for ``key`` (type, finiteness, range; not the cross-key checks).
 
-    Returns the value as the config holds it (ints as floats for float keys, lists as tuples).
+    The one rule of a key serves the config, the command-line options that stand for it and the
+    library functions that take the same quantity.
+
+    Parameters
+    ----------
+    key : str
+        Dotted config key, e.g. ``"control.gamma"``.
+    value : Any
+        The value to check.
+    parameter : str, optional
+        The name the user typed (``"--gamma"``), named in the message; default ``key``.
+    item : bool
+        ``value`` is one entry of a list key (one harmonic of ``modes.harmonics``).
+    given : bool
+        An explicit value (an option, a function argument): the key's automatic value
+        (:attr:`Bound.auto`, e.g. ``control.gamma = 0``) is refused.
+
+    Returns
+    -------
+    Any
+        The value as the config holds it (ints as floats for float keys, lists as tuples).
 
     Examples
     --------
@@ -635,11 +769,14 @@ def validate_value(key: str, value: Any) -> Any:
     Traceback (most recent call last):
     ...
     cavityrom.errors.InputError: material.density_kg_m3: must be a finite number in (0, 30000] kg/m^3, got inf
+    >>> validate_value("control.gamma", 0, "--gamma", given=True)
+    Traceback (most recent call last):
+    ...
+    cavityrom.errors.InputError: --gamma: must be a number in (0, 1e+09] N s/m, got 0.0 (0 = automatic or off: a config value, not an explicit one)
     """
     s = key_spec(key)
-    coerced = _coerce(key, value, s.type)
-    _check_value(key, coerced, s.type, s.bound)
-    return coerced
+    tp = typing.get_args(s.type)[0] if item else s.type
+    return check_value(parameter or key, value, tp, s.bound.given() if given else s.bound)
 
 
 def describe_keys() -> str:
@@ -662,21 +799,23 @@ def describe_keys() -> str:
 
 
 def _coerce(name: str, value: Any, tp: Any) -> Any:
+    if type(value) is tp and tp in (float, int, str, bool):  # the common case, at once
+        return value
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise InputError(name, f"must be a table of keys, got {_fmt(value)}")
-        return _build(tp, value, name)
+        return build_section(tp, value, name)
     if tp is bool:
         if not isinstance(value, bool):
             raise InputError(name, f"must be true or false, got {_fmt(value)}")
         return value
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             raise InputError(name, f"must be an integer, got {_fmt(value)}")
-        return value
+        return int(value)
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise InputError(name, f"must be a number, got {_fmt(value)}")
         try:
             return float(value)
@@ -699,7 +838,25 @@ def _coerce(name: str, value: Any, tp: Any) -> Any:
     raise TypeError(f"unsupported config type {tp!r} for {name}")  # programming error
 
 
-def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
+def build_section(cls: type, data: dict[str, Any], prefix: str) -> Any:
+    """A config dataclass (a section, or :class:`Config`) from a complete nested dict.
+
+    Every key of ``cls`` must be given and no other; values are type-checked and coerced
+    (not range-checked: call the result's ``validate``).
+
+    Parameters
+    ----------
+    cls : type
+        :class:`Config` or a section, e.g. :class:`GeometryConfig`.
+    data : dict
+        As read from TOML or JSON (a ``geometry.json``'s ``config``).
+    prefix : str
+        The section's dotted name, used in the messages (``"geometry"``).
+
+    Returns
+    -------
+    An instance of ``cls``.
+    """
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
@@ -791,9 +948,67 @@ def read_text_file(path: str | Path, parameter: str, max_bytes: int = MAX_CONFIG
 
 def config_from_dict(data: dict[str, Any]) -> Config:
     """Build and validate a :class:`Config` from a (partial) nested dict over the defaults."""
-    cfg = _build(Config, _merge(_default_dict(), data), "")
+    cfg = build_section(Config, _merge(_default_dict(), data), "")
     cfg.validate()
     return cfg
+
+
+def _read_toml(path: str | Path) -> dict[str, Any]:
+    """A user config file as a nested dict; unreadable or invalid files name ``--config``."""
+    text = read_text_file(path, "--config")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("--config", f"{path} is not valid TOML: {exc}") from None
+    except (ValueError, RecursionError) as exc:  # e.g. an integer of more than 4300 digits
+        raise InputError("--config", f"{path} holds a value that cannot be read: {exc}") from None
+
+
+def _leaf_keys(data: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted names of the values of a nested dict that are not tables."""
+    return [name for key, value in data.items() for name in (
+        _leaf_keys(value, f"{prefix}{key}.") if isinstance(value, dict) else [prefix + key])]
+
+
+#: where a value of the effective config came from (:func:`effective_config`)
+SOURCES = ("default", "file", "--set")
+
+
+def effective_config(path: str | Path | None = None, overrides: list[str] | None = None
+                     ) -> tuple[Config, dict[str, str]]:
+    """:func:`load_config`, and where each key's value came from.
+
+    Parameters
+    ----------
+    path, overrides
+        As :func:`load_config`.
+
+    Returns
+    -------
+    config : Config
+        The validated configuration.
+    sources : dict
+        Dotted key -> ``"default"``, ``"file"`` (``path``) or ``"--set"`` (the last layer that
+        gave it), for every leaf key of the config.
+
+    Examples
+    --------
+    >>> cfg, sources = effective_config(overrides=["mesh.size_mm=2"])
+    >>> sources["mesh.size_mm"], sources["geometry.cells"]
+    ('--set', 'default')
+    """
+    layers = [("default", _default_dict())]
+    if path is not None:
+        layers.append(("file", _read_toml(path)))
+    layers += [("--set", _parse_override(item)) for item in overrides or []]
+    data: dict[str, Any] = layers[0][1]
+    sources = dict.fromkeys(_leaf_keys(data), "default")
+    for source, layer in layers[1:]:
+        data = _merge(data, layer)
+        sources.update(dict.fromkeys(_leaf_keys(layer), source))
+    cfg = build_section(Config, data, "")
+    cfg.validate()
+    return cfg, sources
 
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
@@ -806,27 +1021,17 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     overrides : list of str, optional
         ``"section.key=value"`` items, values in TOML syntax (bare words are strings).
 
+    Returns
+    -------
+    Config
+
     Raises
     ------
     InputError
         Unreadable file (not UTF-8, not TOML), unknown key, wrong type, a non-finite value or a
         value outside its declared range; the message names the file or the key.
     """
-    data = _default_dict()
-    if path is not None:
-        text = read_text_file(path, "--config")
-        try:
-            user = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError("--config", f"{path} is not valid TOML: {exc}") from None
-        except (ValueError, RecursionError) as exc:  # e.g. an integer of more than 4300 digits
-            raise InputError("--config", f"{path} holds a value that cannot be read: {exc}") from None
-        data = _merge(data, user)
-    for item in overrides or []:
-        data = _merge(data, _parse_override(item))
-    cfg = _build(Config, data, "")
-    cfg.validate()
-    return cfg
+    return effective_config(path, overrides)[0]
 
 
 def default_config() -> Config:

@@ -146,7 +146,7 @@ def apply_options(stage: Stage, config: Config, given: Mapping[str, Any]) -> tup
         updates = ([(opt.key, value)] if opt.key is not None else []) + list(opt.sets)
         for key, item in updates:
             try:
-                checked = validate_value(key, item)
+                checked = validate_value(key, item, given=key == opt.key)  # its own value, not 0 = auto
                 section, _, rest = key.partition(".")
                 config = config.replace(**{section: _replace_key(getattr(config, section), rest,
                                                                  checked)})

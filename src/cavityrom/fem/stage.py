@@ -58,7 +58,7 @@ def load_modes(folder: str | Path, result: ModalResult | None = None) -> ModalRe
     """A modal result saved by :func:`save_outputs`, with its cavity (``mesh.msh`` and the recorded
     geometry) attached, so that later stages can solve further modes on it (``result``: the
     result of ``folder``, already read)."""
-    from ..config import GeometryConfig, _build
+    from ..config import GeometryConfig, build_section
     from ..geometry import Cavity, CavityMesh, build_geometry
 
     folder = Path(folder)
@@ -66,7 +66,7 @@ def load_modes(folder: str | Path, result: ModalResult | None = None) -> ModalRe
     if "geometry" not in result.config or "material" not in result.config:
         raise InputError(str(folder / "modes.json"), "does not record its geometry and material; "
                                                      "recompute it with this version")
-    geom = build_geometry(_build(GeometryConfig, result.config["geometry"], "geometry"))
+    geom = build_geometry(build_section(GeometryConfig, result.config["geometry"], "geometry"))
     mesh = CavityMesh.load(folder / "mesh.msh")
     mesh.size_mm = float(result.config["mesh"]["size_mm"])
     rho = result.material.density_kg_m3
@@ -217,29 +217,23 @@ def _report(result: ModalResult, folder: Path) -> list[Section]:
 
 
 def _parse_harmonics(text: Any, flag: str) -> tuple[int, ...]:
-    """``--harmonics 0,1`` as a tuple of integers >= 0 (the config declaration checks the rest)."""
+    """``--harmonics 0,1`` as a tuple of integers, repeats dropped (the ``modes.harmonics``
+    declaration checks their range and count)."""
     if not isinstance(text, str):
         return tuple(text)
     try:
         values = tuple(int(v) for v in text.replace(" ", "").split(",") if v != "")
     except ValueError:
         raise InputError(flag, f"must be comma-separated integers >= 0, got {text!r}") from None
-    if not values:
-        raise InputError(flag, "must list at least one harmonic n >= 0")
-    for n in values:
-        if n < 0:
-            raise InputError(flag, f"harmonics must be integers >= 0, got {n}")
     return tuple(dict.fromkeys(values))
 
 
 def _parse_count(text: Any, flag: str) -> int:
+    """``--count K`` as an integer (the ``modes.count`` declaration checks its range)."""
     try:
-        count = int(text)
+        return int(text)
     except ValueError:
         raise InputError(flag, f"must be an integer > 0, got {text!r}") from None
-    if count <= 0:
-        raise InputError(flag, f"must be an integer > 0 (elastic modes), got {count}")
-    return count
 
 
 def _supports(values: Any, flag: str) -> tuple[str, ...]:

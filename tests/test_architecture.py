@@ -36,8 +36,7 @@ PACKAGE = "cavityrom"
 
 # ------------------------------------------------------------------------------- known faults
 #: (importer, imported) edges that break the layering (and close the cycles they make)
-KNOWN_UPWARD = {
-}
+KNOWN_UPWARD: set[tuple[str, str]] = set()
 #: (importer, private name used) across packages
 KNOWN_PRIVATE: set[tuple[str, str]] = set()
 #: (command module, name) of library code in command modules

@@ -303,12 +303,17 @@ def test_targets_with_a_repeated_column():
 
 
 def test_an_input_error_found_by_a_sample_is_a_failed_row(monkeypatch):
-    from cavityrom.sweep import outputs, task
+    import dataclasses
 
-    def refuse(inputs, part):
+    import cavityrom.registry as registry
+    from cavityrom.sweep import task
+
+    def refuse(inputs, part, options):
         raise InputError("geometry.beam_pipe_radius_mm", "no TM010 passband below the cut-off")
 
-    monkeypatch.setitem(outputs.STEPS, "geometry", refuse)
+    stages = tuple(dataclasses.replace(st, compute=refuse) if st.name == "geometry" else st
+                   for st in registry.STAGES)
+    monkeypatch.setattr(registry, "STAGES", stages)
     task.clear_cache()
     row = task.evaluate(load_config().to_dict(), ["mass"])
     assert row["outputs"] == {} and "beam_pipe_radius_mm" in row["error"]

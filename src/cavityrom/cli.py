@@ -159,7 +159,10 @@ def main(argv: list[str] | None = None) -> int:
     handler = install_cli_handler(args.quiet)
     try:
         config = load_config(args.config, args.set)
-        out = Path(args.out) if getattr(args, "out", None) is not None else None
+        from .outdir import check_out_dir
+
+        # the output folder first: a refusal leaves nothing and costs nothing
+        out = check_out_dir(args.out) if hasattr(args, "out") else None
         if module is None:
             _run_stage(args, config, out)
         else:

@@ -163,16 +163,21 @@ def _report(cmp: Table2Comparison, folder: Path) -> list[Section]:
                     [Figure(folder / name, caption) for caption, name in FIGURES])]
 
 
+#: harmonics the listing solves or probes (n = 2 when it reaches below the top of the table)
+LISTED_HARMONICS = (0, 1, 2)
 #: the largest --fmax-hz: the listing doubles its mode count until it reaches fmax
 MAX_FMAX_HZ = 5000.0
 
 
 def _check(config, options) -> None:
-    """The options, and a mesh of the sensitivity re-solves that fits the budget."""
+    """The options, a mesh that resolves the harmonics the listing reaches (n = 0, 1, and the
+    n = 2 probe), and a mesh of the sensitivity re-solves that fits the budget."""
     from dataclasses import replace
 
-    from ..geometry.budget import check_budget, estimate_work
     from ..config import validate_value
+    from ..geometry.budget import check_budget, check_harmonics, estimate_work
+
+    check_harmonics(LISTED_HARMONICS, config.geometry, config.mesh.size_mm, "mesh.size_mm")
 
     fmax, _ = validate_options(config.modes.supports, options.get("fmax_hz"),
                                options.get("sensitivity_step", 0.05),

@@ -46,7 +46,7 @@ def main() -> None:
           f"{'memory GB est/meas':>19s} {'mesh s est/meas':>16s} {'asm+eig s est/meas':>19s}")
     for ov in cases:
         cfg = load_config(overrides=ov)
-        est = estimate_work(cfg, "modes")
+        est = estimate_work(cfg, harmonics=None, extra=("mesh",), label="modes")
         m = json.loads(subprocess.run([sys.executable, "-c", CHILD, *ov], capture_output=True,
                                       text=True, check=True).stdout)
         mem_one = 0.3 + 8e-6 * est.unknowns  # one harmonic, 12 modes (what the child measures)

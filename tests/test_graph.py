@@ -122,7 +122,10 @@ def test_cache_survives_kill_and_concurrent_processes_and_recomputes_damage(tmp_
     proc = _cli("modes", *TUBE, "--out", str(tmp_path / "again"), cache=cache)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0 and "damaged" in err
-    assert (tmp_path / "again" / "modes.json").read_bytes() == (tmp_path / "out0" / "modes.json").read_bytes()
+    def modes(out):   # the recomputed entry: the same modes (its timings are its own)
+        return json.loads((tmp_path / out / "modes.json").read_text())["modes"]
+
+    _numbers(modes("again"), modes("out0"), rtol=1e-9)
     info = Cache(cache).info()
     assert info["stages"] == {"geometry": 1, "modes": 1}
     assert Cache(cache).clear() == 2 and Cache(cache).info()["entries"] == 0

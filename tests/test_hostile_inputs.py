@@ -203,10 +203,13 @@ def test_modes_loader_refuses_non_finite_rows_and_short_arrays(tmp_path):
     row = Mode("free-free", 0, 1, 12.5, "longitudinal", 1, {"r": 0.0, "z": 1.0, "theta": 0.0},
                1.0, 0.0)
     check_modal_files([row], {("free-free", 0): np.zeros((6, 1))}, "m")
+    from cavityrom.fem.result import check_mode_row
+
+    for field, value in (("frequency_hz", float("inf")), ("frequency_hz", -1.0), ("index", 0)):
+        with pytest.raises(InputError) as exc:   # the rows: by their declaration, as read
+            check_mode_row({**dataclasses.asdict(row), field: value}, "m/modes.json: modes[0]")
+        assert field in exc.value.parameter
     for modes, shapes, words in (
-            ([dataclasses.replace(row, frequency_hz=float("inf"))], {}, "finite"),
-            ([dataclasses.replace(row, frequency_hz=-1.0)], {}, ">= 0"),
-            ([dataclasses.replace(row, index=0)], {}, "index >= 1"),
             ([row], {("free-free", 0): np.full((6, 1), np.nan)}, "finite 2-D"),
             ([row], {("free-free", 0): np.zeros((6, 1)), ("free-free", 1): np.zeros((9, 1))},
              "different dof counts"),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from cavityrom.errors import InputError
 from cavityrom.rom import UniformRod, fit_wave_speed, paper_input_vectors, rod_rom
@@ -60,7 +61,7 @@ def test_modal_mass_is_half_the_rod_mass(bc):
     """Oracle: quadrature of eq. 19, integral rho A Phi_n^2 dz = m_rod / 2."""
     z = np.linspace(0, ROD.length_m, 20001)
     for n in range(1, 5):
-        m = np.trapezoid(ROD.mass_kg / ROD.length_m * ROD.mode_shape(bc, n, z) ** 2, z)
+        m = trapezoid(ROD.mass_kg / ROD.length_m * ROD.mode_shape(bc, n, z) ** 2, z)
         assert m == pytest.approx(ROD.modal_mass_kg(4)[n - 1], rel=1e-7)
 
 
@@ -70,7 +71,7 @@ def test_fixed_free_effective_masses_sum_to_rod_mass():
     eff = []
     for n in range(1, 200):
         phi = ROD.mode_shape("fixed-free", n, z)
-        gamma = np.trapezoid(ROD.mass_kg / ROD.length_m * phi, z)
+        gamma = trapezoid(ROD.mass_kg / ROD.length_m * phi, z)
         eff.append(gamma**2 / (ROD.mass_kg / 2))
     eff = np.array(eff)
     n = np.arange(1, 200)

@@ -30,7 +30,7 @@ ALTERNATIVES = {
     "rom.bc": "fixed-free", "rom.normalisation": "sensor", "rom.keep": "all",
     "control.observer": "kalman", "rf.end_closure": "magnetic", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
     "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0], [-200.0, 2000.0], [-300.0, 3000.0]],
-    "geometry.end_mass_kg": [0.5, 0.0],
+    "geometry.end_mass_kg": [0.5, 0.0], "rf.modes": 12,
 }
 
 

@@ -272,7 +272,8 @@ def wanted_stages(wants: Mapping[str, Any], stages: Sequence[Stage] | None = Non
 
 def evaluate(config: Config, wants: Mapping[str, Mapping[str, Any]],
              stages: Sequence[Stage] | None = None, memo: Any = None,
-             memo_stages: tuple[str, ...] | None = None) -> tuple[dict[str, Any], set]:
+             memo_stages: tuple[str, ...] | None = None,
+             given: Mapping[str, Any] | None = None) -> tuple[dict[str, Any], set]:
     """The artifacts of the wanted stages and their upstream, computed in memory (no files).
 
     What a study (a sweep sample) asks of the graph: each wanted stage with its options (e.g.
@@ -289,16 +290,20 @@ def evaluate(config: Config, wants: Mapping[str, Mapping[str, Any]],
         in it is not computed again (a worker meshes each geometry once).
     memo_stages : tuple of str, optional
         The stages kept in ``memo`` (default: every stage).
+    given : mapping, optional
+        Stage name -> artifact made elsewhere for this config (a calibration's geometry moved
+        onto the sample's by :func:`cavityrom.geometry.morph.morph_mesh`): used as it is.
 
     Returns
     -------
     (dict, set)
         Stage name -> artifact, and the names of the stages served by ``memo``.
     """
-    chosen = wanted_stages(wants, stages)
+    given = dict(given or {})
+    chosen = tuple(st for st in wanted_stages(wants, stages) if st.name not in given)
     options = {st.name: option_values(st.options, wants.get(st.name)) for st in chosen}
-    digests_: dict[str, str] = {}
-    artifacts: dict[str, Any] = {}
+    digests_: dict[str, str] = {name: "given" for name in given}
+    artifacts: dict[str, Any] = dict(given)
     from_memo: set[str] = set()
     for st in chosen:
         present = {u: digests_[u] for u in st.upstream + st.optional_upstream if u in digests_}

@@ -29,9 +29,10 @@ def stage_named(name: str, stages: tuple[Stage, ...] = STAGES) -> Stage:
 
 
 def downstream_of(names: set[str], stages: tuple[Stage, ...] = STAGES) -> set[str]:
-    """``names`` and every stage that depends on one of them, directly or not."""
+    """``names`` and every stage that depends on one of them, directly or not (an optional
+    upstream counts: where it is computed, its digest is in the hash)."""
     out = set(names)
     for st in stages:  # upstream stages come first, so one pass suffices
-        if out & set(st.upstream):
+        if out & (set(st.upstream) | set(st.optional_upstream)):
             out.add(st.name)
     return out

@@ -1,8 +1,9 @@
 """The model side of a calibration: a config -> the 3-D mode listing of the target supports.
 
 :func:`evaluate` is a pure function of a config dict (so it runs on a Dask worker as well as
-here). Every solve is the modes stage itself (:func:`cavityrom.fem.solve` on the geometry
-stage's artifact, so whatever the stage reads applies), with three exact shortcuts, each checked
+here). Every solve is the modes stage itself, evaluated through the stage graph
+(:func:`cavityrom.graph.evaluate`) on the geometry stage's artifact, so whatever the stage reads
+applies, with three exact shortcuts, each checked
 against the plain stage by the tests:
 
 - The stiffness is linear in Young's modulus at a fixed Poisson ratio and the volume mass is
@@ -146,7 +147,8 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
     """
     from ..compare.listing import listing_3d
     from ..config import config_from_dict
-    from ..fem import solve as solve_modes
+    from ..executor import ProcessExecutor, current, use
+    from ..graph import evaluate as evaluate_stages
     from ..geometry import build_geometry
     from ..geometry.morph import can_morph, morph_mesh
 
@@ -186,7 +188,9 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
         # is shared by every end mass; the stage reads the end masses from the geometry)
         cavity = dataclasses.replace(cavity, geometry=dataclasses.replace(cavity.geometry,
                                                                          config=ccfg.geometry))
-        result = solve_modes(cavity, ccfg, workers=threads)
+        # the modes stage through the stage graph, on this geometry artifact
+        with use(current() if threads is None else ProcessExecutor(threads)):
+            result = evaluate_stages(ccfg, {"modes": {}}, given={"geometry": cavity})[0]["modes"]
         work["solves"] = 1
         return {bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
                      for e in listing_3d(result.modes, bc) if not e.is_rigid]

@@ -13,8 +13,9 @@ elastic modes are made exactly M-orthogonal to them. ``count`` counts elastic mo
 The reported ω² of each elastic mode is its Rayleigh quotient with the strain energy summed as
 non-negative terms (eq. 1 of :mod:`cavityrom.fem.energy`) over φᵀMφ: the K-based Ritz value
 cancels to about ε‖K‖‖φ‖² (1e-7 relative for the default cavity's 5.6 Hz bending mode, across
-solver paths), the energy sum does not (1e-14). The modes keep the order of the Ritz values
-(inside an n = 0 degenerate cluster, the order of the torsional split).
+solver paths), the energy sum does not (1e-14). The modes are ordered by that reported ω²
+(a stable sort: exact ties keep the order of the Ritz values, inside an n = 0 degenerate
+cluster that of the torsional split).
 """
 
 from __future__ import annotations
@@ -377,6 +378,12 @@ def solve_modes(
     shapes = np.zeros((system.ndof, k))
     shapes[free] = Xf
     lam = _energy_quotient(system, shapes, Xf, MX, lam, rigid, ops)
+    # the modes in the order of the reported frequencies (stable: rigid ones first, exact ties
+    # as solved); the Ritz values' round-off can order the two of a near-degenerate pair the
+    # other way, and their order must not depend on the solver path
+    perm = np.argsort(lam, kind="stable")
+    if np.any(perm != np.arange(k)):
+        lam, Xf, shapes, KX, MX = lam[perm], Xf[:, perm], shapes[:, perm], KX[:, perm], MX[:, perm]
     # Check: the normwise backward error η = ‖Kφ − λMφ‖ / ((‖K‖ + |λ|‖M‖) ‖φ‖) (Tisseur 2000),
     # ‖·‖ of a matrix estimated by its largest absolute column sum. The plain relative residual
     # ‖Kφ − λMφ‖ / ‖Kφ‖ is kept for information only: Kφ = λMφ is tiny for the lowest modes,

@@ -26,6 +26,7 @@ import logging
 import numbers
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 from ..errors import InputError, SolverError
 from ..geometry.contour import Line, Segment
@@ -79,7 +80,7 @@ def estimate_vacuum_elements(segments_mm: list[Segment], size_mm: float,
         Estimated triangle count.
     """
     pts = np.vstack([s.sample(65) for s in segments_mm])
-    area = abs(np.trapezoid(pts[:, 0], pts[:, 1]))
+    area = abs(trapezoid(pts[:, 0], pts[:, 1]))
     length = sum(s.length() for s in segments_mm)
     h, w = float(size_mm), float(min(wall_size_mm, size_mm))
     return float(2.3 * (area / h**2 + 2.5 * length / w - 2.0 * length / h))

@@ -31,6 +31,7 @@ from cavityrom.pipeline import run_pipeline
 from cavityrom.report import Section
 from cavityrom.stage import Option, Output, Stage
 
+from baseline import PROSE_KEYS  # noqa: E402
 from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 SETS = [a for s in SMALL for a in ("--set", s)]
@@ -41,7 +42,8 @@ def _numbers(a, b, where="", rtol=1e-12):
     if isinstance(a, dict):
         assert set(a) == set(b), where
         for k in a:
-            if k not in ("config", "provenance", "created_utc", "timings_s", "elapsed_s"):
+            if k not in ("config", "provenance", "created_utc", "timings_s", "elapsed_s") \
+                    and k not in PROSE_KEYS:   # explanations may quote round-off (|c| = 3e-16)
                 _numbers(a[k], b[k], f"{where}.{k}", rtol)
     elif isinstance(a, list):
         assert len(a) == len(b), where

@@ -312,7 +312,11 @@ class SweepSpec:
         if self.latin_hypercube:
             from scipy.stats import qmc
 
-            u = qmc.LatinHypercube(d=d, rng=rng).random(n)
+            try:
+                sampler = qmc.LatinHypercube(d=d, rng=rng)
+            except TypeError:   # SciPy < 1.15 calls it seed: the same generator, the same points
+                sampler = qmc.LatinHypercube(d=d, seed=rng)
+            u = sampler.random(n)
         else:
             u = rng.random((n, d))
         u = np.clip(u, 1e-12, 1 - 1e-12)

@@ -34,7 +34,10 @@ def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
     run_rom = json.loads((DATA / "rom_mid-fixed.json").read_text())
     # the stored run was made on another machine: compare above the float64 floor (baseline.py)
     assert rom.frequencies_hz[0] == pytest.approx(run_rom["frequencies_hz"][0], rel=RTOL)
-    assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=RTOL)
+    # the automatic gain solves attenuation(gamma) = target at the sharp open-loop resonance
+    # (zeta = 0.01): the frequencies' floor of 1e-7 comes back about Q = 50 times larger
+    # (measured 4.5e-6 between NumPy 1.26 / SciPy 1.11 and 2.x), so gamma is compared at 1e-4
+    assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=1e-4)
     assert list(design.attenuation_modes_db) == pytest.approx(
         [m["frequency_response"] for m in run["attenuation_db"]["modes"]], rel=RTOL)
     assert len(table.rows) == 24

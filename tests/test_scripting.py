@@ -38,8 +38,8 @@ def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
     # (zeta = 0.01): the frequencies' floor of 1e-7 comes back about Q = 50 times larger
     # (measured 4.5e-6 between NumPy 1.26 / SciPy 1.11 and 2.x), so gamma is compared at 1e-4
     assert design.design.gamma == pytest.approx(run["gamma_n_s_per_m"], rel=1e-4)
-    assert list(design.attenuation_modes_db) == pytest.approx(
-        [m["frequency_response"] for m in run["attenuation_db"]["modes"]], rel=RTOL)
+    assert list(design.attenuation_modes_db) == pytest.approx(   # ... and the attenuation
+        [m["frequency_response"] for m in run["attenuation_db"]["modes"]], abs=1e-3)   # dB
     assert len(table.rows) == 24
 
 

@@ -593,7 +593,8 @@ class _Run:
 
 
 def execute(the_plan: Plan, where: Execution, force: bool = False, background: bool = True,
-            label: str = "run", checked: bool = False) -> tuple[dict[str, Any], list[StageRecord]]:
+            label: str = "run", checked: bool = False,
+            wanted: dict[str, str] | None = None) -> tuple[dict[str, Any], list[StageRecord]]:
     """Compute or reuse every stage of ``the_plan`` in its folder (see the module docstring).
 
     Checks first (:func:`check`: every stage's check, and the budget of the stages that will
@@ -606,7 +607,7 @@ def execute(the_plan: Plan, where: Execution, force: bool = False, background: b
         Stage name -> artifact (given ones included), and what happened to each stage.
     """
     stages = the_plan.stages
-    wanted = the_plan.digests()
+    wanted = the_plan.digests() if wanted is None else wanted   # a caller that named folders by them
     problems: dict[str, str | None] = {}
     for st in stages:
         folder = where.folders[st.name]
@@ -712,7 +713,7 @@ def run_command(target: str, config: Config, options: Mapping[str, Any], out: st
         where = Execution({st.name: cache.entry(st.name, wanted[st.name]) for st in the_plan.stages},
                           cache, in_cache=True)
         artifacts, records = execute(the_plan, where, force=force, background=background,
-                                     label=target)
+                                     label=target, wanted=wanted)
         st = next(s for s in the_plan.stages if s.name == target)
         with output_lock(out):   # nothing is written into ``out`` before the work succeeded
             _export(st, artifacts[target], where.folders[target], out, the_plan.config,

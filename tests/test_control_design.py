@@ -151,3 +151,22 @@ def test_static_correction_rom_stays_stable():
     des = design_controller(rom)
     assert des.closed_loop().is_stable and des.closed_loop(full).is_stable
     assert np.all(des.design_attenuation_db() >= 20.0)
+
+
+def test_compiled_forced_response_equals_python_control(tesla_design):
+    """Oracle: python-control's own ``forced_response`` (the algorithm the compiled loop of
+    :func:`cavityrom.lti.forced_response` runs): the closed loop's response to two measured lines
+    from a non-zero state agrees to 1e-10 of its peak."""
+    import control
+
+    from cavityrom.lti import forced_response
+
+    loop = tesla_design.closed_loop()
+    t = np.linspace(0.0, 0.2, 4001)
+    d = np.sin(2 * np.pi * 20.332 * t) + 0.5 * np.sin(2 * np.pi * 137.843 * t + 1.0)
+    x0 = np.linspace(-1e-6, 1e-6, loop.A.shape[0])
+    ref = control.forced_response(loop.to_statespace(), T=t, U=d, X0=x0, return_x=True)
+    states, out = forced_response(loop.A, loop.B, loop.C, loop.D, t, d, x0)
+    for mine, theirs in ((out, np.asarray(ref.outputs)), (states, np.asarray(ref.states))):
+        scale = np.abs(theirs).max(axis=1, keepdims=True)
+        assert np.all(np.abs(mine - theirs) <= 1e-10 * scale)

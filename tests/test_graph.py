@@ -37,20 +37,26 @@ from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 SETS = [a for s in SMALL for a in ("--set", s)]
 
 
-def _numbers(a, b, where="", rtol=1e-12):
-    """Every number of ``a`` against ``b`` (nested JSON), relative ``rtol``."""
+def _numbers(a, b, where="", rtol=1e-9, atol=1e-300):
+    """Every number of ``a`` against ``b`` (nested JSON), relative ``rtol``.
+
+    A ratio to its own maximum (``b_relative``, ``c_relative``) lives on the scale 1, so a
+    round-off entry (1e-14: a node of the mode at the sensor) is compared at ``rtol`` of 1: the
+    rom command and ``run`` solve in different processes, with other BLAS threads.
+    """
     if isinstance(a, dict):
         assert set(a) == set(b), where
         for k in a:
             if k not in ("config", "provenance", "created_utc", "timings_s", "elapsed_s") \
                     and k not in PROSE_KEYS:   # explanations may quote round-off (|c| = 3e-16)
-                _numbers(a[k], b[k], f"{where}.{k}", rtol)
+                _numbers(a[k], b[k], f"{where}.{k}", rtol,
+                         rtol if k.endswith("_relative") else atol)
     elif isinstance(a, list):
         assert len(a) == len(b), where
         for i, (x, y) in enumerate(zip(a, b)):
-            _numbers(x, y, f"{where}[{i}]", rtol)
+            _numbers(x, y, f"{where}[{i}]", rtol, atol)
     elif isinstance(a, float) and isinstance(b, float):
-        assert math.isclose(a, b, rel_tol=rtol, abs_tol=1e-300), (where, a, b)
+        assert math.isclose(a, b, rel_tol=rtol, abs_tol=atol), (where, a, b)
     else:
         assert a == b, (where, a, b)
 
@@ -63,8 +69,9 @@ def _cli(*args, cache: Path):
 
 def test_rom_command_equals_run_and_control_reuses_it(small_run, tmp_path, caplog):
     """One way to run a stage: `cavityrom rom --bc mid-fixed` computes its upstream chain as
-    `cavityrom run` does, so its rom.json equals run's rom/mid-fixed/rom.json to 1e-12, the
-    detuning row included; `cavityrom control --bc mid-fixed` then reuses every upstream stage
+    `cavityrom run` does, so its rom.json equals run's rom/mid-fixed/rom.json to 1e-9 (the two
+    solve in different processes, so only threaded round-off may differ), the detuning row
+    included; `cavityrom control --bc mid-fixed` then reuses every upstream stage
     from the cache (the log says so) and reports the Hz figures of run's design.json."""
     _, run_out, _ = small_run
     a = tmp_path / "A"
@@ -72,7 +79,7 @@ def test_rom_command_equals_run_and_control_reuses_it(small_run, tmp_path, caplo
     mine = json.loads((a / "rom.json").read_text())
     theirs = json.loads((run_out / "rom" / "mid-fixed" / "rom.json").read_text())
     assert mine["c_detuning_hz_per_unit"] is not None
-    _numbers(mine, theirs)
+    _numbers(mine, theirs, rtol=1e-9)
     caplog.set_level("INFO", logger="cavityrom")
     c = tmp_path / "C"
     assert main(["control", "--bc", "mid-fixed", *SETS, "--out", str(c)]) == 0

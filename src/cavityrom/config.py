@@ -581,6 +581,76 @@ class SupportsConfig(ConfigSection):
 
 
 @dataclass(frozen=True)
+class LLRFConfig(ConfigSection):
+    """The cavity field under microphonics and the Lorentz force, with the loops closed (issue 21).
+
+    The π mode's envelope (:mod:`cavityrom.llrf.cavity` states the convention) at
+    ``gradient_mv_m`` with the beam (``beam_current_ma`` at ``beam_phase_deg`` from crest), Q_L
+    from ``rf.loaded_q``. ``operation``: ``cw`` (the TRIUMF e-linac case: 10 mA CW at 10 MV/m)
+    or ``pulsed`` (fill ``fill_ms``, flat top ``flattop_ms``, then the decay, with the cavity
+    tuned ``predetuning_hz`` above the RF so that the Lorentz detuning sweeps it through
+    resonance during the flat top). The RF feedback is proportional-integral on the complex
+    field error, sampled every ``sample_time_us`` with ``loop_delay_us`` of loop delay. The
+    tolerances default to the European XFEL figures (0.01 % rms amplitude, 0.01 deg rms phase).
+    """
+
+    gradient_mv_m: float = spec("accelerating gradient Eacc", "MV/m", lo=0.0, lo_open=True,
+                                hi=100.0, default=10.0)
+    beam_current_ma: float = spec("DC beam current (0: no beam)", "mA", lo=0.0, hi=1e4,
+                                  default=10.0)
+    beam_phase_deg: float = spec("beam phase from crest", "deg", lo=-90.0, hi=90.0, lo_open=True,
+                                 hi_open=True, default=0.0)
+    operation: str = spec("continuous wave or pulsed", choices=("cw", "pulsed"), default="cw")
+    fill_ms: float = spec("pulsed: fill time (constant drive up to the gradient)", "ms", lo=0.0,
+                          lo_open=True, hi=100.0, default=0.5)
+    flattop_ms: float = spec("pulsed: flat-top length (beam on)", "ms", lo=0.0, lo_open=True,
+                             hi=100.0, default=0.8)
+    predetuning_hz: float = spec("pulsed: static cavity detuning above the RF before the pulse",
+                                 "Hz", lo=-1e5, hi=1e5, default=0.0)
+    detuning_offset_hz: float = spec("cw: static detuning of the cavity from the RF", "Hz",
+                                     lo=-1e5, hi=1e5, default=0.0)
+    duration_ms: float = spec("simulated time (cw; pulsed: the pulse and its decay if longer)",
+                              "ms", lo=0.0, lo_open=True, hi=2000.0, default=200.0)
+    sample_time_us: float = spec("sample time of the digital feedback", "us", lo=0.01, hi=1000.0,
+                                 default=1.0)
+    loop_delay_us: float = spec("loop delay of the RF feedback (a whole number of samples)", "us",
+                                lo=0.0, hi=100.0, default=1.0)
+    proportional_gain: float = spec("RF feedback gain K_p (drive per unit field error); 0 = "
+                                    "automatic, 60 degrees of phase margin", lo=0.0, hi=1e5,
+                                    auto=0.0, default=0.0)
+    integral_gain_per_s: float = spec("RF feedback integral gain K_i; 0 = automatic (the "
+                                      "proportional corner at the half-bandwidth / 10)", "1/s",
+                                      lo=0.0, hi=1e12, auto=0.0, default=0.0)
+    microphonic_lines_hz: tuple[float, ...] = spec(
+        "frequencies of the microphonic force lines; empty = the measured TRIUMF lines", "Hz",
+        lo=0.0, lo_open=True, hi=1e5, items=(0, 200), default=())
+    microphonic_forces_n: tuple[float, ...] = spec(
+        "amplitude of each line (one per line); empty = control.disturbance_force_n each", "N",
+        lo=0.0, hi=1e6, items=(0, 200), default=())
+    helium_pressure_ripple_mbar: float = spec("amplitude of a helium-pressure swing", "mbar",
+                                              lo=0.0, hi=100.0, default=0.01)
+    helium_pressure_ripple_hz: float = spec("its frequency", "Hz", lo=0.0, lo_open=True, hi=1e4,
+                                            default=1.0)
+    amplitude_tolerance_percent: float = spec("rms amplitude tolerance (European XFEL: 0.01 %)",
+                                              "%", lo=0.0, lo_open=True, hi=100.0, default=0.01)
+    phase_tolerance_deg: float = spec("rms phase tolerance (European XFEL: 0.01 deg)", "deg",
+                                      lo=0.0, lo_open=True, hi=180.0, default=0.01)
+
+    def cross_check(self, prefix: str) -> None:
+        if self.microphonic_forces_n and len(self.microphonic_forces_n) != len(
+                self.microphonic_lines_hz):
+            raise InputError(f"{prefix}.microphonic_forces_n",
+                             f"must give one amplitude per line of {prefix}.microphonic_lines_hz "
+                             f"({len(self.microphonic_lines_hz)}), got "
+                             f"{len(self.microphonic_forces_n)}")
+        ratio = self.loop_delay_us / self.sample_time_us
+        if abs(ratio - round(ratio)) > 1e-6:
+            raise InputError(f"{prefix}.loop_delay_us",
+                             f"must be a whole number of samples of {prefix}.sample_time_us = "
+                             f"{self.sample_time_us:g} us, got {self.loop_delay_us:g} us")
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole configuration, one dataclass per TOML section."""
 
@@ -592,6 +662,7 @@ class Config:
     control: ControlConfig
     rf: RFConfig = field(default_factory=RFConfig)
     supports: SupportsConfig = field(default_factory=SupportsConfig)
+    llrf: LLRFConfig = field(default_factory=LLRFConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def validate(self) -> None:

@@ -11,13 +11,14 @@ from .control.stage import STAGE as CONTROL
 from .detuning.stage import STAGE as DETUNING
 from .fem.stage import STAGE as MODES
 from .geometry.stage import STAGE as GEOMETRY
+from .llrf.stage import STAGE as LLRF
 from .rf.stage import STAGE as RF
 from .rom.stage import STAGE as ROM
 from .stage import Stage
 
 __all__ = ["STAGES", "stage_named", "downstream_of"]
 
-STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, RF, DETUNING, ROM, CONTROL)
+STAGES: tuple[Stage, ...] = (GEOMETRY, MODES, TABLE2, RF, DETUNING, ROM, CONTROL, LLRF)
 
 
 def stage_named(name: str, stages: tuple[Stage, ...] = STAGES) -> Stage:

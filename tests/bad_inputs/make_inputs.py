@@ -108,6 +108,9 @@ def calibration_targets() -> None:
     write("targets_ok.csv", ok)
     write("targets_empty.csv", "")
     write("targets_header_only.csv", "support,frequency_hz\n")
+    # the llrf stage's measured detuning (issue 21): times going back, a value that is not finite
+    write("detuning_not_monotonic.csv", "time_s,detuning_hz\n0.0,1.0\n1e-3,2.0\n5e-4,3.0\n")
+    write("detuning_nan.csv", "time_s,detuning_hz\n0.0,1.0\n1e-3,nan\n2e-3,3.0\n")
     write("targets_no_frequency.csv", "support,freq_hz\nfixed-free,56.9\n")
     write("targets_unknown_support.csv", "support,frequency_hz\nfixed-fre,56.9\n")
     write("targets_mid_fixed.csv", "support,frequency_hz\nmid-fixed,56.9\n")

@@ -1,7 +1,8 @@
 """Time simulation of the loops, steady-state amplitudes and the actuator demand.
 
-Simulation is python-control's ``forced_response`` (exact discretisation of the linear system for
-an input that is linear between samples), so lightly damped modes above the sample rate are
+Simulation is python-control's ``forced_response`` algorithm, compiled
+(:func:`cavityrom.lti.forced_response`: exact discretisation of the linear system for an input
+that is linear between samples), so lightly damped modes above the sample rate are
 integrated exactly; the sample rate only has to resolve the disturbance and the kept modes.
 
 Examples
@@ -82,16 +83,16 @@ class Response:
 
 def simulate(loop: ClosedLoop, t: np.ndarray, d: np.ndarray | None = None,
              x0: np.ndarray | None = None) -> Response:
-    """``control.forced_response`` of the loop to the disturbance ``d(t)`` from state ``x0``."""
-    import control
+    """The loop's response to the disturbance ``d(t)`` from state ``x0``: python-control's
+    ``forced_response`` algorithm, compiled (:func:`cavityrom.lti.forced_response`)."""
+    from ..lti import forced_response
 
     n = loop.A.shape[0]
     d = np.zeros_like(t) if d is None else np.asarray(d, dtype=float)
     x0 = np.zeros(n) if x0 is None else np.concatenate([np.asarray(x0, float),
                                                         np.zeros(n - np.size(x0))])
-    res = control.forced_response(loop.to_statespace(), T=t, U=d, X0=x0, return_x=True)
-    out = np.asarray(res.outputs)
-    return Response(t=t, d=d, y=out[0], u=out[1], stroke=out[2], states=np.asarray(res.states))
+    states, out = forced_response(loop.A, loop.B, loop.C, loop.D, t, d, x0)
+    return Response(t=t, d=d, y=out[0], u=out[1], stroke=out[2], states=states)
 
 
 def steady_state_amplitude(t: np.ndarray, signal: np.ndarray, frequency_hz: float,

@@ -16,6 +16,13 @@ Definitions (n = 0 dof vector x of the mechanical model, m; π-mode frequency f)
 - helium pressure: a uniform pressure of 1 mbar = 100 Pa on the outer wall surface (not the end
   faces), pushing the wall inwards (towards the axis), both end faces clamped:
   df/dp = gᵀx (Hz/mbar; positive p = the helium bath pressure rises, the vacuum stays inside);
+- per ROM support (``by_support``, issue 21): K_L and df/dp of the supports a ROM can belong to
+  (:data:`~cavityrom.supports.ACTUATED_SUPPORTS`), each on the system its modes were solved on
+  (the end spring included): the oracle of the ROM's modal sums plus residuals. A free-free body
+  has rigid modes R, so the load is first balanced by inertia relief, f̃ = f − MR(RᵀMR)⁻¹Rᵀf
+  (φᵀf̃ = φᵀf for every elastic mode), one axial dof is held, and the rigid part of the solution
+  is projected out (x M-orthogonal to R, as :func:`cavityrom.rom.boundary.static_response`
+  defines the static response by a bordered system instead);
 - per mode: each n = 0 mode φ (mass-normalised, as the fem stage stores it) detunes by gᵀφ Hz
   per unit modal coordinate (m·kg^½); per µm of mean axial motion of the left end face it is
   gᵀφ / (aᵀφ) · 1e-6 (null when the left end does not move). Modes with n >= 1 vary as cos nθ
@@ -34,12 +41,15 @@ import numpy as np
 
 from ..errors import InputError
 from ..fem.springs import check_spring
+from ..fem.supports import balanced_load, rigid_body_fields
+from ..supports import ACTUATED_SUPPORTS
 from ..fem.surface import boundary_load, face_mean_row, wall_quadrature
 from .statics import StaticSolver, clamp_dofs
 from .wall import wall_fields_at
 
 __all__ = ["WallOperators", "wall_operators", "DetuningResult", "analyse_detuning",
-           "K_END_RANGE_N_PER_M", "HELIUM_PRESSURE_PA", "higher_harmonic_check", "mode_detuning"]
+           "K_END_RANGE_N_PER_M", "HELIUM_PRESSURE_PA", "higher_harmonic_check", "mode_detuning",
+           "support_statics"]
 
 logger = logging.getLogger(__name__)
 
@@ -164,6 +174,50 @@ def mode_detuning(g: np.ndarray, system, modal, bcs: list[str] | None = None) ->
     return rows
 
 
+def _free_free_static(system, load: np.ndarray) -> np.ndarray:
+    """The elastic static response of a free body: balanced load, one axial dof held, the rigid
+    part projected out (x M-orthogonal to the rigid fields)."""
+    R = rigid_body_fields(system)
+    MR = np.asarray(system.M @ R)
+    z = system.component_dofs["z"]
+    held = np.array([z[np.argmin(system.basis.doflocs[1][z])]])
+    x = StaticSolver(system, held).solve(balanced_load(system, load))
+    return x - R @ np.linalg.solve(R.T @ MR, MR.T @ x)
+
+
+def support_statics(modal, g: np.ndarray, lorentz: np.ndarray, helium: np.ndarray,
+                    supports: tuple[str, ...] = ACTUATED_SUPPORTS) -> dict[str, dict]:
+    """K_L (Hz/(MV/m)²) and df/dp (Hz/mbar) of each support from one static solve each.
+
+    Parameters
+    ----------
+    modal : ModalResult
+        Its :meth:`support_system` (the end spring where the support has one).
+    g, lorentz, helium : (ndof,) arrays
+        Slater's vector and the wall loads of :func:`wall_operators`.
+    supports : tuple of str
+
+    Returns
+    -------
+    dict
+        ``{bc: {"lorentz_coefficient_hz_per_mv_m2", "pressure_sensitivity_hz_per_mbar",
+        "end_spring_n_per_m"}}``.
+    """
+    out = {}
+    for bc in supports:
+        system = modal.support_system(0, bc)
+        if bc == "free-free":
+            xl, xp = _free_free_static(system, lorentz), _free_free_static(system, helium)
+        else:
+            solver = StaticSolver(system, system.clamped_dofs(bc))
+            xl, xp = solver.solve(lorentz), solver.solve(helium)
+        out[bc] = {"lorentz_coefficient_hz_per_mv_m2": float(g @ xl),
+                   "pressure_sensitivity_hz_per_mbar": float(g @ xp),
+                   "end_spring_n_per_m": modal.end_spring_n_per_m if system is not modal.system(0)
+                   else None}
+    return out
+
+
 @dataclass
 class DetuningResult:
     """Everything the detuning stage computed (``detuning.json`` is :meth:`to_dict`)."""
@@ -184,6 +238,11 @@ class DetuningResult:
     nudge_m: float
     timings_s: dict = field(default_factory=dict)
     g: np.ndarray | None = field(default=None, repr=False)
+    #: K_L and df/dp per ROM support (:func:`support_statics`)
+    by_support: dict = field(default_factory=dict)
+    #: the wall loads on the n = 0 dofs: N per (MV/m)² (Lorentz) and N per mbar (helium)
+    lorentz_load: np.ndarray | None = field(default=None, repr=False)
+    helium_load: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def half_bandwidth_hz(self) -> float:
@@ -263,6 +322,7 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
         kl["end-spring"] = kl_of(k_end)
     x_he = both.solve(ops.helium)
     dfdp = float(g @ x_he)
+    by_support = support_statics(modal, g, ops.lorentz, ops.helium)
     t["static solves"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     modes_rows = mode_detuning(g, system, modal)
@@ -294,7 +354,8 @@ def analyse_detuning(modal, rf, k_end: float | None = None, slater_check: bool =
         slater_check=check, wall_profile=profile, end_spring_n_per_m=k_end,
         mesh={"mechanical_ndof": int(system.ndof), "rf_nodes": int(rf.field.mesh.n_nodes),
               "wall_points": int(wall["r"].size)},
-        nudge_m=ops.nudge_m, timings_s=t, g=g)
+        nudge_m=ops.nudge_m, timings_s=t, g=g, by_support=by_support, lorentz_load=ops.lorentz,
+        helium_load=ops.helium)
 
 
 def _normal_displacement(system, wall: dict, x: np.ndarray) -> np.ndarray:

@@ -8,7 +8,10 @@ of the spring model) and, when ``supports.end_spring`` is on, ``end-spring``),
 ``pressure_sensitivity_hz_per_mbar`` (``conventions`` says the sign), ``mode_detuning`` (per n = 0
 mode), and more: ``higher_harmonics``, ``slater_check`` (null when not run), ``half_bandwidth_hz``,
 ``conventions``, ``wall_profile``. ``slater.npz`` holds Slater's vector ``g_hz_per_m`` on the
-n = 0 mechanical dofs (the ROM's detuning row is gᵀφ).
+n = 0 mechanical dofs (the ROM's detuning row is gᵀφ) and the wall loads ``lorentz_load_n_per_mv_m2``
+(the radiation pressure at Eacc = 1 MV/m, the ROM's Lorentz input) and ``helium_load_n_per_mbar``.
+``by_support`` gives K_L and df/dp of each support a ROM can belong to (the static solves the
+ROM's modal sums plus residuals must reproduce).
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ def to_dict(r: DetuningResult) -> dict[str, Any]:
         "lorentz_coefficient_hz_per_mv_m2": r.lorentz_coefficient_hz_per_mv_m2,
         "lorentz_vs_end_stiffness": r.lorentz_vs_end_stiffness,
         "pressure_sensitivity_hz_per_mbar": r.pressure_sensitivity_hz_per_mbar,
+        "by_support": r.by_support,
         "mode_detuning": r.mode_detuning,
         "higher_harmonics": r.higher_harmonics,
         "slater_check": r.slater_check,
@@ -78,7 +82,8 @@ def save_result(r: DetuningResult, folder: str | Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     with atomic_path(folder / "slater.npz") as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, g_hz_per_m=r.g, schema=np.array(SCHEMA))
+            np.savez(fh, g_hz_per_m=r.g, lorentz_load_n_per_mv_m2=r.lorentz_load,
+                     helium_load_n_per_mbar=r.helium_load, schema=np.array(SCHEMA))
     return [write_json(folder / "detuning.json", to_dict(r)), folder / "slater.npz"]
 
 
@@ -91,6 +96,7 @@ def load_result(folder: str | Path) -> DetuningResult:
     try:
         with np.load(folder / "slater.npz", allow_pickle=False) as z:
             g = z["g_hz_per_m"]
+            lorentz, helium = z["lorentz_load_n_per_mv_m2"], z["helium_load_n_per_mbar"]
     except (OSError, KeyError, ValueError) as exc:
         raise InputError(str(folder / "slater.npz"), f"cannot be read: {exc}") from None
     prof = {k: np.asarray(v) for k, v in d["wall_profile"].items()}
@@ -103,4 +109,5 @@ def load_result(folder: str | Path) -> DetuningResult:
         pressure_sensitivity_hz_per_mbar=d["pressure_sensitivity_hz_per_mbar"],
         mode_detuning=d["mode_detuning"], higher_harmonics=d["higher_harmonics"],
         slater_check=d["slater_check"], wall_profile=prof, end_spring_n_per_m=d["end_spring_n_per_m"],
-        mesh=d["mesh"], nudge_m=d["wall_point_nudge_m"], timings_s=d.get("timings_s", {}), g=g)
+        mesh=d["mesh"], nudge_m=d["wall_point_nudge_m"], timings_s=d.get("timings_s", {}), g=g,
+        by_support=d["by_support"], lorentz_load=lorentz, helium_load=helium)

@@ -16,7 +16,7 @@ from ..config import validate_value
 from ..supports import CLAMPED_BOUNDARIES, SUPPORTS
 
 __all__ = ["SUPPORTS", "CLAMPED_BOUNDARIES", "check_support", "check_harmonic", "check_count",
-           "rigid_mode_count", "rigid_body_fields"]
+           "rigid_mode_count", "rigid_body_fields", "balanced_load"]
 
 
 def check_support(bc: str, parameter: str = "bc") -> str:
@@ -106,3 +106,15 @@ def rigid_body_fields(system) -> np.ndarray:
         R[comp["theta"], 1] = -z[comp["theta"]]
         R[comp["z"], 1] = -r[comp["z"]]
     return R
+
+
+def balanced_load(system, load: np.ndarray) -> np.ndarray:
+    """Inertia relief of a free body: ``f − MR(RᵀMR)⁻¹Rᵀf`` with R the rigid-body fields
+    (:func:`rigid_body_fields`). The result has no net axial force or torque, and every elastic
+    mode's modal force is unchanged (φᵀMR = 0, so φᵀf̃ = φᵀf)."""
+    f = np.asarray(load, dtype=float)
+    R = rigid_body_fields(system)
+    if R.shape[1] == 0:
+        return f
+    MR = np.asarray(system.M @ R)
+    return f - MR @ np.linalg.solve(R.T @ MR, R.T @ f)

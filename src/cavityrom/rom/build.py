@@ -163,6 +163,9 @@ def build_rom(
     keep: str = "driven-observed",
     source: dict[str, Any] | None = None,
     detuning: np.ndarray | None = None,
+    lorentz_load: np.ndarray | None = None,
+    pressure_load: np.ndarray | None = None,
+    driven_by: str = "tuner",
 ) -> ModalROM:
     """Modal ROM of the longitudinal n = 0 modes of ``bc`` (paper eqs. 18-38, plus damping).
 
@@ -193,6 +196,15 @@ def build_rom(
     detuning : (ndof,) array, optional
         Slater's vector g of the detuning stage (Hz per m of each n = 0 dof): adds the detuning
         row ``c_det_i = gᵀφ_i`` (in the chosen normalisation) and its static correction.
+    lorentz_load, pressure_load : (ndof,) arrays, optional
+        The detuning stage's wall loads (N per (MV/m)², N per mbar): add the inputs
+        ``b_lorentz_i = φ_iᵀ f_L`` and ``b_pressure_i = φ_iᵀ f_p`` (``cavityrom.rom/3``) and their
+        static residuals on both output rows. A free-free body takes them balanced by inertia
+        relief (:func:`cavityrom.fem.supports.balanced_load`; the modal forces are unchanged).
+    driven_by : {"tuner", "any"}
+        What "driven" means for ``keep``: by the tuner alone, or by any input (tuner, Lorentz
+        or helium pressure: the plant of the LLRF stage, where the Lorentz force drives modes
+        the tuner does not).
 
     Returns
     -------
@@ -234,6 +246,20 @@ def build_rom(
     sign[sign == 0] = 1.0
     X, b_all, c_all, right_all = X * sign, b_all * sign, c_all * sign, right_all * sign
     det_all = None if detuning is None else X.T @ np.asarray(detuning, dtype=float)
+    if (lorentz_load is None) != (pressure_load is None):
+        raise InputError("lorentz_load", "give the Lorentz and the helium-pressure loads together")
+    if driven_by not in ("tuner", "any"):
+        raise InputError("driven_by", f"must be 'tuner' or 'any', got {driven_by!r}")
+    loads = None
+    if lorentz_load is not None:
+        from ..fem.supports import balanced_load
+
+        loads = [balanced_load(system, f) if bc == "free-free" else np.asarray(f, dtype=float)
+                 for f in (lorentz_load, pressure_load)]
+        load_all = [X.T @ f for f in loads]
+        if driven_by == "any":
+            for v in load_all:
+                driven = driven | (np.abs(v) > COUPLING_RTOL * max(np.abs(v).max(), 1e-300))
 
     halves = ["both"] * f_long.size
     pairs: list[tuple[int, int]] = []
@@ -313,6 +339,7 @@ def build_rom(
     omega = 2 * np.pi * f_long[chosen]
     b, c = b_all[chosen], c_all[chosen]
     c_det = None if det_all is None else det_all[chosen]
+    b_loads = None if loads is None else [v[chosen] for v in load_all]
     mass = np.ones(chosen.size)
     if normalisation == "sensor":
         bad = np.flatnonzero(~observed[chosen])
@@ -324,6 +351,8 @@ def build_rom(
                              "normalisation = 'mass' or keep = 'observed' / 'driven-observed'")
         if c_det is not None:
             c_det = c_det / c
+        if b_loads is not None:
+            b_loads = [v / c for v in b_loads]
         mass, b, c = 1 / c**2, b / c, np.ones(chosen.size)
     zeta = np.atleast_1d(np.asarray(damping_ratio, dtype=float))
     if zeta.size not in (1, chosen.size):
@@ -339,6 +368,16 @@ def build_rom(
     if c_det is not None and static_correction:
         # the omitted modes' static detuning per N of tuner force (the same residual flexibility)
         det_feedthrough = float(np.asarray(detuning) @ x_static) - float(np.sum(c_det * b / k_modal))
+    load_fields = {}
+    if b_loads is not None:
+        load_fields = {"b_lorentz": b_loads[0], "b_pressure": b_loads[1]}
+        names = (("feedthrough_lorentz_m_per_mv_m2", "detuning_feedthrough_lorentz_hz_per_mv_m2"),
+                 ("feedthrough_pressure_m_per_mbar", "detuning_feedthrough_pressure_hz_per_mbar"))
+        for f, bl, (y_name, det_name) in zip(loads, b_loads, names):
+            x = static_response(system, bc, f) if static_correction else None
+            load_fields[y_name] = 0.0 if x is None else float(s_row @ x) - float(np.sum(c * bl / k_modal))
+            load_fields[det_name] = 0.0 if x is None or c_det is None else \
+                float(np.asarray(detuning) @ x) - float(np.sum(c_det * bl / k_modal))
     e_z = system.axial_unit_displacement()
     mass_total = float(e_z @ system.M @ e_z)
     z = system.basis.mesh.p[1]
@@ -369,4 +408,5 @@ def build_rom(
     return ModalROM(bc=bc, normalisation=normalisation, frequencies_hz=f_long[chosen],
                     modal_mass_kg=mass, damping_ratio=np.array(zeta, dtype=float), b=b, c=c,
                     feedthrough_m_per_n=feedthrough, source=src, mode_info=mode_info,
-                    c_detuning_hz_per_unit=c_det, detuning_feedthrough_hz_per_n=det_feedthrough)
+                    c_detuning_hz_per_unit=c_det, detuning_feedthrough_hz_per_n=det_feedthrough,
+                    **load_fields)

@@ -12,6 +12,17 @@ A second output row (schema ``cavityrom.rom/2``, issue 13): the detuning of the 
 ``Δf = c_det δ + d_det u`` (Hz), with ``c_det_i = gᵀφ_i`` (Slater's vector g of the detuning
 stage on the mode shape in this ROM's normalisation) and ``d_det`` the omitted modes' static
 detuning per N of tuner force. ``cavityrom.rom/1`` files (no detuning row) are still read.
+
+Two more inputs (schema ``cavityrom.rom/3``, issue 21): the Lorentz load, ``b_lorentz_i = φ_iᵀ f_L``
+(modal force per (MV/m)² of Eacc², the radiation pressure of the π mode on the inner wall), and
+the helium pressure, ``b_pressure_i = φ_iᵀ f_p`` (modal force per mbar on the outer wall), each
+with the static residual of the omitted modes on both output rows. With them
+
+    M δ'' + D δ' + K δ = b u + b_L Eacc² + b_p p,
+    [y; Δf] = [c; c_det] δ + [[d, d_L, d_p], [d_det, d_det,L, d_det,p]] [u; Eacc²; p],
+
+and the per-mode Lorentz coefficient is ``K_L,i = c_det,i b_L,i / k_i`` (Hz/(MV/m)²): their sum
+plus ``d_det,L`` is the static K_L of the support. ``/2`` and ``/1`` files are still read.
 """
 
 from __future__ import annotations
@@ -31,9 +42,10 @@ from ..errors import InputError
 __all__ = ["ModalROM", "ROM_SCHEMA", "ROM_BCS", "check_rom_bc", "MAX_ROM_MODES", "ROM_LIMITS",
            "ROM_FIELDS", "RomField", "check_rom_fields"]
 
-ROM_SCHEMA = "cavityrom.rom/2"
-#: schemas :meth:`ModalROM.from_dict` reads (``/1``: no detuning row)
-ROM_SCHEMAS_READ = ("cavityrom.rom/1", "cavityrom.rom/2")
+ROM_SCHEMA = "cavityrom.rom/3"
+#: schemas :meth:`ModalROM.from_dict` reads (``/1``: no detuning row; ``/2``: no Lorentz and
+#: helium-pressure inputs)
+ROM_SCHEMAS_READ = ("cavityrom.rom/1", "cavityrom.rom/2", "cavityrom.rom/3")
 #: Most modes a ROM file may hold (the spillover model of the TESLA cavity up to 5 kHz has 18;
 #: the controller's closed loop and its simulations grow as the cube of the mode count).
 MAX_ROM_MODES = 200
@@ -76,6 +88,18 @@ ROM_FIELDS = {
                                     per_mode=False, default=0.0),
     "detuning_feedthrough_hz_per_n": RomField(Bound("static detuning", "Hz/N", lo=-1e12, hi=1e12),
                                               per_mode=False, default=0.0),
+    "b_lorentz": RomField(Bound("Lorentz input vector", lo=-1e12, hi=1e12), default=None),
+    "b_pressure": RomField(Bound("helium-pressure input vector", lo=-1e12, hi=1e12), default=None),
+    "feedthrough_lorentz_m_per_mv_m2": RomField(Bound("residual Lorentz displacement", "m/(MV/m)^2",
+                                                      lo=-1e3, hi=1e3), per_mode=False, default=0.0),
+    "detuning_feedthrough_lorentz_hz_per_mv_m2": RomField(
+        Bound("residual Lorentz detuning", "Hz/(MV/m)^2", lo=-1e12, hi=1e12), per_mode=False,
+        default=0.0),
+    "feedthrough_pressure_m_per_mbar": RomField(Bound("residual pressure displacement", "m/mbar",
+                                                      lo=-1e3, hi=1e3), per_mode=False, default=0.0),
+    "detuning_feedthrough_pressure_hz_per_mbar": RomField(
+        Bound("residual pressure detuning", "Hz/mbar", lo=-1e12, hi=1e12), per_mode=False,
+        default=0.0),
 }
 #: The fields of a ROM that are config keys' values, checked by those keys' rules (``rom.bc``, ...)
 ROM_KEYS = ("bc", "normalisation")
@@ -217,14 +241,25 @@ class ModalROM:
     mode_info: list[dict[str, Any]] = field(default_factory=list)
     c_detuning_hz_per_unit: np.ndarray | None = None
     detuning_feedthrough_hz_per_n: float = 0.0
+    b_lorentz: np.ndarray | None = None
+    b_pressure: np.ndarray | None = None
+    feedthrough_lorentz_m_per_mv_m2: float = 0.0
+    detuning_feedthrough_lorentz_hz_per_mv_m2: float = 0.0
+    feedthrough_pressure_m_per_mbar: float = 0.0
+    detuning_feedthrough_pressure_hz_per_mbar: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("frequencies_hz", "modal_mass_kg", "damping_ratio", "b", "c"):
             setattr(self, name, np.atleast_1d(np.asarray(getattr(self, name), dtype=float)))
-        self.feedthrough_m_per_n = float(self.feedthrough_m_per_n)
-        if self.c_detuning_hz_per_unit is not None:
-            self.c_detuning_hz_per_unit = np.atleast_1d(np.asarray(self.c_detuning_hz_per_unit, dtype=float))
-        self.detuning_feedthrough_hz_per_n = float(self.detuning_feedthrough_hz_per_n)
+        own = {f.name for f in dataclasses.fields(self)}
+        for name, f in ROM_FIELDS.items():
+            if name not in own:  # modal_stiffness_n_per_m: derived
+                continue
+            value = getattr(self, name)
+            if not f.per_mode:
+                setattr(self, name, float(value))
+            elif value is not None:
+                setattr(self, name, np.atleast_1d(np.asarray(value, dtype=float)))
         self.validate()
 
     # ---------------------------------------------------------------- checks
@@ -282,18 +317,54 @@ class ModalROM:
         """True when the ROM carries the detuning output row (``c_detuning_hz_per_unit``)."""
         return self.c_detuning_hz_per_unit is not None
 
-    def to_statespace(self):
-        """python-control ``StateSpace``: input tuner force u (N); outputs end displacement y (m)
-        and, when :attr:`has_detuning`, the π-mode detuning ``df`` (Hz)."""
-        import control
+    @property
+    def has_loads(self) -> bool:
+        """True when the ROM carries the Lorentz and helium-pressure inputs (``cavityrom.rom/3``)."""
+        return self.b_lorentz is not None and self.b_pressure is not None
 
+    @property
+    def lorentz_coefficients_hz_per_mv_m2(self) -> np.ndarray:
+        """K_L,i = c_det,i b_L,i / k_i per mode (Hz/(MV/m)²); their sum plus
+        :attr:`detuning_feedthrough_lorentz_hz_per_mv_m2` is the static K_L of the support."""
+        if not (self.has_loads and self.has_detuning):
+            raise InputError("rom.b_lorentz", "this ROM has no Lorentz input or no detuning row "
+                                              "(a cavityrom.rom/1 or /2 file)")
+        return self.c_detuning_hz_per_unit * self.b_lorentz / self.modal_stiffness_n_per_m
+
+    def io_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list, list]:
+        """``(A, B, C, D, inputs, outputs)`` of every input and output the ROM has.
+
+        Inputs ``u`` (N) and, with :attr:`has_loads`, ``eacc2`` ((MV/m)²) and ``p_he`` (mbar);
+        outputs ``y`` (m) and, with :attr:`has_detuning`, ``df`` (Hz). State Δ = [δ; δ'].
+        """
         A, B, C, D = self.state_matrices()
+        inputs = ["u"]
+        d_rows = [[self.feedthrough_m_per_n], [self.detuning_feedthrough_hz_per_n]]
+        if self.has_loads:
+            k = self.n_modes
+            B = np.column_stack([B[:, 0]] + [np.concatenate([np.zeros(k), v / self.modal_mass_kg])
+                                             for v in (self.b_lorentz, self.b_pressure)])
+            d_rows = [[self.feedthrough_m_per_n, self.feedthrough_lorentz_m_per_mv_m2,
+                       self.feedthrough_pressure_m_per_mbar],
+                      [self.detuning_feedthrough_hz_per_n, self.detuning_feedthrough_lorentz_hz_per_mv_m2,
+                       self.detuning_feedthrough_pressure_hz_per_mbar]]
+            inputs += ["eacc2", "p_he"]
         outputs = ["y"]
+        D = np.array(d_rows[:1])
         if self.has_detuning:
             C = np.vstack([C, np.concatenate([self.c_detuning_hz_per_unit, np.zeros(self.n_modes)])])
-            D = np.vstack([D, [[self.detuning_feedthrough_hz_per_n]]])
+            D = np.array(d_rows)
             outputs.append("df")
-        return control.ss(A, B, C, D, inputs=["u"], outputs=outputs,
+        return A, B, C, D, inputs, outputs
+
+    def to_statespace(self):
+        """python-control ``StateSpace`` of :meth:`io_matrices`: inputs tuner force u (N) and,
+        when :attr:`has_loads`, Eacc² ((MV/m)²) and helium pressure (mbar); outputs end
+        displacement y (m) and, when :attr:`has_detuning`, the π-mode detuning ``df`` (Hz)."""
+        import control
+
+        A, B, C, D, inputs, outputs = self.io_matrices()
+        return control.ss(A, B, C, D, inputs=inputs, outputs=outputs,
                           states=[f"delta{i+1}" for i in range(self.n_modes)]
                           + [f"ddelta{i+1}" for i in range(self.n_modes)])
 
@@ -329,6 +400,14 @@ class ModalROM:
             "feedthrough_m_per_n": self.feedthrough_m_per_n,
             "c_detuning_hz_per_unit": self.c_detuning_hz_per_unit,
             "detuning_feedthrough_hz_per_n": self.detuning_feedthrough_hz_per_n,
+            "b_lorentz": self.b_lorentz,
+            "b_pressure": self.b_pressure,
+            "feedthrough_lorentz_m_per_mv_m2": self.feedthrough_lorentz_m_per_mv_m2,
+            "detuning_feedthrough_lorentz_hz_per_mv_m2": self.detuning_feedthrough_lorentz_hz_per_mv_m2,
+            "feedthrough_pressure_m_per_mbar": self.feedthrough_pressure_m_per_mbar,
+            "detuning_feedthrough_pressure_hz_per_mbar": self.detuning_feedthrough_pressure_hz_per_mbar,
+            "lorentz_coefficients_hz_per_mv_m2": (self.lorentz_coefficients_hz_per_mv_m2
+                                                  if self.has_loads and self.has_detuning else None),
             "units": {
                 "frequencies_hz": "Hz",
                 "modal_mass_kg": "kg" if self.normalisation == "sensor" else "1 (mass-normalised)",
@@ -343,6 +422,9 @@ class ModalROM:
                 "c_detuning_hz_per_unit": "Hz of pi-mode detuning per m of modal coordinate"
                      if self.normalisation == "sensor" else "Hz per m*kg^1/2 of modal coordinate",
                 "detuning_feedthrough_hz_per_n": "Hz/N",
+                "b_lorentz": "modal force per (MV/m)^2 of Eacc^2 (as b, per N of tuner force)",
+                "b_pressure": "modal force per mbar of helium pressure (as b, per N of tuner force)",
+                "lorentz_coefficients_hz_per_mv_m2": "K_L,i = c_detuning_i b_lorentz_i / k_i",
             },
             "source": self.source,
             "mode_info": self.mode_info,
@@ -365,6 +447,9 @@ class ModalROM:
                                                     f"got {data.get('schema')!r}")
         fields = check_rom_fields(data, where, max_modes)
         k_file = fields.pop("modal_stiffness_n_per_m")
+        if (fields["b_lorentz"] is None) != (fields["b_pressure"] is None):
+            raise InputError(_key(where, "b_lorentz"), "b_lorentz and b_pressure come together "
+                                                       "(both numbers or both null)")
         try:
             rom = cls(**fields, source=data.get("source", {}), mode_info=data.get("mode_info", []))
         except InputError as exc:
@@ -389,13 +474,15 @@ class ModalROM:
         from .._io import to_jsonable
 
         M, D, K = self.matrices()
-        A, B, C, Dss = self.state_matrices()
+        A, B, C, Dss, inputs, outputs = self.io_matrices()
         return {
             "schema": ROM_SCHEMA, "bc": self.bc, "normalisation": self.normalisation,
             "frequencies_hz": self.frequencies_hz[:, None], "damping_ratio": self.damping_ratio[:, None],
             "M": M, "K": K, "D": D, "b": self.b[:, None], "c": self.c[None, :],
             "feedthrough_m_per_n": self.feedthrough_m_per_n,
-            "A": A, "B": B, "C": C, "Dss": Dss,
+            "A": A, "B": B, "C": C, "Dss": Dss, "inputs": inputs, "outputs": outputs,
+            **({} if not self.has_loads else {
+                "b_lorentz": self.b_lorentz[:, None], "b_pressure": self.b_pressure[:, None]}),
             **({} if not self.has_detuning else {
                 "c_detuning": self.c_detuning_hz_per_unit[None, :],
                 "detuning_feedthrough_hz_per_n": self.detuning_feedthrough_hz_per_n}),
@@ -405,7 +492,8 @@ class ModalROM:
     def save_mat(self, path: str | Path) -> Path:
         """Write ``rom.mat`` for MATLAB users (scipy.io.savemat, atomically).
 
-        In MATLAB: ``S = load('rom.mat'); sys = ss(S.A, S.B, S.C, S.Dss);``.
+        In MATLAB: ``S = load('rom.mat'); sys = ss(S.A, S.B, S.C, S.Dss);`` with every input
+        (``S.inputs``: u, and eacc2, p_he for a ``/3`` ROM) and output (``S.outputs``: y, df).
         """
         import scipy.io
 

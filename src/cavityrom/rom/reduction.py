@@ -79,6 +79,13 @@ def _g(detuning) -> np.ndarray | None:
     return getattr(detuning, "g", detuning)
 
 
+def _loads(detuning) -> dict[str, Any]:
+    """The wall loads of a DetuningResult as :func:`~cavityrom.rom.build.build_rom` arguments
+    (none for a bare Slater vector or no detuning stage)."""
+    return {"lorentz_load": getattr(detuning, "lorentz_load", None),
+            "pressure_load": getattr(detuning, "helium_load", None)}
+
+
 def _detuning_source(detuning) -> dict[str, Any]:
     """What the control stage needs of the RF side: f_pi, the assumed Q_L, the half-bandwidth."""
     if not hasattr(detuning, "half_bandwidth_hz"):
@@ -120,7 +127,7 @@ def reduce(modal, config: Any, bc: str | None = None, solution=None, detuning=No
     with timed(logger, f"build ROM ({opts['bc']})"):
         return build_rom(system, solution, source={**_source(modal, system, config.rom),
                                                    **_detuning_source(detuning)},
-                         detuning=_g(detuning), **opts)
+                         detuning=_g(detuning), **_loads(detuning), **opts)
 
 
 def spillover_solution(modal, config: Any, bc: str | None = None):
@@ -148,7 +155,8 @@ def spillover_model(modal, config: Any, bc: str | None = None, detuning=None,
     source = {**_source(modal, system, config.rom), **_detuning_source(detuning), "role": "spillover model",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
     with timed(logger, f"full ROM of {opts['bc']} up to {opts['fmax_hz']:g} Hz (spillover model)"):
-        return build_rom(system, solution, source=source, detuning=_g(detuning), **opts)
+        return build_rom(system, solution, source=source, detuning=_g(detuning),
+                         **_loads(detuning), **opts)
 
 
 def detuning_plant(modal, config: Any, bc: str | None = None, detuning=None,
@@ -172,10 +180,12 @@ def detuning_plant(modal, config: Any, bc: str | None = None, detuning=None,
     opts.update(modes=None, fmax_hz=config.control.spillover_fmax_hz)
     system = modal.support_system(0, opts["bc"])
     source = {**_source(modal, system, config.rom), **_detuning_source(detuning),
-              "role": "detuning plant (every driven longitudinal mode, seen by the sensor or not)",
+              "role": "detuning plant (every longitudinal mode driven by the tuner, the Lorentz force "
+                      "or the helium pressure, seen by the sensor or not)",
               "spillover_fmax_hz": config.control.spillover_fmax_hz}
     with timed(logger, f"detuning plant of {opts['bc']} up to {opts['fmax_hz']:g} Hz"):
-        return build_rom(system, solution, source=source, detuning=_g(detuning), **opts)
+        return build_rom(system, solution, source=source, detuning=_g(detuning), **_loads(detuning),
+                         driven_by="any", **opts)
 
 
 @dataclass

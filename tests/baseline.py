@@ -56,8 +56,10 @@ SKIPPED_KEYS = {"config", "config_digest", "timings_s", "elapsed_s", "finished_u
 #: keys of explanatory text, which may be worded anew (every other string must be equal)
 PROSE_KEYS = {"notes", "warnings", "text", "control_law", "definition", "role", "reason"}
 
-#: string changes a later issue made on purpose (old -> new): issue 13 added the ROM's detuning row
-ALLOWED_CHANGES = {("cavityrom.rom/1", "cavityrom.rom/2")}
+#: string changes a later issue made on purpose (old -> new): issue 13 added the ROM's detuning row,
+#: issue 21 its Lorentz and helium-pressure inputs
+ALLOWED_CHANGES = {("cavityrom.rom/1", "cavityrom.rom/2"), ("cavityrom.rom/1", "cavityrom.rom/3"),
+                   ("cavityrom.rom/2", "cavityrom.rom/3")}
 
 #: relative tolerance of every result (ten times the 1e-7 float64 floor of the lowest modes)
 RTOL = 1e-6

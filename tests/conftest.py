@@ -33,7 +33,7 @@ def _own_stage_cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("CAVITYROM_CACHE", str(tmp_path_factory.mktemp("cache")))
 
 #: the small cavity of the pipeline tests: one cell on a coarse mesh
-SMALL_RUN_OVERRIDES = ["geometry.cells=1", "mesh.size_mm=2.8"]
+SMALL_RUN_OVERRIDES = ["geometry.cells=1", "mesh.size_mm=2.8", "llrf.duration_ms=50"]
 
 
 @pytest.fixture(scope="session")

@@ -56,7 +56,7 @@ KNOWN_FIGURE_CODE = {
 # ------------------------------------------------------------------------------- layers
 #: top-level modules that build on nothing of the package but each other
 BASE = {"_io", "_layout", "_progress", "_version", "cache", "config", "config_schema", "errors",
-        "executor", "linalg", "outdir", "paper", "report", "stage", "supports"}
+        "executor", "linalg", "lti", "outdir", "paper", "report", "stage", "supports"}
 #: what runs, checks, sweeps and fits stages, and the command line
 ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "config_command", "graph",
                  "pipeline", "registry", "sweep"}
@@ -247,7 +247,7 @@ def _allowed() -> dict[str, set[str]]:
     closure: dict[str, set[str]] = {}
     for st in STAGES:
         up = set()
-        for u in st.upstream:
+        for u in (*st.upstream, *st.optional_upstream):   # an optional upstream is read too
             up |= {pkg[u]} | closure[pkg[u]]
         closure[pkg[st.name]] = up
     return closure
@@ -255,7 +255,7 @@ def _allowed() -> dict[str, set[str]]:
 
 def test_stage_packages_import_only_their_upstream():
     """Oracle: the registry's upstream order -- a stage package may import only the packages of its
-    upstream stages (directly or transitively) and the base modules."""
+    upstream stages, required or optional (directly or transitively), and the base modules."""
     allowed = _allowed()
     stage_packages = set(allowed)
     bad = []

@@ -110,12 +110,14 @@ def _toml(value):
     return repr(value) if not isinstance(value, str) else f'"{value}"'
 
 
-def _with_first(value, new):
-    """``value`` (a scalar or nested list) with its first scalar replaced by ``new``."""
+def _with_first(value, new, key=None):
+    """``value`` (a scalar or nested list) with its first scalar replaced by ``new``; an empty
+    list becomes one item of the key's type (a pair [re, im] for observer_poles, else a number)."""
     if isinstance(value, (list, tuple)):
         if not value:
-            return [[new, 1.0]]  # observer_poles: an empty list of [re, im] pairs
-        return [_with_first(value[0], new)] + list(value[1:])
+            item = typing.get_args(key_spec(key).type)[0] if key else tuple
+            return [[new, 1.0]] if typing.get_origin(item) is tuple or item is tuple else [new]
+        return [_with_first(value[0], new, None)] + list(value[1:])
     return new
 
 
@@ -149,7 +151,7 @@ NUMBER_KEYS = [s.key for s in SPECS if _scalar_type(s.type) in (int, float)]
 @pytest.mark.parametrize("key", NUMBER_KEYS)
 @pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
 def test_non_finite_values_are_refused_for_every_number_key(key, bad):
-    value = _with_first(_default(key), bad)
+    value = _with_first(_default(key), bad, key)
     with pytest.raises(InputError) as err:
         load_config(overrides=[f"{key}={_toml(value)}"])
     assert err.value.parameter == key
@@ -166,16 +168,16 @@ def test_every_range_end_is_enforced(key):
         if open_:
             outside = end
         with pytest.raises(InputError) as err:
-            validate_value(key, _with_first(default, tp(outside)))
+            validate_value(key, _with_first(default, tp(outside), key))
         assert err.value.parameter == key
         if not open_:
-            validate_value(key, _with_first(default, tp(end)))
+            validate_value(key, _with_first(default, tp(end), key))
 
 
 @pytest.mark.parametrize("key", [s.key for s in SPECS if _scalar_type(s.type) is int])
 def test_integer_keys_refuse_fractions(key):
     with pytest.raises(InputError) as err:
-        load_config(overrides=[f"{key}={_toml(_with_first(_default(key), 2.5))}"])
+        load_config(overrides=[f"{key}={_toml(_with_first(_default(key), 2.5, key))}"])
     assert err.value.parameter == key
 
 
@@ -310,13 +312,13 @@ def test_schema_and_loader_refuse_the_same_bound(key, tmp_path):
         exclusive = f"exclusive{side}" in scalar
         end = scalar[f"exclusive{side}" if exclusive else side.lower()]
         outside = end if exclusive else end + step * (1 if tp is int else max(abs(end) * 1e-6, 1e-9))
-        f.write_text(f"[{section}]\n{leaf} = {_toml(_with_first(_default(key), tp(outside)))}\n")
+        f.write_text(f"[{section}]\n{leaf} = {_toml(_with_first(_default(key), tp(outside), key))}\n")
         assert not VALIDATOR.is_valid(tomllib.loads(f.read_text())), (key, outside)
         with pytest.raises(InputError) as err:
             load_config(f)
         assert err.value.parameter == key
         if not exclusive:
-            value = _with_first(_default(key), tp(end))
+            value = _with_first(_default(key), tp(end), key)
             f.write_text(f"[{section}]\n{leaf} = {_toml(value)}\n")
             assert VALIDATOR.is_valid(tomllib.loads(f.read_text())), (key, end)
             validate_value(key, value)

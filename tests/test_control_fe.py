@@ -18,8 +18,10 @@ def test_bc_path_builds_roms_and_meets_20_db(tmp_path):
     """Oracles: two methods (closed-loop frequency response vs steady-state simulation within 1 dB,
     both >= 20 dB at each of the three mid-fixed longitudinal modes, zeta = 0.01); closed-loop
     eigenvalues on the full FE model (spillover verdict recorded); the ROM written into design.json
-    reloads as a valid ModalROM. Reduced: 3 mm mesh, full model to 2 kHz."""
-    overrides = ["mesh.size_mm=3.0", "control.spillover_fmax_hz=2000"] if REDUCED else []
+    reloads as a valid ModalROM. Reduced: 3 mm mesh, full model to 2 kHz, the n = 0 modes alone
+    (the control command reads no other harmonic)."""
+    overrides = ["mesh.size_mm=3.0", "control.spillover_fmax_hz=2000",
+                 "modes.harmonics=[0]"] if REDUCED else []
     cfg = load_config(overrides=overrides)
     out = tmp_path / "out"
     run_command("control", cfg, stage_options("control", ["--bc", "mid-fixed"]), out)

@@ -32,7 +32,13 @@ def data():
 def test_limits_are_those_of_the_hand_written_checks():
     assert ROM_LIMITS == {"frequencies_hz": 1e6, "modal_mass_kg": 1e12, "b": 1e12, "c": 1e12,
                           "feedthrough_m_per_n": 1e3, "c_detuning_hz_per_unit": 1e16,
-                          "detuning_feedthrough_hz_per_n": 1e12}
+                          "detuning_feedthrough_hz_per_n": 1e12,
+                          # issue 21 (cavityrom.rom/3): the Lorentz and helium-pressure inputs
+                          "b_lorentz": 1e12, "b_pressure": 1e12,
+                          "feedthrough_lorentz_m_per_mv_m2": 1e3,
+                          "detuning_feedthrough_lorentz_hz_per_mv_m2": 1e12,
+                          "feedthrough_pressure_m_per_mbar": 1e3,
+                          "detuning_feedthrough_pressure_hz_per_mbar": 1e12}
     assert ROM_FIELDS["damping_ratio"].bound == key_spec("rom.damping_ratio").bound
 
 
@@ -55,6 +61,9 @@ def test_each_declared_bound_is_enforced_on_files(name, data, tmp_path):
                 continue
             new = dict(data, **{name: [value, *data["frequencies_hz"][1:]] if name == "frequencies_hz"
                                 else ([value] * 3 if f.per_mode else value)})
+            partner = {"b_lorentz": "b_pressure", "b_pressure": "b_lorentz"}.get(name)
+            if partner:   # the two loads come together
+                new[partner] = [1.0] * 3
             new.pop("modal_stiffness_n_per_m")
             path.write_text(json.dumps(new))
             if ok:

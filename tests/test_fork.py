@@ -185,9 +185,8 @@ def test_serial_run_starts_no_child_and_writes_the_files_of_the_default_run(smal
                                                                               monkeypatch, request):
     """Oracle: ``background=False`` forks nothing and starts no process or thread (the counters
     of :func:`_no_child_process`), and writes the files of the default run (stages beside each
-    other, supports, figures and RF re-solves in child processes)."""
-    if _ran_afresh(request):
-        return
+    other, supports, figures and RF re-solves in child processes). A serial run forks nothing,
+    so unlike the tests of the forking path it needs no fresh interpreter."""
     config, out, result = small_run
     serial = tmp_path / "serial"
     with _no_child_process(monkeypatch):

@@ -31,7 +31,7 @@ from cavityrom.pipeline import run_pipeline
 from cavityrom.report import Section
 from cavityrom.stage import Option, Output, Stage
 
-from baseline import PROSE_KEYS  # noqa: E402
+from baseline import PROSE_KEYS, file_differences  # noqa: E402
 from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 SETS = [a for s in SMALL for a in ("--set", s)]
@@ -69,17 +69,17 @@ def _cli(*args, cache: Path):
 
 def test_rom_command_equals_run_and_control_reuses_it(small_run, tmp_path, caplog):
     """One way to run a stage: `cavityrom rom --bc mid-fixed` computes its upstream chain as
-    `cavityrom run` does, so its rom.json equals run's rom/mid-fixed/rom.json to 1e-9 (the two
-    solve in different processes, so only threaded round-off may differ), the detuning row
-    included; `cavityrom control --bc mid-fixed` then reuses every upstream stage
-    from the cache (the log says so) and reports the Hz figures of run's design.json."""
+    `cavityrom run` does, so its rom.json equals run's rom/mid-fixed/rom.json by the baseline
+    comparator (1e-6 relative, round-off zeros by their key's scale: the two solve in different
+    processes, so only threaded round-off may differ), the detuning row and the loads included;
+    `cavityrom control --bc mid-fixed` then reuses every upstream stage from the cache (the log
+    says so) and reports the Hz figures of run's design.json."""
     _, run_out, _ = small_run
     a = tmp_path / "A"
     assert main(["rom", "--bc", "mid-fixed", *SETS, "--out", str(a), "--quiet"]) == 0
     mine = json.loads((a / "rom.json").read_text())
-    theirs = json.loads((run_out / "rom" / "mid-fixed" / "rom.json").read_text())
-    assert mine["c_detuning_hz_per_unit"] is not None
-    _numbers(mine, theirs, rtol=1e-9)
+    assert mine["c_detuning_hz_per_unit"] is not None and mine["b_lorentz"] is not None
+    assert file_differences(run_out / "rom" / "mid-fixed" / "rom.json", a / "rom.json") == []
     caplog.set_level("INFO", logger="cavityrom")
     c = tmp_path / "C"
     assert main(["control", "--bc", "mid-fixed", *SETS, "--out", str(c)]) == 0

@@ -120,3 +120,18 @@ def test_the_folder_loads_back(llrf_out):
     d = json.loads((llrf_out / "llrf" / "llrf.json").read_text())
     assert json.loads(json.dumps(to_dict(r), default=float))["cases"] == d["cases"]
     assert r.resonance["roots"].shape[1] == 3 and r.signals["pulsed"]["flattop"].dtype == bool
+
+
+def test_cmoc_form_carries_the_static_lorentz_coefficient(llrf_out):
+    """cmoc.json: f0 and Q of the plant's modes (Q = 1/(2 zeta) = 50 at rom.damping_ratio 0.01),
+    and the electrical mode's mech_couplings ((rad/s)/V^2) plus the residual give back the static
+    K_L of the detuning stage (1e-6)."""
+    d = _strict(llrf_out / "llrf" / "cmoc.json")
+    llrf = json.loads((llrf_out / "llrf" / "llrf.json").read_text())
+    rom = json.loads((llrf_out / "rom" / "detuning_plant_mid-fixed.json").read_text())
+    assert [m["f0"] for m in d["mechanical_modes"]] == rom["frequencies_hz"]
+    assert all(m["Q"] == pytest.approx(50.0, rel=1e-12) for m in d["mechanical_modes"])
+    volts_per_mv_m = d["electrical_mode"]["active_length_m"] * 1e6
+    kl = sum(d["electrical_mode"]["mech_couplings"]) * volts_per_mv_m**2 / (2 * math.pi)
+    assert kl + d["residual"]["lorentz_hz_per_mv_m2"] == pytest.approx(
+        llrf["lorentz_coefficient_static_hz_per_mv_m2"], rel=1e-6)

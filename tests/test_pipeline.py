@@ -129,7 +129,7 @@ def test_a_change_recomputes_the_stages_that_read_it_and_their_downstream(tmp_pa
     run_pipeline(load_config(), out, stages=fake)
     assert calls == []
     run_pipeline(load_config(overrides=["rom.damping_ratio=0.02"]), out, stages=fake)
-    assert calls == ["rom", "control"]
+    assert calls == ["rom", "control", "llrf"]
     calls.clear()
     run_pipeline(load_config(overrides=["material.density_kg_m3=9000"]), out, stages=fake)
     assert calls == [st.name for st in STAGES]  # the mass is geometry's: everything downstream

@@ -31,6 +31,9 @@ ALTERNATIVES = {
     "control.observer": "kalman", "rf.end_closure": "magnetic", "modes.harmonics": [0], "modes.supports": ["free-free", "mid-fixed"],
     "geometry.beam_pipe_length_mm": [121.0, 120.0], "control.observer_poles": [[-100.0, 1000.0], [-200.0, 2000.0], [-300.0, 3000.0]],
     "geometry.end_mass_kg": [0.5, 0.0], "rf.modes": 12,
+    # the loop delay is a whole number of samples
+    "llrf.operation": "pulsed", "llrf.sample_time_us": 0.5, "llrf.loop_delay_us": 2.0,
+    "llrf.microphonic_lines_hz": [20.0, 40.0], "llrf.microphonic_forces_n": [1.0, 0.5],
 }
 
 
@@ -39,7 +42,9 @@ _PIPE = {"geometry.beam_pipe_radius_mm": 39.39, "geometry.end_cell_left.Ri": 39.
          "geometry.end_cell_right.Ri": 39.39}
 #: ... and the half-cells meet at one equator radius
 _EQUATOR = {f"geometry.{c}.Req": 104.0 for c in ("mid_cell", "end_cell_left", "end_cell_right")}
-COMPANIONS = {key: group for group in (_PIPE, _EQUATOR) for key in group}
+#: ... and a microphonic force amplitude goes with each line
+_LINES = {k: ALTERNATIVES[k] for k in ("llrf.microphonic_lines_hz", "llrf.microphonic_forces_n")}
+COMPANIONS = {key: group for group in (_PIPE, _EQUATOR, _LINES) for key in group}
 
 
 def _leaves(data: dict, prefix: str = ""):
@@ -145,7 +150,7 @@ def test_density_reaches_every_mass_in_the_report(small_base, tmp_path):
 
 def test_gain_recomputes_control_alone_and_shows_in_the_report(small_base, tmp_path):
     out, computed, report = _rerun(small_base, tmp_path, "control.gamma=20000")
-    assert computed == {"control"}
+    assert computed == {"control", "llrf"}   # llrf runs the mechanical controller
     assert json.loads((out / "control" / "design.json").read_text())["gamma_n_s_per_m"] == 20000
     assert "gamma = 20000 N s/m (config)" in report
 
@@ -153,7 +158,7 @@ def test_gain_recomputes_control_alone_and_shows_in_the_report(small_base, tmp_p
 def test_spillover_bound_rebuilds_the_full_model(small_base, tmp_path):
     """Oracle: the full ROM holds exactly the longitudinal modes below the bound."""
     out, computed, report = _rerun(small_base, tmp_path, "control.spillover_fmax_hz=3000")
-    assert computed == {"rom", "control"}
+    assert computed == {"rom", "control", "llrf"}
     full = json.loads((out / "rom" / "full_rom_mid-fixed.json").read_text())
     assert max(full["frequencies_hz"]) <= 3000 < 5000
     assert json.loads((out / "control" / "design.json").read_text())["spillover"][
@@ -163,7 +168,7 @@ def test_spillover_bound_rebuilds_the_full_model(small_base, tmp_path):
 
 def test_damping_reaches_rom_control_and_assumptions(small_base, tmp_path):
     out, computed, report = _rerun(small_base, tmp_path, "rom.damping_ratio=0.02")
-    assert computed == {"rom", "control"}
+    assert computed == {"rom", "control", "llrf"}
     rom = json.loads((out / "rom" / "mid-fixed" / "rom.json").read_text())
     assert set(rom["damping_ratio"]) == {0.02}
     assert "modal damping zeta = 0.02 (mechanical Q = 25)" in report

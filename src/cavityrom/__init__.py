@@ -2,7 +2,8 @@
 
 Stages (one subpackage each, one artifact each, data flows one way):
 ``geometry`` -> ``fem`` -> ``rom`` -> ``control``, with ``compare`` beside ``fem`` and ``rf``
-(the accelerating mode of the same contour) beside ``geometry``.
+(the accelerating mode of the same contour) beside ``geometry``, ``detuning`` after ``rf``, and
+``llrf`` (the cavity field with the RF and piezo loops closed) after ``control``.
 The stage subpackages and their main entry points are imported on first use, so that
 ``import cavityrom`` (and ``cavityrom --help``) stays fast.
 
@@ -39,6 +40,7 @@ _LAZY = {
     "control": ("cavityrom.control", None),
     "rf": ("cavityrom.rf", None),
     "detuning": ("cavityrom.detuning", None),
+    "llrf": ("cavityrom.llrf", None),
     "sweep": ("cavityrom.sweep", None),
     "calibrate": ("cavityrom.calibrate", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),

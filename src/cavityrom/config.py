@@ -600,7 +600,8 @@ class LLRFConfig(ConfigSection):
                                   default=10.0)
     beam_phase_deg: float = spec("beam phase from crest", "deg", lo=-90.0, hi=90.0, lo_open=True,
                                  hi_open=True, default=0.0)
-    operation: str = spec("continuous wave or pulsed", choices=("cw", "pulsed"), default="cw")
+    operation: str = spec("the machine's operation, whose case (every loop closed) gives the "
+                          "verdict; both are simulated", choices=("cw", "pulsed"), default="cw")
     fill_ms: float = spec("pulsed: fill time (constant drive up to the gradient)", "ms", lo=0.0,
                           lo_open=True, hi=100.0, default=0.5)
     flattop_ms: float = spec("pulsed: flat-top length (beam on)", "ms", lo=0.0, lo_open=True,
@@ -619,7 +620,7 @@ class LLRFConfig(ConfigSection):
                                     "automatic, 60 degrees of phase margin", lo=0.0, hi=1e5,
                                     auto=0.0, default=0.0)
     integral_gain_per_s: float = spec("RF feedback integral gain K_i; 0 = automatic (the "
-                                      "proportional corner at the half-bandwidth / 10)", "1/s",
+                                      "integral zero on the cavity pole, K_i = w_half K_p)", "1/s",
                                       lo=0.0, hi=1e12, auto=0.0, default=0.0)
     microphonic_lines_hz: tuple[float, ...] = spec(
         "frequencies of the microphonic force lines; empty = the measured TRIUMF lines", "Hz",

@@ -1,6 +1,6 @@
 """Linear analysis of the sampled RF loop: sensitivity, margins, default PI gains.
 
-The loop of :func:`cavityrom.llrf.simulate.simulate`, linearised on resonance::
+The loop of :func:`cavityrom.llrf.timestep.simulate`, linearised on resonance::
 
     G(z) = 2 (1 − p)/(z − p),  p = e^{−ω½ T}      cavity, V_fwd held over T (ZOH)
     C(z) = K_p + K_i T z/(z − 1)                    PI on the error (the sum includes e_k)

@@ -10,7 +10,7 @@ from .._io import save_figure
 from .._layout import styled
 from .study import CASES, LLRFResult
 
-__all__ = ["write_figures", "figure_captions", "FIGURES"]
+__all__ = ["write_figures", "FIGURES"]
 
 #: file -> caption
 FIGURES = {
@@ -214,25 +214,8 @@ _PLOTS = {"field_errors.png": plot_field_errors, "pulse.png": plot_pulse,
           "ponderomotive.png": plot_ponderomotive, "lorentz_modes.png": plot_lorentz_modes}
 
 
-def write_figures(r: LLRFResult, folder: str | Path) -> list[Path]:
-    """Every figure of :data:`FIGURES` into ``folder``, two halves through the run's executor
-    (:func:`cavityrom.executor.current`: one process each on two cores, in turn when serial)."""
-    import functools
-
-    from ..executor import current
-
-    folder = Path(folder)
-    names = list(_PLOTS)
-    halves = [names[0::2], names[1::2]]
-    jobs = [functools.partial(_write, r, folder, half) for half in halves]
-    return [p for part in current().map(jobs, "llrf figures", local=True) for p in part]
-
-
 @styled
-def _write(r: LLRFResult, folder: Path, names: list[str]) -> list[Path]:
-    return [_PLOTS[name](r, folder / name) for name in names]
-
-
-def figure_captions(r: LLRFResult) -> list[tuple[str, str]]:
-    """(caption, file) of each figure."""
-    return [(caption, name) for name, caption in FIGURES.items()]
+def write_figures(r: LLRFResult, folder: str | Path, names: list[str] | None = None) -> list[Path]:
+    """The figures of :data:`FIGURES` (or those ``names``) into ``folder``."""
+    folder = Path(folder)
+    return [_PLOTS[name](r, folder / name) for name in (names or list(_PLOTS))]

@@ -1,7 +1,8 @@
 """``llrf.json`` (schema ``cavityrom.llrf/1``, strict JSON) and ``signals.npz`` of the llrf stage.
 
 Keys of ``llrf.json``: ``half_bandwidth_hz``, ``forward_power_kw``, ``reflected_power_kw``,
-``optimal_loaded_q``, ``optimal_detuning_hz`` (the detuning that cancels the beam's reactive
+``operation`` (``llrf.operation``) with its ``operating_case`` (every loop closed) and
+``verdict``, ``optimal_loaded_q``, ``optimal_detuning_hz`` (the detuning that cancels the beam's reactive
 load at that Q_L), ``lorentz_coefficient_modal_sum_hz_per_mv_m2`` (the plant's modes plus its
 residual), ``lorentz_coefficient_static_hz_per_mv_m2`` (the detuning stage's static solve on the
 same support), ``lorentz_modes`` (the per-mode table with its partial sums), ``bistable``,
@@ -10,6 +11,7 @@ same support), ``lorentz_modes`` (the per-mode table with its partial sums), ``b
 forward power and the verdict against ``tolerances``), and the details: ``operating_point``,
 ``loop``, ``resonance``, ``ponderomotive``, ``piezo``, ``assumptions``, ``conventions``.
 
+``cmoc.json`` holds the plant's modes in CMOC's parameter form (:mod:`cavityrom.llrf.cmoc`).
 ``signals.npz`` holds per case ``<case>.time_s``, ``.amplitude_mv``, ``.phase_deg``, the errors,
 ``.detuning_hz`` and its parts per source (``.detuning_<source>_hz``), ``.forward_power_kw``,
 ``.reflected_power_kw``, the drive (``.drive_real_mv``, ``.drive_imag_mv``) and
@@ -63,6 +65,9 @@ def to_dict(r: LLRFResult) -> dict[str, Any]:
         "lorentz_modes": r.lorentz["modes"],
         "bistable": r.resonance["bistable"],
         "ponderomotive_margin": r.ponderomotive["margin_per_s"],
+        "operation": r.operation,
+        "operating_case": r.operating_case,
+        "verdict": r.cases[r.operating_case]["verdict"],
         "cases": r.cases,
         "tolerances": r.tolerances,
         "cavity": r.cavity,
@@ -93,7 +98,8 @@ def save_result(r: LLRFResult, folder: str | Path) -> list[Path]:
     with atomic_path(folder / "signals.npz") as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, schema=np.array(SCHEMA), **_arrays(r))
-    return [write_json(folder / "llrf.json", to_dict(r)), folder / "signals.npz"]
+    return [write_json(folder / "llrf.json", to_dict(r)), folder / "signals.npz",
+            write_json(folder / "cmoc.json", r.cmoc)]
 
 
 def load_result(folder: str | Path) -> LLRFResult:
@@ -117,4 +123,5 @@ def load_result(folder: str | Path) -> LLRFResult:
                       resonance={**d["resonance"], **groups["resonance"]},
                       ponderomotive={**d["ponderomotive"], **groups["ponderomotive"]},
                       cases=d["cases"], piezo=d["piezo"], assumptions=d["assumptions"],
-                      tolerances=d["tolerances"], signals=signals, timings_s=d.get("timings_s", {}))
+                      tolerances=d["tolerances"], signals=signals, timings_s=d.get("timings_s", {}),
+                      cmoc=read_json(folder / "cmoc.json"), operation=d["operation"])

@@ -83,13 +83,19 @@ def _compute(inputs, part, options) -> "LLRFResult":
 
 
 def _save(result: "LLRFResult", folder: Path, options) -> None:
-    from .figures import write_figures
+    import functools
+
+    from ..executor import current
+    from .figures import FIGURES, write_figures
     from .result import save_result
     from .summary import summary_markdown
 
     save_result(result, folder)
     if options.get("figures", True):
-        write_figures(result, folder)
+        # two halves through the run's executor (two processes on two cores, in turn when serial)
+        names = list(FIGURES)
+        current().map([functools.partial(write_figures, result, folder, half)
+                       for half in (names[0::2], names[1::2])], "llrf figures", local=True)
     write_text(folder / "summary.md", summary_markdown(result))
 
 
@@ -100,12 +106,12 @@ def _load(folder: Path, inputs) -> "LLRFResult":
 
 
 def _report(result: "LLRFResult", folder: Path) -> list[Section]:
-    from .figures import figure_captions
+    from .figures import FIGURES
     from .summary import summary_markdown
 
     return [Section("LLRF: the cavity field with the RF and piezo loops closed",
                     summary_markdown(result, heading=False),
-                    [Figure(folder / name, caption) for caption, name in figure_captions(result)
+                    [Figure(folder / name, caption) for name, caption in FIGURES.items()
                      if (folder / name).is_file()])]
 
 

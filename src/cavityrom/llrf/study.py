@@ -31,13 +31,14 @@ import numpy as np
 
 from .._progress import timed
 from ..errors import InputError
+from .cmoc import cmoc_parameters
 from .cavity import (CavityParameters, beam_current, drive_for, forward_power_w,
                      optimal_detuning_hz, optimal_loaded_q, reflected_power_w)
 from .feedback import LoopDesign, default_gains, margins
 from .mechanics import MechanicalPlant, discretize, steady_state
 from .piezo import PiezoPulse, fit_piezo_feedforward
 from .ponderomotive import operating_points, stability_map, stability_margin
-from .simulate import MechanicalController, RFLoop, Signals, check_sample_time, simulate
+from .timestep import MechanicalController, RFLoop, Signals, check_sample_time, simulate
 from .sources import DetuningSeries, helium_pressure_mbar, microphonic_force_n, microphonic_lines
 from .steady import lorentz_kappa, resonance_curve
 
@@ -77,6 +78,17 @@ class LLRFResult:
     tolerances: dict
     signals: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
     timings_s: dict = field(default_factory=dict)
+    cmoc: dict = field(default_factory=dict)
+    operation: str = "cw"
+
+    @property
+    def operating_case(self) -> str:
+        """The case of ``llrf.operation`` with every loop closed: CW with the RF feedback and the
+        mechanical controller (the RF feedback alone without a controller), or the pulse with the
+        piezo feedforward."""
+        if self.operation == "pulsed":
+            return "pulsed_piezo"
+        return "rf_feedback_mechanical" if "rf_feedback_mechanical" in self.cases else "rf_feedback"
 
 
 def cavity_of(rf: Any, llrf: Any) -> CavityParameters:
@@ -356,7 +368,9 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
               "gains": "config" if llrf.proportional_gain > 0 else
               "automatic: integral zero on the cavity pole, 60 deg phase margin"},
         lorentz=lorentz, resonance=resonance, ponderomotive=ponder, cases=cases, piezo=piezo,
-        assumptions=assumptions, tolerances=tol, signals=signals, timings_s=timings)
+        assumptions=assumptions, tolerances=tol, signals=signals, timings_s=timings,
+        cmoc=cmoc_parameters(rom, params.active_length_m, params.frequency_hz, params.r_over_q_ohm,
+                             params.loaded_q), operation=llrf.operation)
 
 
 def _pulsed(params, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines, series, tol):

@@ -19,7 +19,11 @@ def summary_markdown(r: "LLRFResult", heading: bool = True) -> str:
     """The report section (and ``summary.md``) of an :class:`LLRFResult`."""
     op, lz, tol = r.operating_point, r.lorentz, r.tolerances
     lines = ["# LLRF: the cavity field with the loops closed", ""] if heading else []
+    main = r.cases[r.operating_case]
     lines += [
+        f"**{r.operation.upper()} operation, every loop closed** ({main['description']}): "
+        f"{main['amplitude_error_rms_percent']:.3g} % rms amplitude, {main['phase_error_rms_deg']:.3g} "
+        f"deg rms phase: {main['verdict']}.", "",
         f"Tolerances: {tol['amplitude_rms_percent']:g} % rms amplitude, {tol['phase_rms_deg']:g} "
         f"deg rms phase ({tol['source']}).", "",
         "| case | amplitude rms (%) | amplitude peak (%) | phase rms (deg) | phase peak (deg) | "

@@ -7,7 +7,11 @@ rms detuning). Prints the compile (or cache load) time of the numba kernel, the 
 run and the samples per second (target <= 3 s on the 2-core machine), and the rms phase and
 amplitude errors for reference.
 
-    python bench/bench_llrf.py [n_samples]      (default 1000000)
+    python bench/bench_llrf.py [n_samples] [--plant rom/detuning_plant_mid-fixed.json]
+
+``--plant``: the detuning plant of a `cavityrom run` (every driven longitudinal mode up to
+``control.spillover_fmax_hz``, with its Lorentz and helium inputs) instead of the synthetic one;
+then the TESLA figures of that run's rf stage are not needed: the cavity stays the TRIUMF one.
 """
 
 from __future__ import annotations
@@ -22,6 +26,10 @@ from cavityrom.llrf import (CavityParameters, RFLoop, beam_current, default_gain
 
 
 def main(argv: list[str]) -> None:
+    plant_file = None
+    if "--plant" in argv:
+        i = argv.index("--plant")
+        plant_file, argv = argv[i + 1], argv[:i] + argv[i + 2:]
     n = int(argv[0]) if argv else 1_000_000
     t_s = 1e-6
     cav = CavityParameters(1.3e9, 1036.0, 1e6, 1.038)
@@ -34,6 +42,13 @@ def main(argv: list[str]) -> None:
     b[:, 1] = -w**2 / k                                   # K_L = −1 Hz/(MV/m)² in total
     b[:, 2] = rng.normal(size=k)
     plant = plant_from_modes(f, 0.01, 1.0, b, rng.normal(size=k) * 1e-6, np.ones(k))
+    mic_rms = 20.0
+    if plant_file:
+        from cavityrom.llrf.study import plant_of
+        from cavityrom.rom.model import ModalROM
+
+        plant = plant_of(ModalROM.load(plant_file))
+        mic_rms = 1.0
     v = cav.voltage_for_eacc(10.0)
     i0 = 0.01
     gains = default_gains(cav, t_s, 1)
@@ -43,7 +58,7 @@ def main(argv: list[str]) -> None:
     vff = drive_for(cav, v, df0, i0)
 
     def run(samples):
-        mic = rng.normal(size=samples) * 20.0   # N rms, white
+        mic = rng.normal(size=samples) * mic_rms   # N rms, white
         t0 = time.perf_counter()
         s = simulate(cav, plant, t_s, np.full(samples, v), vff, beam_current(i0), rf_loop=loop,
                      microphonic_force_n=mic, initial_voltage=v, initial_state=x0)

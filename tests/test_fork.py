@@ -32,6 +32,8 @@ from cavityrom.graph import run_command
 from cavityrom.pipeline import MARKER, run_pipeline
 from conftest import SMALL_RUN_OVERRIDES
 
+REDUCED = os.environ.get("CAVITYROM_REDUCED") == "1"
+
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="forking is used on Linux only")
 
@@ -63,7 +65,7 @@ def _ran_afresh(request) -> bool:
     thread behind, e.g. Dask's offload thread), so that the forking path is what it tests."""
     if can_fork():
         return False
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
                            f"{__file__}::{request.node.name}"], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
@@ -180,17 +182,30 @@ def _run_differences(old, new):
     return out
 
 
+#: the reduced form of the serial-run test: the small cavity on coarser meshes, fewer modes and
+#: shorter simulations (every stage, every parallel path of the run, a third of the time)
+TINY_RUN_OVERRIDES = SMALL_RUN_OVERRIDES + ["mesh.size_mm=4.0", "rf.mesh_size_mm=8.0",
+                                            "rf.wall_mesh_size_mm=2.0", "modes.count=6",
+                                            "control.duration_s=0.5", "llrf.duration_ms=10"]
+
+
 @pytest.mark.slow
-def test_serial_run_starts_no_child_and_writes_the_files_of_the_default_run(small_run, tmp_path,
-                                                                              monkeypatch, request):
+def test_serial_run_starts_no_child_and_writes_the_files_of_the_default_run(tmp_path, monkeypatch,
+                                                                              request):
     """Oracle: ``background=False`` forks nothing and starts no process or thread (the counters
     of :func:`_no_child_process`), and writes the files of the default run (stages beside each
     other, supports, figures and RF re-solves in child processes). A serial run forks nothing,
-    so unlike the tests of the forking path it needs no fresh interpreter."""
-    config, out, result = small_run
+    so unlike the tests of the forking path it needs no fresh interpreter. Reduced: both runs on
+    :data:`TINY_RUN_OVERRIDES` (full: the serial run against the shared small run)."""
+    if REDUCED:
+        config = load_config(overrides=TINY_RUN_OVERRIDES)
+        out = tmp_path / "default"
+        result = run_pipeline(config, out)
+    else:
+        config, out, result = request.getfixturevalue("small_run")
     serial = tmp_path / "serial"
     with _no_child_process(monkeypatch):
-        run_pipeline(config, serial, background=False)
+        run_pipeline(config, serial, background=False, cache=False)
     assert _run_differences(serial, out) == []
     assert {p.relative_to(serial).as_posix() for p in serial.rglob("*.png")} == \
         {p.relative_to(out).as_posix() for p in out.rglob("*.png")}

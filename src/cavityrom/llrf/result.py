@@ -97,7 +97,7 @@ def save_result(r: LLRFResult, folder: str | Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     with atomic_path(folder / "signals.npz") as tmp:
         with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, schema=np.array(SCHEMA), **_arrays(r))
+            np.savez(fh, schema=np.array(SCHEMA), **_arrays(r))
     return [write_json(folder / "llrf.json", to_dict(r)), folder / "signals.npz",
             write_json(folder / "cmoc.json", r.cmoc)]
 

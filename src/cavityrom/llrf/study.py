@@ -148,22 +148,50 @@ def _loop(params: CavityParameters, llrf: Any, t_s: float, delay: int) -> LoopDe
     return design
 
 
-def _source_detuning(plant: MechanicalPlant, t: np.ndarray, column: int,
-                     u: np.ndarray) -> np.ndarray:
-    """The plant's detuning of one input alone (linear superposition; zero initial state)."""
-    from ..lti import forced_response
+def _source_detuning(rom: Any, t: np.ndarray, column: int, u: np.ndarray) -> np.ndarray:
+    """The plant's detuning of one input alone (linear superposition, from rest): mode by mode,
+    each mode's zero-order-hold filter (the input held over a sample, as the simulation holds
+    it) run by ``scipy.signal.lfilter``, plus the input's static residual.
+
+    ``column``: 0 tuner force (N), 2 helium pressure (mbar) of :meth:`ModalROM.io_matrices`.
+    """
+    import scipy.linalg
+    import scipy.signal
 
     if not np.any(u):
         return np.zeros(t.size)
-    if plant.n_states == 0:
-        return plant.d[1, column] * u
-    _, y = forced_response(plant.a, plant.b[:, column:column + 1], plant.c[1:2],
-                           plant.d[1:2, column:column + 1], t, u)
-    return y[0]
+    dt = float(t[1] - t[0])
+    b_in = {0: rom.b, 2: rom.b_pressure}[column]
+    d = {0: rom.detuning_feedthrough_hz_per_n, 2: rom.detuning_feedthrough_pressure_hz_per_mbar}[column]
+    out = d * np.asarray(u, dtype=float)
+    for w, z, m, c, b in zip(rom.omega, rom.damping_ratio, rom.modal_mass_kg,
+                             rom.c_detuning_hz_per_unit, b_in):
+        # x = [q, q'], x' = [[0, 1], [-w², -2 z w]] x + [0, b/m] u, Δf = c q; ZOH by one expm
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = [[0.0, 1.0], [-w * w, -2 * z * w]]
+        aug[1, 2] = b / m
+        e = scipy.linalg.expm(aug * dt)
+        a, g = e[:2, :2], e[:2, 2]
+        # H(z) = c e1ᵀ (zI − A)⁻¹ g = c (g0 z + a01 g1 − a11 g0) / (z² − tr A z + det A)
+        num = c * np.array([g[0], a[0, 1] * g[1] - a[1, 1] * g[0]])
+        den = np.array([1.0, -np.trace(a), np.linalg.det(a)])
+        out += scipy.signal.lfilter(np.concatenate([[0.0], num]), den, u)
+    return out
+
+
+#: the most samples of a case kept in ``signals.npz`` and drawn (every k-th of a longer run; the
+#: errors' figures in llrf.json are computed on every sample)
+MAX_RECORDED_SAMPLES = 20_000
 
 
 def _record(s: Signals, parts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The arrays of ``signals.npz`` of one case."""
+    """The arrays of ``signals.npz`` of one case (every k-th sample of a long run)."""
+    k = max(1, -(-s.time_s.size // MAX_RECORDED_SAMPLES))
+    full = _record_all(s, parts)
+    return {name: v[::k] for name, v in full.items()}
+
+
+def _record_all(s: Signals, parts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {"time_s": s.time_s, "amplitude_mv": np.abs(s.voltage) * 1e-6,
             "phase_deg": np.degrees(np.angle(s.voltage)),
             "amplitude_error_percent": s.amplitude_error_relative * 100,
@@ -307,8 +335,8 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
         controller = MechanicalController(k.A, k.B, k.C, k.D)
     cases, signals = {}, {}
     window = np.ones(n, dtype=bool)
-    parts_common = {"microphonics": _source_detuning(plant, t, 0, f_mic),
-                    "helium": _source_detuning(plant, t, 2, p_he),
+    parts_common = {"microphonics": _source_detuning(rom, t, 0, f_mic),
+                    "helium": _source_detuning(rom, t, 2, p_he),
                     **({} if ext is None else {"measured": ext})}
     runs = [("open_loop", False, None), ("rf_feedback", True, None)]
     if controller is not None:
@@ -322,7 +350,7 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
                          mechanical_controller=ctrl, initial_voltage=v0, initial_state=x0)
         timings[f"case {name}"] = time.perf_counter() - t0
         cases[name] = {"description": CASES[name], **case_metrics(s, window, off, tol)}
-        own = {} if ctrl is None else {"controller": _source_detuning(plant, t, 0, s.tuner_force_n)}
+        own = {} if ctrl is None else {"controller": _source_detuning(rom, t, 0, s.tuner_force_n)}
         lorentz_part = s.detuning_mechanical_hz - sum(parts_common[k] for k in ("microphonics",
                                                                                 "helium"))
         lorentz_part = lorentz_part - sum(own.values()) if own else lorentz_part
@@ -331,7 +359,7 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
 
     # ---------------------------------------------------------------- pulsed cases
     t0 = time.perf_counter()
-    pulse_cases, pulse_signals, piezo = _pulsed(params, plant, dplant, t_s, llrf, rf_loop, i0, phi_b,
+    pulse_cases, pulse_signals, piezo = _pulsed(params, rom, plant, dplant, t_s, llrf, rf_loop, i0, phi_b,
                                                 v0, lines, detuning_series, tol)
     timings["pulsed cases and the piezo fit"] = time.perf_counter() - t0
     cases.update(pulse_cases)
@@ -373,7 +401,7 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
                              params.loaded_q), operation=llrf.operation)
 
 
-def _pulsed(params, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines, series, tol):
+def _pulsed(params, rom, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines, series, tol):
     """The two pulsed cases and the fitted piezo pulse."""
     tau = 1 / params.omega_half
     ib = beam_current(i0, phi_b)
@@ -420,17 +448,13 @@ def _pulsed(params, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines, ser
                          external_detuning_hz=ext, **common)
         cases[name] = {"description": CASES[name],
                        **case_metrics(s, window, llrf.predetuning_hz, tol)}
-        signals[name] = _record(s, {"microphonics": _source_detuning(plant, t, 0, f_mic),
-                                    "helium": _source_detuning(plant, t, 2, p_he),
-                                    "piezo": _source_detuning(plant, t, 0, np.zeros(n) if force is None
-                                                              else force),
-                                    **({} if ext is None else {"measured": ext}),
+        parts = {"microphonics": _source_detuning(rom, t, 0, f_mic),
+                 "helium": _source_detuning(rom, t, 2, p_he),
+                 "piezo": _source_detuning(rom, t, 0, np.zeros(n) if force is None else force)}
+        parts["lorentz"] = s.detuning_mechanical_hz - sum(parts.values())
+        signals[name] = _record(s, {**parts, **({} if ext is None else {"measured": ext}),
                                     "static": s.detuning_static_hz})
-        signals[name]["detuning_lorentz_hz"] = (s.detuning_mechanical_hz
-                                                - signals[name]["detuning_microphonics_hz"]
-                                                - signals[name]["detuning_helium_hz"]
-                                                - signals[name]["detuning_piezo_hz"])
-        signals[name]["flattop"] = window
+        signals[name]["flattop"] = window[::max(1, -(-n // MAX_RECORDED_SAMPLES))]
     piezo = {**pulse.to_dict(), "pulse_start_ms_before_rf": (n_lead * t_s - pulse.start_s) * 1e3,
              "timeline_ms": {"rf_on": n_lead * t_s * 1e3, "fill_end": (n_lead + n_fill) * t_s * 1e3,
                              "flattop_end": (n_lead + n_fill + n_flat) * t_s * 1e3,

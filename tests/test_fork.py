@@ -182,11 +182,13 @@ def _run_differences(old, new):
     return out
 
 
-#: the reduced form of the serial-run test: the small cavity on coarser meshes, fewer modes and
-#: shorter simulations (every stage, every parallel path of the run, a third of the time)
+#: the reduced form of the serial-run test: the small cavity on coarser meshes and fewer modes,
+#: through the stages whose work a run spreads over processes (rf beside the chain, the files and
+#: figures of each stage in a child, the supports of the rom stage and the RF re-solves of the
+#: detuning check in parallel); table2, control and llrf only add their files
 TINY_RUN_OVERRIDES = SMALL_RUN_OVERRIDES + ["mesh.size_mm=4.0", "rf.mesh_size_mm=8.0",
-                                            "rf.wall_mesh_size_mm=2.0", "modes.count=6",
-                                            "control.duration_s=0.5", "llrf.duration_ms=10"]
+                                            "rf.wall_mesh_size_mm=2.0", "modes.count=6"]
+TINY_RUN_STAGES = ("geometry", "modes", "rf", "detuning", "rom")
 
 
 @pytest.mark.slow
@@ -196,21 +198,26 @@ def test_serial_run_starts_no_child_and_writes_the_files_of_the_default_run(tmp_
     of :func:`_no_child_process`), and writes the files of the default run (stages beside each
     other, supports, figures and RF re-solves in child processes). A serial run forks nothing,
     so unlike the tests of the forking path it needs no fresh interpreter. Reduced: both runs on
-    :data:`TINY_RUN_OVERRIDES` (full: the serial run against the shared small run)."""
+    :data:`TINY_RUN_OVERRIDES` through :data:`TINY_RUN_STAGES` (full: the serial run against the
+    shared small run)."""
+    from cavityrom.registry import STAGES
+
+    stages = None
     if REDUCED:
         config = load_config(overrides=TINY_RUN_OVERRIDES)
+        stages = [st for st in STAGES if st.name in TINY_RUN_STAGES]
         out = tmp_path / "default"
-        result = run_pipeline(config, out)
+        result = run_pipeline(config, out, stages=stages, cache=False)
     else:
         config, out, result = request.getfixturevalue("small_run")
     serial = tmp_path / "serial"
     with _no_child_process(monkeypatch):
-        run_pipeline(config, serial, background=False, cache=False)
+        run_pipeline(config, serial, background=False, cache=False, stages=stages)
     assert _run_differences(serial, out) == []
     assert {p.relative_to(serial).as_posix() for p in serial.rglob("*.png")} == \
         {p.relative_to(out).as_posix() for p in out.rglob("*.png")}
     assert [r.name for r in result.records] == [r.name for r in
-                                                 run_pipeline(config, serial).records]
+                                                 run_pipeline(config, serial, stages=stages).records]
 
 
 def test_a_serial_command_starts_no_child_process(tmp_path, monkeypatch):

@@ -135,3 +135,19 @@ def test_cmoc_form_carries_the_static_lorentz_coefficient(llrf_out):
     kl = sum(d["electrical_mode"]["mech_couplings"]) * volts_per_mv_m**2 / (2 * math.pi)
     assert kl + d["residual"]["lorentz_hz_per_mv_m2"] == pytest.approx(
         llrf["lorentz_coefficient_static_hz_per_mv_m2"], rel=1e-6)
+
+
+def test_the_detuning_parts_add_up_and_a_held_field_holds_the_lorentz_part(llrf_out):
+    """Superposition. The microphonic and helium parts of signals.npz are each input run through
+    the plant alone (mode by mode, from the machine's periodic state) and the Lorentz part is
+    what the simulation leaves (so the parts add up to the detuning by bookkeeping); the oracle:
+    with the RF feedback holding the field, that Lorentz part must be the static K_L Eacc^2 (its
+    variation below 1e-3 of it), which fails if the other parts are wrong."""
+    d = json.loads((llrf_out / "llrf" / "llrf.json").read_text())
+    with np.load(llrf_out / "llrf" / "signals.npz") as z:
+        parts = sum(z[k] for k in z.files if k.startswith("rf_feedback.detuning_")
+                    and k.endswith("_hz") and k != "rf_feedback.detuning_hz")
+        total, lorentz = z["rf_feedback.detuning_hz"], z["rf_feedback.detuning_lorentz_hz"]
+    assert np.allclose(parts, total, rtol=0, atol=1e-9 * np.abs(total).max())
+    static = d["lorentz"]["static_detuning_at_gradient_hz"]
+    assert np.abs(lorentz - static).max() < 1e-3 * abs(static)

@@ -201,7 +201,10 @@ def test_two_runs_on_one_folder_never_mix(tmp_path):
     configs: one finishes, the other refuses at once (exit 2, one line) and writes nothing; every
     section of the report is the finisher's."""
     out = tmp_path / "out"
-    procs = {t: subprocess.Popen(_cli(out, f"geometry.wall_thickness_mm={t}", "modes.count=4"),
+    # a light run (coarse RF mesh, short simulations): the lock is what is tested
+    light = ("modes.count=4", "rf.mesh_size_mm=8.0", "rf.wall_mesh_size_mm=2.0",
+             "control.duration_s=0.5", "llrf.duration_ms=5")
+    procs = {t: subprocess.Popen(_cli(out, f"geometry.wall_thickness_mm={t}", *light),
                                  stderr=subprocess.PIPE, text=True) for t in ("2.8", "3.0")}
     results = {t: (p.wait(timeout=300), p.stderr.read()) for t, p in procs.items()}
     codes = sorted(code for code, _ in results.values())
@@ -214,7 +217,7 @@ def test_two_runs_on_one_folder_never_mix(tmp_path):
     for rec in ("geometry", "modes", "rom"):
         assert json.loads((out / rec / MARKER).read_text())["digest"] == \
             digests(load_config(overrides=[*SMALL, f"geometry.wall_thickness_mm={winner}",
-                                           "modes.count=4"]), STAGES)[rec]
+                                           *light]), STAGES)[rec]
 
 
 def test_killed_run_leaves_only_trusted_stages(tmp_path):

@@ -47,10 +47,12 @@ def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if t.size <= MAX_POINTS:
         return t, y
     bins = MAX_POINTS // 2
-    n = t.size // bins * bins
-    tb, yb = t[:n].reshape(bins, -1), y[:n].reshape(bins, -1)
-    lo, hi = np.nanargmin(np.nan_to_num(yb, nan=np.inf), axis=1), np.nanargmax(
-        np.nan_to_num(yb, nan=-np.inf), axis=1)
+    width = -(-t.size // bins)
+    pad = bins * width - t.size           # the last bin repeats the last sample
+    tb = np.concatenate([t, np.full(pad, t[-1])]).reshape(bins, width)
+    yb = np.concatenate([y, np.full(pad, y[-1])]).reshape(bins, width)
+    lo = np.argmin(np.nan_to_num(yb, nan=np.inf), axis=1)
+    hi = np.argmax(np.nan_to_num(yb, nan=-np.inf), axis=1)
     first, second = np.minimum(lo, hi), np.maximum(lo, hi)
     rows = np.arange(bins)
     tt = np.column_stack([tb[rows, first], tb[rows, second]]).ravel()

@@ -148,8 +148,59 @@ def _loop(params: CavityParameters, llrf: Any, t_s: float, delay: int) -> LoopDe
     return design
 
 
-def _source_detuning(rom: Any, t: np.ndarray, column: int, u: np.ndarray) -> np.ndarray:
-    """The plant's detuning of one input alone (linear superposition, from rest): mode by mode,
+def _periodic_state(plant: MechanicalPlant, lines, helium_mbar: float = 0.0,
+                    helium_hz: float = 1.0) -> np.ndarray:
+    """The mechanical state at t = 0 of the periodic response to the microphonic lines and the
+    helium swing (the machine has been running: no start-up transient of the lightly damped
+    modes, whose time constants 1/(ζω) reach 0.1 s): x(0) = Im[(iω − A)⁻¹ B û e^{iφ}] per line."""
+    x = np.zeros(plant.n_states)
+    if plant.n_states == 0:
+        return x
+    eye = np.eye(plant.n_states)
+    f, amps, phases = lines
+    forcing = [(fj, aj * np.exp(1j * pj), 0) for fj, aj, pj in zip(f, amps, phases)]
+    forcing.append((helium_hz, helium_mbar + 0j, 2))
+    for fj, a, column in forcing:
+        if a != 0:
+            x += np.linalg.solve(2j * np.pi * fj * eye - plant.a, plant.b[:, column] * a).imag
+    return x
+
+
+def _closed_loop_periodic_state(plant: MechanicalPlant, controller: Any, lines, helium_mbar: float,
+                                helium_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """(plant state, controller state) at t = 0 of the periodic response of the plant with the
+    mechanical controller closed (F = F_mic + u, u = Cc xc + Dc y, y = C0 x + Dp F) to the lines
+    and the helium swing."""
+    n = plant.n_states
+    ac, bc = np.atleast_2d(controller.A), np.asarray(controller.B, float).reshape(-1, 1)
+    cc, dc = np.asarray(controller.C, float).reshape(1, -1), float(np.asarray(controller.D).ravel()[0])
+    nc = ac.shape[0]
+    c0, dp = plant.c[0:1], float(plant.d[0, 0])
+    g = 1.0 / (1.0 - dc * dp)
+    b0 = plant.b[:, 0:1]
+    # u = g (Cc xc + Dc C0 x + Dc Dp F_mic + Dc d_p p), y = C0 x + Dp (F_mic + u) + d_p p
+    u_x, u_xc = g * dc * c0, g * cc
+    y_x, y_xc = c0 + dp * u_x, dp * u_xc
+    m = np.block([[plant.a + b0 @ u_x, b0 @ u_xc], [bc @ y_x, ac + bc @ y_xc]])
+    u_f, y_f = g * dc * dp, dp * (1 + g * dc * dp)
+    u_p, y_p = g * dc * plant.d[0, 2], plant.d[0, 2] * (1 + g * dc * dp)
+    inputs = {0: np.concatenate([plant.b[:, 0] * (1 + u_f), bc[:, 0] * y_f]),
+              2: np.concatenate([plant.b[:, 2] + plant.b[:, 0] * u_p, bc[:, 0] * y_p])}
+    f, amps, phases = lines
+    forcing = [(fj, aj * np.exp(1j * pj), 0) for fj, aj, pj in zip(f, amps, phases)]
+    forcing.append((helium_hz, helium_mbar + 0j, 2))
+    x = np.zeros(n + nc)
+    eye = np.eye(n + nc)
+    for fj, a, column in forcing:
+        if a != 0:
+            x += np.linalg.solve(2j * np.pi * fj * eye - m, inputs[column] * a).imag
+    return x[:n], x[n:]
+
+
+def _source_detuning(rom: Any, t: np.ndarray, column: int, u: np.ndarray,
+                     x0: np.ndarray | None = None) -> np.ndarray:
+    """The plant's detuning of one input alone (linear superposition, from the state ``x0``,
+    [δ; δ'] of :meth:`ModalROM.io_matrices`, default rest): mode by mode,
     each mode's zero-order-hold filter (the input held over a sample, as the simulation holds
     it) run by ``scipy.signal.lfilter``, plus the input's static residual.
 
@@ -164,8 +215,9 @@ def _source_detuning(rom: Any, t: np.ndarray, column: int, u: np.ndarray) -> np.
     b_in = {0: rom.b, 2: rom.b_pressure}[column]
     d = {0: rom.detuning_feedthrough_hz_per_n, 2: rom.detuning_feedthrough_pressure_hz_per_mbar}[column]
     out = d * np.asarray(u, dtype=float)
-    for w, z, m, c, b in zip(rom.omega, rom.damping_ratio, rom.modal_mass_kg,
-                             rom.c_detuning_hz_per_unit, b_in):
+    k = rom.n_modes
+    for i, (w, z, m, c, b) in enumerate(zip(rom.omega, rom.damping_ratio, rom.modal_mass_kg,
+                                            rom.c_detuning_hz_per_unit, b_in)):
         # x = [q, q'], x' = [[0, 1], [-w², -2 z w]] x + [0, b/m] u, Δf = c q; ZOH by one expm
         aug = np.zeros((3, 3))
         aug[:2, :2] = [[0.0, 1.0], [-w * w, -2 * z * w]]
@@ -173,9 +225,14 @@ def _source_detuning(rom: Any, t: np.ndarray, column: int, u: np.ndarray) -> np.
         e = scipy.linalg.expm(aug * dt)
         a, g = e[:2, :2], e[:2, 2]
         # H(z) = c e1ᵀ (zI − A)⁻¹ g = c (g0 z + a01 g1 − a11 g0) / (z² − tr A z + det A)
-        num = c * np.array([g[0], a[0, 1] * g[1] - a[1, 1] * g[0]])
+        num = c * np.array([0.0, g[0], a[0, 1] * g[1] - a[1, 1] * g[0]])
         den = np.array([1.0, -np.trace(a), np.linalg.det(a)])
-        out += scipy.signal.lfilter(np.concatenate([[0.0], num]), den, u)
+        # the free response from x0 through the filter's state (transposed direct form II):
+        # y0 = zi0 = c q0, y1 = zi1 - a1 y0 = c q1
+        q0 = 0.0 if x0 is None else x0[i]
+        q1 = 0.0 if x0 is None else float(a[0] @ np.array([x0[i], x0[k + i]]))
+        zi = np.array([c * q0, c * q1 + den[1] * c * q0])
+        out += scipy.signal.lfilter(num, den, u, zi=zi)[0]
     return out
 
 
@@ -327,7 +384,9 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
     f_mic = microphonic_force_n(t, lines)
     p_he = helium_pressure_mbar(t, llrf.helium_pressure_ripple_mbar, llrf.helium_pressure_ripple_hz)
     ext = None if detuning_series is None else detuning_series.at(t)
-    x0 = steady_state(plant, [0.0, e2, 0.0])
+    x_lines = _periodic_state(plant, lines, llrf.helium_pressure_ripple_mbar,
+                              llrf.helium_pressure_ripple_hz)
+    x0 = steady_state(plant, [0.0, e2, 0.0]) + x_lines
     v_ff = drive_for(params, v0, off, i0, phi_b)
     controller = None
     if control is not None:
@@ -335,19 +394,28 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
         controller = MechanicalController(k.A, k.B, k.C, k.D)
     cases, signals = {}, {}
     window = np.ones(n, dtype=bool)
-    parts_common = {"microphonics": _source_detuning(rom, t, 0, f_mic),
-                    "helium": _source_detuning(rom, t, 2, p_he),
+    # the periodic state belongs to the lines and the helium swing: split by the same superposition
+    x_mic = _periodic_state(plant, lines)
+    parts_common = {"microphonics": _source_detuning(rom, t, 0, f_mic, x_mic),
+                    "helium": _source_detuning(rom, t, 2, p_he, x_lines - x_mic),
                     **({} if ext is None else {"measured": ext})}
     runs = [("open_loop", False, None), ("rf_feedback", True, None)]
     if controller is not None:
         runs.append(("rf_feedback_mechanical", True, controller))
     for name, fb, ctrl in runs:
         t0 = time.perf_counter()
+        start, start_c = x0, None
+        if ctrl is not None:   # the controller has been running too: its periodic state
+            xp, start_c = _closed_loop_periodic_state(plant, control.design.controller, lines,
+                                                      llrf.helium_pressure_ripple_mbar,
+                                                      llrf.helium_pressure_ripple_hz)
+            start = x0 - x_lines + xp
         with timed(logger, f"llrf: {name} ({n} samples)"):
             s = simulate(params, dplant, t_s, np.full(n, v0, complex), v_ff, ib, rf_loop=rf_loop,
                          feedback=fb, microphonic_force_n=f_mic, helium_pressure_mbar=p_he,
                          detuning_offset_hz=offset_cw, external_detuning_hz=ext,
-                         mechanical_controller=ctrl, initial_voltage=v0, initial_state=x0)
+                         mechanical_controller=ctrl, initial_voltage=v0, initial_state=start,
+                         initial_controller_state=start_c)
         timings[f"case {name}"] = time.perf_counter() - t0
         cases[name] = {"description": CASES[name], **case_metrics(s, window, off, tol)}
         own = {} if ctrl is None else {"controller": _source_detuning(rom, t, 0, s.tuner_force_n)}
@@ -360,7 +428,7 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
     # ---------------------------------------------------------------- pulsed cases
     t0 = time.perf_counter()
     pulse_cases, pulse_signals, piezo = _pulsed(params, rom, plant, dplant, t_s, llrf, rf_loop, i0, phi_b,
-                                                v0, lines, detuning_series, tol)
+                                                v0, lines, detuning_series, tol, x_lines, x_mic)
     timings["pulsed cases and the piezo fit"] = time.perf_counter() - t0
     cases.update(pulse_cases)
     signals.update(pulse_signals)
@@ -401,7 +469,8 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
                              params.loaded_q), operation=llrf.operation)
 
 
-def _pulsed(params, rom, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines, series, tol):
+def _pulsed(params, rom, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines, series, tol,
+            x_lines, x_mic):
     """The two pulsed cases and the fitted piezo pulse."""
     tau = 1 / params.omega_half
     ib = beam_current(i0, phi_b)
@@ -445,11 +514,11 @@ def _pulsed(params, rom, plant, dplant, t_s, llrf, rf_loop, i0, phi_b, v0, lines
         with timed(logger, f"llrf: {name} ({n} samples)"):
             s = simulate(params, dplant, t_s, setpoint, ff, beam, tuner_force_n=force,
                          microphonic_force_n=f_mic, helium_pressure_mbar=p_he,
-                         external_detuning_hz=ext, **common)
+                         external_detuning_hz=ext, initial_state=x_lines, **common)
         cases[name] = {"description": CASES[name],
                        **case_metrics(s, window, llrf.predetuning_hz, tol)}
-        parts = {"microphonics": _source_detuning(rom, t, 0, f_mic),
-                 "helium": _source_detuning(rom, t, 2, p_he),
+        parts = {"microphonics": _source_detuning(rom, t, 0, f_mic, x_mic),
+                 "helium": _source_detuning(rom, t, 2, p_he, x_lines - x_mic),
                  "piezo": _source_detuning(rom, t, 0, np.zeros(n) if force is None else force)}
         parts["lorentz"] = s.detuning_mechanical_hz - sum(parts.values())
         signals[name] = _record(s, {**parts, **({} if ext is None else {"measured": ext}),

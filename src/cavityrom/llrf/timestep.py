@@ -359,7 +359,8 @@ def simulate(params: CavityParameters, plant: MechanicalPlant | DiscreteMechanic
              tuner_force_n=None, microphonic_force_n=None, helium_pressure_mbar=None,
              detuning_offset_hz=0.0, external_detuning_hz=None,
              mechanical_controller: MechanicalController | None = None,
-             initial_voltage: complex = 0.0, initial_state=None) -> Signals:
+             initial_voltage: complex = 0.0, initial_state=None,
+             initial_controller_state=None) -> Signals:
     """Simulate the sampled RF loop, the cavity envelope and the mechanics.
 
     Parameters
@@ -391,6 +392,8 @@ def simulate(params: CavityParameters, plant: MechanicalPlant | DiscreteMechanic
         V at t = 0 (and the measured voltage before the first d samples).
     initial_state : array_like, shape (n,), optional
         Mechanical state at t = 0 (zero by default).
+    initial_controller_state : array_like, optional
+        The mechanical controller's state at t = 0 (zero by default).
 
     Returns
     -------
@@ -448,7 +451,8 @@ def simulate(params: CavityParameters, plant: MechanicalPlant | DiscreteMechanic
         phic, gamc, cc, dc = mechanical_controller.with_feedthrough(dp).discretize(t_s)
         cc, dc = np.asarray(mechanical_controller.c, float).reshape(-1), \
             float(np.asarray(mechanical_controller.d).reshape(()))
-        xc0 = np.zeros(phic.shape[0])
+        xc0 = np.zeros(phic.shape[0]) if initial_controller_state is None else \
+            np.asarray(initial_controller_state, dtype=float).reshape(phic.shape[0])
         has_ctrl = True
     else:
         phic, gamc, cc, xc0 = np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0)

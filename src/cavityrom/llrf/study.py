@@ -59,7 +59,7 @@ CASES = {
 PULSE_LEAD_MS = 3.0
 #: the ponderomotive map: static detuning offsets over ± this many half-bandwidths
 MAP_HALF_BANDWIDTHS = 4.0
-MAP_POINTS = 81
+MAP_POINTS = 41
 
 
 @dataclass

@@ -39,10 +39,21 @@ SMALL_RUN_OVERRIDES = ["geometry.cells=1", "mesh.size_mm=2.8", "llrf.duration_ms
 @pytest.fixture(scope="session")
 def small_run(tmp_path_factory):
     """One `cavityrom run` of the small cavity, shared by the pipeline, protocol and baseline tests
-    (each test that changes it works on a copy)."""
+    (each test that changes it works on a copy). With two pytest-xdist workers it is computed
+    once: the first worker runs it under a file lock in their common folder, the other then
+    reruns it there, which reuses every stage (the stage markers)."""
+    import fcntl
+
     from cavityrom import load_config
     from cavityrom.pipeline import run_pipeline
 
-    out = tmp_path_factory.mktemp("small_run") / "out"
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent   # the folder of this session's workers
+    folder = root / "small_run"
+    folder.mkdir(exist_ok=True)
+    out = folder / "out"
     cfg = load_config(overrides=SMALL_RUN_OVERRIDES)
-    return cfg, out, run_pipeline(cfg, out)
+    with open(folder / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return cfg, out, run_pipeline(cfg, out)

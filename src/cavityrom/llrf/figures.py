@@ -184,7 +184,8 @@ def plot_ponderomotive(r: LLRFResult, path: Path) -> Path:
                      label="operating point")
     ax[0, 0].set_xlabel("tuner offset of the cavity from the RF (Hz; the Lorentz detuning comes on top)")
     ax[0, 0].set_ylabel("largest Re(eigenvalue) (1/s)")
-    ax[0, 0].set_title(f"Ponderomotive stability ({p['drive']}); > 0 unstable", fontsize=9)
+    ax[0, 0].set_title("Ponderomotive stability, the operating point's generator drive held "
+                       "(> 0: unstable)", fontsize=9)
     ax[0, 0].legend(fontsize=7)
     return save_figure(fig, path)
 

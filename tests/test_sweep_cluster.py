@@ -136,11 +136,20 @@ def cluster():
     try:
         start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")
         workers = [start("worker", address, "--nthreads", "1", "--nworkers", "1", "--host",
-                         "127.0.0.1", "--no-dashboard", "--death-timeout", "60")
+                         "127.0.0.1", "--no-dashboard", "--death-timeout", "180")
                    for _ in range(2)]
-        _wait(lambda: socket.socket().connect_ex(("127.0.0.1", port)) == 0, 60, "the scheduler")
-        with Client(address, timeout="20s") as client:
-            client.wait_for_workers(2, timeout=90)
+        _wait(lambda: socket.socket().connect_ex(("127.0.0.1", port)) == 0, 120, "the scheduler")
+        # a fresh environment compiles distributed's modules on the first import, and the other
+        # test worker loads the machine: the scheduler may accept before it answers, so ask again
+        deadline = time.monotonic() + 180
+        while True:
+            try:
+                with Client(address, timeout="30s") as client:
+                    client.wait_for_workers(2, timeout=120)
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline:
+                    raise
         yield address, workers
     finally:
         for p in procs:

@@ -24,13 +24,18 @@ import numpy as np
 
 from ..paper import MEASURED_LINES_HZ as _LINES
 
-__all__ = ["MEASURED_LINES_HZ", "LINE_PHASES_RAD", "microphonic_force", "sine_force"]
+__all__ = ["MEASURED_LINES_HZ", "LINE_PHASES_RAD", "microphonic_force", "sine_force",
+           "golden_angle_phases"]
 
 #: Measured microphonic lines, Hz (paper Section 5, Figure 4).
 MEASURED_LINES_HZ: np.ndarray = np.asarray(_LINES, dtype=float)
+def golden_angle_phases(count: int) -> np.ndarray:
+    """j · 2π(1 − 1/φ) mod 2π for j = 0 ... count − 1 (rad): deterministic, well spread phases."""
+    return (np.arange(count) * 2 * np.pi * (1 - 2 / (1 + np.sqrt(5)))) % (2 * np.pi)
+
+
 #: Phase of each line: golden-angle sequence j * 2 pi (1 - 1/phi), rad.
-LINE_PHASES_RAD: np.ndarray = (np.arange(MEASURED_LINES_HZ.size) * 2 * np.pi
-                               * (1 - 2 / (1 + np.sqrt(5)))) % (2 * np.pi)
+LINE_PHASES_RAD: np.ndarray = golden_angle_phases(MEASURED_LINES_HZ.size)
 
 
 def microphonic_force(t: np.ndarray, amplitude_n: float,

@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ..control.disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
+from ..control.disturbance import (LINE_PHASES_RAD, MEASURED_LINES_HZ, golden_angle_phases,
+                                   microphonic_force)
 from ..errors import InputError
 
 __all__ = ["DetuningSeries", "read_detuning_csv", "check_detuning_csv", "microphonic_lines",
@@ -145,7 +146,7 @@ def microphonic_lines(llrf: Any, control: Any) -> tuple[np.ndarray, np.ndarray, 
     """
     if llrf.microphonic_lines_hz:
         f = np.asarray(llrf.microphonic_lines_hz, dtype=float)
-        phases = (np.arange(f.size) * 2 * np.pi * (1 - 2 / (1 + np.sqrt(5)))) % (2 * np.pi)
+        phases = golden_angle_phases(f.size)
     else:
         f, phases = MEASURED_LINES_HZ, LINE_PHASES_RAD
     amps = (np.asarray(llrf.microphonic_forces_n, dtype=float) if llrf.microphonic_forces_n

@@ -36,7 +36,7 @@ from .cavity import (CavityParameters, beam_current, drive_for, forward_power_w,
                      optimal_detuning_hz, optimal_loaded_q, reflected_power_w)
 from .feedback import LoopDesign, default_gains, margins
 from .mechanics import MechanicalPlant, discretize, steady_state
-from .piezo import PiezoPulse, fit_piezo_feedforward
+from .piezo import fit_piezo_feedforward
 from .ponderomotive import operating_points, stability_map, stability_margin
 from .timestep import MechanicalController, RFLoop, Signals, check_sample_time, simulate
 from .sources import DetuningSeries, helium_pressure_mbar, microphonic_force_n, microphonic_lines
@@ -149,47 +149,38 @@ def _loop(params: CavityParameters, llrf: Any, t_s: float, delay: int) -> LoopDe
 
 
 def _periodic_state(plant: MechanicalPlant, lines, helium_mbar: float = 0.0,
-                    helium_hz: float = 1.0) -> np.ndarray:
-    """The mechanical state at t = 0 of the periodic response to the microphonic lines and the
-    helium swing (the machine has been running: no start-up transient of the lightly damped
-    modes, whose time constants 1/(ζω) reach 0.1 s): x(0) = Im[(iω − A)⁻¹ B û e^{iφ}] per line."""
-    x = np.zeros(plant.n_states)
-    if plant.n_states == 0:
-        return x
-    eye = np.eye(plant.n_states)
-    f, amps, phases = lines
-    forcing = [(fj, aj * np.exp(1j * pj), 0) for fj, aj, pj in zip(f, amps, phases)]
-    forcing.append((helium_hz, helium_mbar + 0j, 2))
-    for fj, a, column in forcing:
-        if a != 0:
-            x += np.linalg.solve(2j * np.pi * fj * eye - plant.a, plant.b[:, column] * a).imag
-    return x
-
-
-def _closed_loop_periodic_state(plant: MechanicalPlant, controller: Any, lines, helium_mbar: float,
-                                helium_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """(plant state, controller state) at t = 0 of the periodic response of the plant with the
-    mechanical controller closed (F = F_mic + u, u = Cc xc + Dc y, y = C0 x + Dp F) to the lines
-    and the helium swing."""
+                    helium_hz: float = 1.0, controller: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """(plant state, controller state) at t = 0 of the periodic response to the microphonic
+    lines and the helium swing: the machine has been running, so there is no start-up transient
+    of the lightly damped modes (time constants 1/(ζω) up to 0.1 s). Per line,
+    X(0) = Im[(iω − M)⁻¹ N û e^{iφ}] with M, N the plant alone, or the plant with the mechanical
+    controller closed (F = F_mic + u, u = Cc xc + Dc y, y = C0 x + Dp F + d_p p)."""
     n = plant.n_states
-    ac, bc = np.atleast_2d(controller.A), np.asarray(controller.B, float).reshape(-1, 1)
-    cc, dc = np.asarray(controller.C, float).reshape(1, -1), float(np.asarray(controller.D).ravel()[0])
-    nc = ac.shape[0]
-    c0, dp = plant.c[0:1], float(plant.d[0, 0])
-    g = 1.0 / (1.0 - dc * dp)
-    b0 = plant.b[:, 0:1]
-    # u = g (Cc xc + Dc C0 x + Dc Dp F_mic + Dc d_p p), y = C0 x + Dp (F_mic + u) + d_p p
-    u_x, u_xc = g * dc * c0, g * cc
-    y_x, y_xc = c0 + dp * u_x, dp * u_xc
-    m = np.block([[plant.a + b0 @ u_x, b0 @ u_xc], [bc @ y_x, ac + bc @ y_xc]])
-    u_f, y_f = g * dc * dp, dp * (1 + g * dc * dp)
-    u_p, y_p = g * dc * plant.d[0, 2], plant.d[0, 2] * (1 + g * dc * dp)
-    inputs = {0: np.concatenate([plant.b[:, 0] * (1 + u_f), bc[:, 0] * y_f]),
-              2: np.concatenate([plant.b[:, 2] + plant.b[:, 0] * u_p, bc[:, 0] * y_p])}
+    if controller is None:
+        m, nc = plant.a, 0
+        inputs = {0: plant.b[:, 0], 2: plant.b[:, 2]}
+    else:
+        ac, bc = np.atleast_2d(controller.A), np.asarray(controller.B, float).reshape(-1, 1)
+        cc = np.asarray(controller.C, float).reshape(1, -1)
+        dc = float(np.asarray(controller.D).ravel()[0])
+        nc = ac.shape[0]
+        c0, dp = plant.c[0:1], float(plant.d[0, 0])
+        g = 1.0 / (1.0 - dc * dp)
+        b0 = plant.b[:, 0:1]
+        # u = g (Cc xc + Dc C0 x + Dc Dp F_mic + Dc d_p p), y = C0 x + Dp (F_mic + u) + d_p p
+        u_x, u_xc = g * dc * c0, g * cc
+        y_x, y_xc = c0 + dp * u_x, dp * u_xc
+        m = np.block([[plant.a + b0 @ u_x, b0 @ u_xc], [bc @ y_x, ac + bc @ y_xc]])
+        u_f, y_f = g * dc * dp, dp * (1 + g * dc * dp)
+        u_p, y_p = g * dc * plant.d[0, 2], plant.d[0, 2] * (1 + g * dc * dp)
+        inputs = {0: np.concatenate([plant.b[:, 0] * (1 + u_f), bc[:, 0] * y_f]),
+                  2: np.concatenate([plant.b[:, 2] + plant.b[:, 0] * u_p, bc[:, 0] * y_p])}
+    x = np.zeros(n + nc)
+    if n == 0:
+        return x[:n], x[n:]
     f, amps, phases = lines
     forcing = [(fj, aj * np.exp(1j * pj), 0) for fj, aj, pj in zip(f, amps, phases)]
     forcing.append((helium_hz, helium_mbar + 0j, 2))
-    x = np.zeros(n + nc)
     eye = np.eye(n + nc)
     for fj, a, column in forcing:
         if a != 0:
@@ -384,8 +375,8 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
     f_mic = microphonic_force_n(t, lines)
     p_he = helium_pressure_mbar(t, llrf.helium_pressure_ripple_mbar, llrf.helium_pressure_ripple_hz)
     ext = None if detuning_series is None else detuning_series.at(t)
-    x_lines = _periodic_state(plant, lines, llrf.helium_pressure_ripple_mbar,
-                              llrf.helium_pressure_ripple_hz)
+    x_lines, _ = _periodic_state(plant, lines, llrf.helium_pressure_ripple_mbar,
+                                 llrf.helium_pressure_ripple_hz)
     x0 = steady_state(plant, [0.0, e2, 0.0]) + x_lines
     v_ff = drive_for(params, v0, off, i0, phi_b)
     controller = None
@@ -395,7 +386,7 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
     cases, signals = {}, {}
     window = np.ones(n, dtype=bool)
     # the periodic state belongs to the lines and the helium swing: split by the same superposition
-    x_mic = _periodic_state(plant, lines)
+    x_mic, _ = _periodic_state(plant, lines)
     parts_common = {"microphonics": _source_detuning(rom, t, 0, f_mic, x_mic),
                     "helium": _source_detuning(rom, t, 2, p_he, x_lines - x_mic),
                     **({} if ext is None else {"measured": ext})}
@@ -406,9 +397,9 @@ def analyse_llrf(rf: Any, detuning: Any, roms: Any, control: Any, config: Any,
         t0 = time.perf_counter()
         start, start_c = x0, None
         if ctrl is not None:   # the controller has been running too: its periodic state
-            xp, start_c = _closed_loop_periodic_state(plant, control.design.controller, lines,
-                                                      llrf.helium_pressure_ripple_mbar,
-                                                      llrf.helium_pressure_ripple_hz)
+            xp, start_c = _periodic_state(plant, lines, llrf.helium_pressure_ripple_mbar,
+                                          llrf.helium_pressure_ripple_hz,
+                                          control.design.controller)
             start = x0 - x_lines + xp
         with timed(logger, f"llrf: {name} ({n} samples)"):
             s = simulate(params, dplant, t_s, np.full(n, v0, complex), v_ff, ib, rf_loop=rf_loop,

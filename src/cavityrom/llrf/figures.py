@@ -167,7 +167,8 @@ def plot_resonance(r: LLRFResult, path: Path) -> Path:
     ax[0, 0].set_ylabel("|V| / V on resonance")
     ax[0, 0].set_title(f"Tilted resonance at the gradient: K_L Eacc^2/f_half = "
                        f"{r.resonance['kappa']:.3g} ("
-                       + ("bistable" if r.resonance["bistable"] else "single-valued") + ")")
+                       + ("bistable" if r.resonance["bistable"] else "single-valued") + ")",
+                       fontsize=9)
     ax[0, 0].legend(fontsize=8)
     return save_figure(fig, path)
 

@@ -43,6 +43,7 @@ _LAZY = {
     "llrf": ("cavityrom.llrf", None),
     "sweep": ("cavityrom.sweep", None),
     "calibrate": ("cavityrom.calibrate", None),
+    "rb": ("cavityrom.rb", None),
     "build_geometry": ("cavityrom.geometry", "build_geometry"),
     "mesh_geometry": ("cavityrom.geometry", "mesh_geometry"),
     "assemble": ("cavityrom.fem", "assemble"),

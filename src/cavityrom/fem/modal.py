@@ -26,7 +26,7 @@ from .springs import with_end_spring
 from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, FourierOperators, HarmonicSystem
 
-__all__ = ["compute_modes", "assemble_operators", "modes_of", "available_cores"]
+__all__ = ["compute_modes", "assemble_operators", "modes_of", "describe_modes", "available_cores"]
 
 logger = logging.getLogger(__name__)
 
@@ -36,8 +36,14 @@ def modes_of(system: HarmonicSystem, bc: str, count: int, **solver) -> tuple[lis
 
     Returns the :class:`Mode` rows (rigid first) and the (ndof, k) shapes.
     """
-    n = system.harmonic
     sol = solve_modes(system, bc, count, **solver)
+    return describe_modes(system, bc, sol), sol.shapes
+
+
+def describe_modes(system: HarmonicSystem, bc: str, sol) -> list[Mode]:
+    """The :class:`Mode` rows of an :class:`~cavityrom.fem.eigen.EigenSolution` of one pair (its
+    families, energy shares and effective masses), rigid modes first as solved."""
+    n = system.harmonic
     shares = energy_shares(system, sol.shapes)
     meff = effective_axial_mass(system, sol.shapes) if n == 0 else [None] * len(shares)
     rows = []
@@ -50,7 +56,7 @@ def modes_of(system: HarmonicSystem, bc: str, count: int, **solver) -> tuple[lis
             energy_share=share_d,
             effective_axial_mass_kg=None if m_eff is None else float(m_eff),
             residual=float(res)))
-    return rows, sol.shapes
+    return rows
 
 
 def assemble_operators(mesh: skfem.MeshTri2, facets: dict[str, np.ndarray],

@@ -223,6 +223,10 @@ class FourierOperators:
         Quadrature order (4: exact for the P2 stiffness up to the r and 1/r weights).
     end_mass_kg : (float, float)
         Lumped masses on the end faces ``end_left``, ``end_right`` (kg, >= 0).
+    template : FourierOperators, optional
+        The operators of a mesh with the same triangles (this mesh moved:
+        :class:`cavityrom.geometry.morph.MeshMorph`): their sparsity patterns and dof sets are
+        reused instead of built again.
 
     Examples
     --------
@@ -240,13 +244,15 @@ class FourierOperators:
 
     def __init__(self, mesh: skfem.MeshTri2, facets: dict[str, np.ndarray],
                  material: MaterialConfig, intorder: int = 4,
-                 end_mass_kg: tuple[float, float] = (0.0, 0.0)):
+                 end_mass_kg: tuple[float, float] = (0.0, 0.0),
+                 template: "FourierOperators | None" = None):
         _check_material(material)
         _check_mesh(mesh)
         self.mesh = mesh
         self.facets = {k: np.asarray(v) for k, v in facets.items()}
         self.material = material
         self.basis = harmonic_basis(mesh, intorder)
+        self.intorder = intorder
         b = self.basis
         nodes, phi, dr, dz, r = _scalar_fields(b)
         G = scalar_grams(phi, dr, dz, r, b.dx)
@@ -254,15 +260,23 @@ class FourierOperators:
         #: eq. (1) of :mod:`cavityrom.fem.energy` at the same points: the frequencies' numerator
         self.strain_energy = StrainEnergy(nodes, phi, dr, dz, r, b.dx, material.youngs_modulus_pa,
                                           material.poisson_ratio, ndof=b.N)
-        self._pattern = _Pattern(nodes, np.array(b.split_indices()))
+        # a moved mesh (same topology: cavityrom.geometry.morph) shares its template's patterns
+        # and dof sets
+        same = template is not None and np.array_equal(template.mesh.t, mesh.t) \
+            and intorder == template.intorder
+        self._pattern = template._pattern if same else _Pattern(nodes, np.array(b.split_indices()))
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
+        #: scalar element mass matrices ρπ∫φ_a φ_b r dA (E, nloc, nloc), and their scalar nodes
+        self.element_mass = material.density_kg_m3 * G[0, 0]
+        self.element_nodes = nodes
         self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
         self.end_mass_kg = check_end_mass(end_mass_kg)
         if any(self.end_mass_kg):   # θ-weight π, as M1 (harmonic 1 of the face form)
             face = end_mass_matrix(self.basis, self.facets, self.end_mass_kg, harmonic=1)
             self._M = self._M + self._pattern.mass_data_of(face)
         self._systems: dict[int, HarmonicSystem] = {}
-        self._dof_cache: dict = {}   # dofs, slices and band maps: the same for every harmonic
+        # dofs, slices and band maps: the same for every harmonic (and every moved mesh)
+        self._dof_cache: dict = template._dof_cache if same else {}
 
     @property
     def ndof(self) -> int:

@@ -39,7 +39,7 @@ from scipy.spatial import cKDTree
 from .cavity import CavityGeometry
 from .mesh import CavityMesh
 
-__all__ = ["wall_coordinates", "morph_mesh", "can_morph", "MorphError"]
+__all__ = ["wall_coordinates", "morph_mesh", "can_morph", "MorphError", "MeshMorph"]
 
 _MM = 1e-3
 _SAMPLES = 65
@@ -111,6 +111,37 @@ def wall_coordinates(geom: CavityGeometry, nodes_mm: np.ndarray) -> tuple[np.nda
     return out_k, out_u, out_d
 
 
+class MeshMorph:
+    """A mesh of one geometry with its wall coordinates (k, u, d) computed once, to be moved onto
+    many nearby geometries (:meth:`onto`): a reduced-basis study moves one mesh per sample.
+
+    Raises
+    ------
+    MorphError
+        ``geometry`` has rings, or a node of ``mesh`` is off the wall coordinates.
+    """
+
+    def __init__(self, mesh: CavityMesh, geometry: CavityGeometry):
+        if geometry.rings:
+            raise MorphError("a geometry with stiffening rings cannot be morphed")
+        self.mesh, self.geometry = mesh, geometry
+        self.k, self.u, self.d = wall_coordinates(geometry, np.asarray(mesh.nodes) / _MM)
+        self._rows = [np.flatnonzero(self.k == j) for j in range(len(geometry.segments_mm))]
+
+    def onto(self, new: CavityGeometry) -> CavityMesh:
+        """The mesh moved onto ``new`` (module docstring); same nodes, same topology."""
+        if not can_morph(self.geometry, new):
+            raise MorphError("the geometries differ in their segments or carry stiffening rings")
+        scale = new.wall_thickness_mm / self.geometry.wall_thickness_mm
+        moved = np.empty((self.k.size, 2))
+        for sel, seg in zip(self._rows, new.segments_mm):
+            if sel.size:
+                u = self.u[sel]
+                moved[sel] = seg.point(u) + (self.d[sel] * scale)[:, None] * seg.normal(u)
+        return dataclasses.replace(self.mesh, nodes=moved * _MM,
+                                   boundaries={n: v.copy() for n, v in self.mesh.boundaries.items()})
+
+
 def morph_mesh(mesh: CavityMesh, old: CavityGeometry, new: CavityGeometry) -> CavityMesh:
     """``mesh`` of ``old`` with its nodes moved onto ``new`` (module docstring).
 
@@ -121,13 +152,4 @@ def morph_mesh(mesh: CavityMesh, old: CavityGeometry, new: CavityGeometry) -> Ca
     """
     if not can_morph(old, new):
         raise MorphError("the geometries differ in their segments or carry stiffening rings")
-    nodes_mm = np.asarray(mesh.nodes) / _MM
-    k, u, d = wall_coordinates(old, nodes_mm)
-    scale = new.wall_thickness_mm / old.wall_thickness_mm
-    moved = np.empty_like(nodes_mm)
-    for j, seg in enumerate(new.segments_mm):
-        sel = np.flatnonzero(k == j)
-        if sel.size:
-            moved[sel] = seg.point(u[sel]) + (d[sel] * scale)[:, None] * seg.normal(u[sel])
-    return dataclasses.replace(mesh, nodes=moved * _MM,
-                               boundaries={n: v.copy() for n, v in mesh.boundaries.items()})
+    return MeshMorph(mesh, old).onto(new)

@@ -7,6 +7,7 @@ OUTPUTS, DEFAULT_OUTPUTS, Output                        named outputs and the st
 prepare(spec, config, outputs) -> [SamplePoint]         every point validated, hashed
 run_sweep(spec, config, out) -> SweepResult             LocalCluster or --scheduler, resumable
 evaluate(config_dict, outputs) -> row                   the pure task of one sample
+reduced_model(spec, config) -> ReducedModel             the certified reduced basis of a box
 
 Examples
 --------
@@ -20,8 +21,10 @@ from .points import SamplePoint, prepare
 from .spec import Axis, Distribution, SweepSpec, parse_sample, parse_vary, spec_from_toml
 from .study import SweepResult, run_sweep
 from .summary import SweepSummary, analyse
+from .reduced import box_parameters, evaluate_reduced, reduced_model
 from .task import evaluate
 
 __all__ = ["SweepSpec", "Axis", "Distribution", "parse_vary", "parse_sample", "spec_from_toml",
            "Output", "OUTPUTS", "DEFAULT_OUTPUTS", "stages_needed", "SamplePoint", "prepare",
-           "run_sweep", "SweepResult", "SweepSummary", "analyse", "evaluate"]
+           "run_sweep", "SweepResult", "SweepSummary", "analyse", "evaluate", "reduced_model",
+           "evaluate_reduced", "box_parameters"]

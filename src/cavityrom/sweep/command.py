@@ -41,6 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="use a running Dask scheduler instead of a LocalCluster")
     parser.add_argument("--retries", default="2", metavar="N", help="reruns of a failing task")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--method", default="full", metavar="full|reduced",
+                        help="full (default): a full FE solve per sample on its own mesh; "
+                             "reduced: a certified reduced-basis model of the box, the nominal "
+                             "mesh moved onto each sample (geometry and material keys only)")
+    parser.add_argument("--rb-tolerance", default=None, metavar="TOL",
+                        help="relative frequency error of --method reduced, in (0, 0.1) "
+                             "(default 1e-6); a sample whose estimate exceeds it is solved in full")
 
 
 def _int(value: str | None, parameter: str, minimum: int) -> int | None:
@@ -90,9 +97,14 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     from ..outdir import check_out_dir
     from .study import run_sweep
 
+    from ..rb import check_tolerance
+    from .reduced import check_method
+
     check_out_dir(out)
+    method = check_method(args.method)
+    tolerance = None if args.rb_tolerance is None else check_tolerance(args.rb_tolerance)
     check(plan(config, "modes"), label="sweep")   # the base point: a modes-sized job at most
     spec = spec_from_args(args)
     run_sweep(spec, config, out, workers=args.workers,
               scheduler=args.scheduler, retries=_int(args.retries, "--retries", 0),
-              figures=not args.no_figures)
+              figures=not args.no_figures, method=method, rb_tolerance=tolerance)

@@ -42,7 +42,13 @@ class SamplePoint:
 
 
 def _set(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``key`` in the config dict ``data``: ``KEY[i]`` sets one item of a list key, and one
+    number given for a list key sets every item (``geometry.beam_pipe_length_mm=121``)."""
     node = data
+    item = None
+    if key.endswith("]") and "[" in key:
+        key, index = key[:-1].split("[", 1)
+        item = int(index)
     *sections, last = key.split(".")
     for i, name in enumerate(sections):
         if name not in node or not isinstance(node[name], dict):
@@ -51,16 +57,33 @@ def _set(data: dict[str, Any], key: str, value: Any) -> None:
         node = node[name]
     if last not in node:
         raise InputError(key, f"unknown config key; allowed here: {', '.join(sorted(node))}")
+    current = node[last]
+    if item is not None:
+        if not isinstance(current, list):
+            raise InputError(f"{key}[{item}]", f"{key} is not a list; drop [{item}]")
+        if not 0 <= item < len(current):
+            raise InputError(f"{key}[{item}]", f"{key} has {len(current)} items; index {item} "
+                                               "is out of range")
+        if value is not None:
+            current[item] = value
+        return
+    if isinstance(current, list) and isinstance(value, (int, float)) and not isinstance(value, bool):
+        node[last] = [value] * len(current)   # one value for every item
+        return
     node[last] = list(value) if isinstance(value, tuple) else value
 
 
-def point_hash(config: Config, stages: Sequence[str], outputs: Sequence[str]) -> str:
-    """Content hash of the config parts of ``stages``, the ``outputs`` and the package source."""
+def point_hash(config: Config, stages: Sequence[str], outputs: Sequence[str],
+               method: dict[str, Any] | None = None) -> str:
+    """Content hash of the config parts of ``stages``, the ``outputs``, the method (full, or
+    reduced with its tolerance) and the package source."""
     from ..registry import stage_named
 
     parts = {name: stage_named(name).part(config).to_dict() for name in stages}
-    text = json.dumps({"parts": parts, "outputs": list(outputs), "code": source_digest()},
-                      sort_keys=True)
+    data = {"parts": parts, "outputs": list(outputs), "code": source_digest()}
+    if method and method.get("method", "full") != "full":
+        data["method"] = method
+    text = json.dumps(data, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -106,7 +129,8 @@ def check_point_budget(config: Config, stages: Sequence[str], checked: set | Non
     checked.add(tag)
 
 
-def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[SamplePoint]:
+def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str],
+            method: dict[str, Any] | None = None) -> list[SamplePoint]:
     """Every point of ``spec`` over ``base``, validated and checked (see the module docstring).
 
     Parameters
@@ -116,6 +140,8 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[Sampl
         The config the varied keys replace values of (``--config`` and ``--set``).
     outputs : sequence of str
         Output names (already checked); decide the stages whose checks run and the hash.
+    method : dict, optional
+        ``{"method": "reduced", "tolerance": ...}`` for a reduced study (in the hash).
 
     Returns
     -------
@@ -152,7 +178,8 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str]) -> list[Sampl
             check_point_budget(config, stages, checked, stage_wants(outputs))
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None
-        points.append(SamplePoint(index, values, config, point_hash(config, stages, outputs)))
+        points.append(SamplePoint(index, values, config,
+                                  point_hash(config, stages, outputs, method)))
     seen: dict[str, SamplePoint] = {}
     for p in points:
         if p.hash in seen:
@@ -170,6 +197,7 @@ def _check_keys_read(keys: Sequence[str], stages: Sequence[str], base: Config) -
     reads = {r for name in stages for r in stage_named(name).reads}
     for key in keys:
         _set(copy.deepcopy(base.to_dict()), key, None)  # an unknown key: InputError naming it
+        key = key.split("[", 1)[0]
         if not any(key == r or key.startswith(r + ".") for r in reads):
             raise InputError(key, "is not read by any stage the outputs need "
                                   f"({', '.join(stages)}), so varying it would change nothing; "

@@ -44,7 +44,8 @@ DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("lo", "hi")}
 #: point's config is built and checked before the first runs (about 10 ms each)
 MAX_SWEEP_POINTS = 10_000
 
-_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+$")
+#: a config key, ``section.key`` (``KEY[i]``: one item of a list key)
+_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+(\[\d+\])?$")
 _DIST = re.compile(r"^\s*([a-z]+)\s*\(\s*([^,()]+?)\s*,\s*([^,()]+?)\s*\)\s*$")
 
 

@@ -54,6 +54,8 @@ class ResultsStore:
                   "values": point.values, "outputs": row["outputs"], "error": row.get("error"),
                   "code": row["code"], "elapsed_s": row["elapsed_s"],
                   "mesh_reused": row["mesh_reused"], "worker": row["worker"],
+                  "method": row.get("method", "full"),
+                  "error_estimate": row.get("error_estimate"),
                   "config": point.config.to_dict()}
         write_json(self.path(point), record)
         return record
@@ -82,13 +84,16 @@ def _cell(value: Any) -> str:
 def csv_rows(points: Sequence[SamplePoint], keys: Sequence[str],
              records: dict[str, dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of ``sweep.csv``: ``sample``, the varied keys, the output columns (in
-    order of first appearance), ``error``, ``hash``."""
+    order of first appearance), ``method`` (full or reduced) and ``rb_error_estimate`` (the
+    largest relative frequency error estimate of a reduced row), ``error``, ``hash``."""
     columns: dict[str, None] = {}
     done = [p for p in points if p.hash in records]
     for p in done:
         columns.update(dict.fromkeys(records[p.hash]["outputs"]))
-    header = ["sample", *keys, *columns, "error", "hash"]
+    header = ["sample", *keys, *columns, "method", "rb_error_estimate", "error", "hash"]
     rows = [[str(p.index), *(_cell(p.values[k]) for k in keys),
              *(_cell(records[p.hash]["outputs"].get(c)) for c in columns),
+             _cell(records[p.hash].get("method", "full")),
+             _cell(records[p.hash].get("error_estimate")),
              _cell(records[p.hash].get("error")), p.hash] for p in done]
     return header, rows

@@ -62,7 +62,9 @@ class SweepResult:
 
 
 def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | None = None,
-              scheduler: str | None = None, retries: int = 2, figures: bool = True) -> SweepResult:
+              scheduler: str | None = None, retries: int = 2, figures: bool = True,
+              method: str = "full", rb_tolerance: float | None = None,
+              model: Any = None) -> SweepResult:
     """Run the sweep ``spec`` over the config ``base`` into ``out``.
 
     Parameters
@@ -81,6 +83,15 @@ def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | Non
         Reruns of a task that raised (a dead worker's tasks are rerun by the scheduler anyway).
     figures : bool
         Write the figures.
+    method : {"full", "reduced"}
+        ``full``: every sample a full FE solve on its own Gmsh mesh. ``reduced``: every sample
+        from one certified reduced-basis model of the spec's box
+        (:mod:`cavityrom.sweep.reduced`), each row with its method and error estimate.
+    rb_tolerance : float, optional
+        Relative frequency error of the reduced method (default
+        :data:`cavityrom.rb.DEFAULT_TOLERANCE`).
+    model : ReducedModel, optional
+        A reduced model already built for this box (:func:`cavityrom.sweep.reduced_model`).
 
     Returns
     -------
@@ -105,7 +116,19 @@ def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | Non
         check_scheduler_address(scheduler)
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise InputError("--retries", f"must be an integer >= 0, got {retries!r}")
-    points = prepare(spec, base, outputs)
+    from .reduced import check_method, check_reduced_spec
+
+    method = check_method(method)
+    how: dict[str, Any] = {"method": method}
+    if method == "reduced":
+        from ..rb import DEFAULT_TOLERANCE, check_tolerance
+
+        how["tolerance"] = check_tolerance(DEFAULT_TOLERANCE if rb_tolerance is None
+                                           else rb_tolerance)
+        check_reduced_spec(spec, base)
+    elif rb_tolerance is not None:
+        raise InputError("--rb-tolerance", "applies to --method reduced only")
+    points = prepare(spec, base, outputs, how)
     logger.info("sweep: %s; outputs %s; every point checked", spec.describe(), ", ".join(outputs))
     if scheduler is not None:
         from .engine import check_scheduler
@@ -122,7 +145,17 @@ def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | Non
         logger.info("sweep: %d of %d samples already done (skipped), %d to run",
                     len(records), len(points), len(todo))
         if todo:
-            _run(todo, points, spec, store, records, workers, scheduler, retries, evaluate)
+            if method == "reduced":
+                from .reduced import evaluate_reduced, reduced_model
+
+                if model is None:
+                    logger.info("sweep: building the reduced model of the box (tolerance %.1e)",
+                                how["tolerance"])
+                    model = reduced_model(spec, base, how["tolerance"])
+                _run(todo, points, spec, store, records, workers, scheduler, retries,
+                     evaluate_reduced, shared=model)
+            else:
+                _run(todo, points, spec, store, records, workers, scheduler, retries, evaluate)
         store.merge(points, spec.keys, records)
         summary = analyse(spec, points, records)
         figs = []
@@ -137,7 +170,10 @@ def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | Non
     return SweepResult(spec, points, records, len(points) - len(todo), len(todo), summary, out)
 
 
-def _run(todo, points, spec, store, records, workers, scheduler, retries, evaluate) -> None:
+def _run(todo, points, spec, store, records, workers, scheduler, retries, evaluate,
+         shared: Any = None) -> None:
+    """Run the samples ``todo`` as Dask tasks of ``evaluate``; ``shared`` (a reduced model) is
+    scattered to every worker once and passed to each task as its first argument."""
     from .engine import connect, run_tasks
 
     by_hash = {p.hash: p for p in todo}
@@ -157,6 +193,9 @@ def _run(todo, points, spec, store, records, workers, scheduler, retries, evalua
             last[0] = time.perf_counter()
 
     with connect(workers, scheduler) as client:
-        tasks = [(p.hash, (p.config.to_dict(), list(spec.outputs))) for p in todo]
+        head: tuple = ()
+        if shared is not None:
+            head = (client.scatter(shared, broadcast=True, hash=False),)
+        tasks = [(p.hash, (*head, p.config.to_dict(), list(spec.outputs))) for p in todo]
         run_tasks(client, evaluate, tasks, on_result, retries=retries,
                   skipped=len(points) - len(todo))

@@ -1,0 +1,407 @@
+"""The reduced-basis modal model of a cavity over a parameter box (issue 22).
+
+Offline (:func:`build_reduced_model`): the cavity at the box's centre is meshed once (Gmsh); for
+every (support, harmonic) an M-orthonormal basis is built from snapshot modes — the
+``modes.count`` + :data:`SNAPSHOT_MARGIN` lowest elastic modes of full FE solves — at parameter
+points chosen greedily: the training point whose largest error estimate is worst is solved next,
+until every training point is below the tolerance (or :data:`MAX_SNAPSHOTS`).
+
+Online (:meth:`ReducedModel.solve`), per sample: the nominal mesh is moved onto the sample's
+geometry (:class:`cavityrom.geometry.morph.MeshMorph`: same nodes, same topology), the Fourier
+operators are assembled on it at the sample's material and end masses (reusing the nominal
+sparsity pattern), and each pair's basis gives Ritz pairs with an error estimate per mode
+(:mod:`cavityrom.rb.pencil`). Where a reported estimate exceeds the tolerance the sample is
+solved in full on the moved mesh and its modes enrich the basis: no sample is reported at a
+worse estimate than the tolerance.
+
+The *truth* of the reduced model is the FE model on the moved nominal mesh, not a fresh Gmsh mesh
+of each sample (which :func:`cavityrom.sweep.run_sweep` uses with ``method="full"``): the two
+differ by the discretisation, not by the reduction (measured in ``bench/bench_rb.py``).
+
+Free-free pairs carry the sample's exact rigid-body fields in the trial space, so rigid modes
+are exact (frequency 0) and the elastic Ritz vectors are M-orthogonal to them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..errors import InputError
+from .pencil import frequency_estimate, m_orthonormalise, ritz_pairs
+
+__all__ = ["ReducedModel", "ReducedSolution", "build_reduced_model", "DEFAULT_TOLERANCE",
+           "SNAPSHOT_MARGIN", "MAX_SNAPSHOTS", "TRAINING_POINTS", "check_tolerance",
+           "MAX_TOLERANCE"]
+
+logger = logging.getLogger(__name__)
+
+#: default ``--rb-tolerance``: relative error of every reported frequency
+DEFAULT_TOLERANCE = 1e-6
+#: largest tolerance accepted (beyond it a "certified" frequency means little)
+MAX_TOLERANCE = 0.1
+#: elastic modes per snapshot beyond ``modes.count`` (gaps and the modes just above)
+SNAPSHOT_MARGIN = 4
+#: most offline snapshots
+MAX_SNAPSHOTS = 10
+#: training points of the offline greedy (Latin hypercube of the box)
+TRAINING_POINTS = 16
+#: the shift of the nominal K − σM whose dual norm measures residuals: σ = −(2π·1 Hz)², the
+#: eigen solver's, so that free-free is definite
+DUAL_SHIFT_HZ = 1.0
+#: the greedy stops when every training estimate is below this fraction of the tolerance
+GREEDY_MARGIN = 0.5
+
+
+def check_tolerance(value: Any, parameter: str = "--rb-tolerance") -> float:
+    """``value`` as a float in (0, :data:`MAX_TOLERANCE`), else :class:`InputError`."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = float("nan")
+    if isinstance(value, bool) or not np.isfinite(x) or not 0.0 < x < MAX_TOLERANCE:
+        raise InputError(parameter, f"must be a number in (0, {MAX_TOLERANCE:g}) (a relative "
+                                    f"frequency error), got {value!r}")
+    return x
+
+
+@dataclasses.dataclass
+class ReducedSolution:
+    """The modes of one sample from a reduced model.
+
+    Attributes
+    ----------
+    modal : ModalResult
+        Rows and shapes as the modes stage gives them (``modes.count`` elastic modes per pair),
+        on the moved mesh (its ``cavity``), with the assembled operators.
+    estimates : dict
+        (support, harmonic) -> relative frequency error estimate of each mode of that pair, in
+        row order (0 for rigid modes and for a full solve).
+    method : str
+        ``"reduced"``, or ``"full"`` when the estimate exceeded the tolerance and the sample was
+        solved in full (its modes then enrich the basis).
+    elapsed_s : float
+    """
+
+    modal: Any
+    estimates: dict
+    method: str
+    elapsed_s: float
+
+    @property
+    def error_estimate(self) -> float:
+        """The largest estimate over every reported mode (0 for a full solve)."""
+        return max((float(np.max(e, initial=0.0)) for e in self.estimates.values()), default=0.0)
+
+
+class ReducedModel:
+    """Reduced bases of every (support, harmonic) of ``config.modes`` on one nominal mesh.
+
+    Parameters
+    ----------
+    config : Config
+        The nominal (box-centre) config: its geometry is meshed once; ``modes`` sets the supports,
+        harmonics and count.
+    parameters : sequence of Parameter
+        The box (:class:`cavityrom.calibrate.parameters.Parameter`: key, item, lo, hi).
+    tolerance : float
+        Relative frequency error allowed for every reported mode.
+    cavity : Cavity, optional
+        The geometry stage's artifact of ``config`` (meshed here if not given).
+    """
+
+    def __init__(self, config: Config, parameters: Sequence[Any], tolerance: float = DEFAULT_TOLERANCE,
+                 cavity: Any = None):
+        from ..geometry import build
+        from ..geometry.morph import MeshMorph
+
+        self.config = config
+        self.parameters = tuple(parameters)
+        self.tolerance = check_tolerance(tolerance)
+        self.supports = tuple(config.modes.supports)
+        self.harmonics = tuple(config.modes.harmonics)
+        self.count = int(config.modes.count)
+        self.cavity = build(config) if cavity is None else cavity
+        self.morph = MeshMorph(self.cavity.mesh, self.cavity.geometry)
+        self._template = None
+        self._factors: dict = {}
+        self.bases: dict[tuple[str, int], np.ndarray] = {}
+        self.snapshots: list[dict[str, float]] = []
+        self.full_solves = 0
+
+    # ------------------------------------------------------------------ the moved model
+    def values(self, config: Config) -> dict[str, float]:
+        """The box parameters' values in ``config`` (label -> value)."""
+        data = config.to_dict()
+        out = {}
+        for p in self.parameters:
+            node: Any = data
+            for part in p.key.split("."):
+                node = node[part]
+            out[p.label] = float(node[p.item] if p.item is not None else
+                                 (sum(node) / len(node) if p.is_list else node))
+        return out
+
+    def moved_cavity(self, config: Config) -> Any:
+        """The geometry stage's artifact of ``config`` on the nominal mesh moved onto its geometry."""
+        from ..geometry import Cavity, build_geometry
+
+        check_same_model(self.config, config)
+        geom = build_geometry(config.geometry)
+        mesh = self.morph.onto(geom)
+        rho = config.material.density_kg_m3
+        return Cavity(geometry=geom, mesh=mesh, density_kg_m3=rho, mass_kg=mesh.mass_kg(rho),
+                      contour_mass_kg=geom.contour_mass_kg(rho), outer_offset_error=None)
+
+    def operators(self, config: Config, cavity: Any) -> Any:
+        """K0, K1, K2, M of ``cavity`` at the material and end masses of ``config``."""
+        from ..fem.system import FourierOperators
+
+        mesh, facets = cavity.to_skfem()
+        ops = FourierOperators(mesh, facets, config.material, template=self._template,
+                               end_mass_kg=tuple(config.geometry.end_mass_kg))
+        if self._template is None:
+            self._template = ops
+        return ops
+
+    # ------------------------------------------------------------------ full solves
+    def truth(self, config: Config) -> Any:
+        """The full FE modes of ``config`` on the moved mesh: ``modes.count`` +
+        :data:`SNAPSHOT_MARGIN` elastic modes per pair (a :class:`~cavityrom.fem.ModalResult`)."""
+        from ..fem.modal import compute_modes
+
+        cavity = self.moved_cavity(config)
+        ops = self.operators(config, cavity)
+        mesh, facets = cavity.to_skfem()
+        from ..fem.stage import provenance
+
+        result = compute_modes(mesh, facets, config.material, self.harmonics, self.supports,
+                               self.count + SNAPSHOT_MARGIN, operators=ops,
+                               config=provenance(cavity, config))
+        result.cavity = cavity
+        self.full_solves += 1
+        return result
+
+    def add_snapshot(self, truth: Any, values: dict[str, float] | None = None) -> None:
+        """Add the elastic modes of a full solve (:meth:`truth`) to every pair's basis."""
+        for bc in self.supports:
+            for n in self.harmonics:
+                X = truth.shapes[(bc, n)]
+                rigid = [m.family == "rigid" for m in truth.select(bc=bc, harmonic=n)]
+                X = X[:, [i for i, r in enumerate(rigid) if not r]]
+                V = self.bases.get((bc, n), np.zeros((X.shape[0], 0)))
+                self.bases[(bc, n)] = m_orthonormalise(V, X, truth.system(n).M)
+        self.snapshots.append(values or {})
+
+    @property
+    def basis_sizes(self) -> dict[str, int]:
+        """``"support/n"`` -> basis dimension."""
+        return {f"{bc}/{n}": int(V.shape[1]) for (bc, n), V in self.bases.items()}
+
+    # ------------------------------------------------------------------ online
+    def solve(self, config: Config, enrich: bool = True) -> ReducedSolution:
+        """The modes of ``config`` from the reduced bases, with their error estimates.
+
+        Parameters
+        ----------
+        config : Config
+            A sample: the nominal config with box parameters (or others that keep the mesh
+            topology: :func:`check_same_model`) changed.
+        enrich : bool
+            Where an estimate exceeds the tolerance, solve in full, add the modes to the basis and
+            return the full solve (``method="full"``).
+
+        Returns
+        -------
+        ReducedSolution
+        """
+        from ..fem.modal import ModalResult
+        from ..fem.stage import provenance
+
+        t0 = time.perf_counter()
+        if not self.bases:
+            raise InputError("rb", "the reduced model has no basis yet (build_reduced_model)")
+        cavity = self.moved_cavity(config)
+        ops = self.operators(config, cavity)
+        modes, shapes, estimates = [], {}, {}
+        for bc in self.supports:
+            for n in self.harmonics:
+                rows, X, est = self._pair(ops.system(n), bc, config.material.youngs_modulus_gpa)
+                modes += rows
+                shapes[(bc, n)] = X
+                estimates[(bc, n)] = est
+        worst = max(float(np.max(e, initial=0.0)) for e in estimates.values())
+        if worst > self.tolerance and enrich:
+            logger.info("rb: estimate %.2e > tolerance %.1e at %s: full solve, basis enriched",
+                        worst, self.tolerance, self.values(config))
+            truth = self.truth(config)
+            self.add_snapshot(truth, self.values(config))
+            modal = truncated(truth, self.count)
+            return ReducedSolution(modal, {k: np.zeros(len(modal.select(bc=k[0], harmonic=k[1])))
+                                           for k in estimates}, "full", time.perf_counter() - t0)
+        modal = ModalResult(modes=modes, config=provenance(cavity, config), shapes=shapes,
+                            systems={n: ops.system(n) for n in self.harmonics}, operators=ops)
+        modal.cavity = cavity
+        modal.config["fe_mesh"] = {"triangles": int(ops.mesh.t.shape[1]),
+                                   "unknowns_per_harmonic": ops.ndof}
+        return ReducedSolution(modal, estimates, "reduced", time.perf_counter() - t0)
+
+    def _dual(self, bc: str, n: int):
+        """The factor of the nominal K − σM on the free dofs of (bc, n) (σ = the eigen solver's
+        shift, so that free-free is definite), made on first use, and its Young's modulus."""
+        key = (bc, n)
+        if key not in self._factors:
+            from ..linalg import factorise
+
+            system = self._template.system(n)
+            free = system.free_dofs(bc)
+            sigma = -(2 * np.pi * DUAL_SHIFT_HZ) ** 2
+            A = (system.K - sigma * system.M)[free][:, free]
+            self._factors[key] = (factorise(A.tocsr()), sigma,
+                                  float(self._template.material.youngs_modulus_gpa))
+        return self._factors[key]
+
+    def _pair(self, system, bc: str, modulus_gpa: float):
+        """Rows, shapes and estimates of one (support, harmonic) from its basis."""
+        from ..fem.classify import energy_shares
+        from ..fem.eigen import EigenSolution
+        from ..fem.modal import describe_modes
+        from ..fem.supports import rigid_body_fields, rigid_mode_count
+
+        n = system.harmonic
+        V = self.bases[(bc, n)]
+        nr = rigid_mode_count(bc, n)
+        R = rigid_body_fields(system) if nr else np.zeros((V.shape[0], 0))
+        pairs = ritz_pairs(system.K, system.M, np.column_stack([R, V]))
+        free = system.free_dofs(bc)
+        k = min(self.count, pairs.theta.size - nr)
+        el = slice(nr, nr + k)
+        theta, X = pairs.theta[el], pairs.X[:, el]
+        factor, sigma, e_nom = self._dual(bc, n)
+        res = (pairs.KX[:, el] - pairs.MX[:, el] * theta)[free]
+        # ‖r‖² in the dual norm of the nominal K − σM, scaled by the modulus (K ∝ E exactly)
+        dual = np.einsum("ik,ik->k", res, factor.solve(res)) * (e_nom / modulus_gpa)
+        shifted = theta - sigma
+        eps = np.sqrt(np.clip(dual, 0.0, None) / shifted)
+        others = pairs.theta[nr:] - sigma
+        if n == 0:   # the torsional and the longitudinal/radial fields do not couple at n = 0
+            block = energy_shares(system, pairs.X[:, nr:])[:, 2] > 0.5
+        else:
+            block = np.zeros(others.size, dtype=bool)
+        gap = np.full(k, np.inf)
+        for j in range(k):
+            same = np.flatnonzero(block == block[j])
+            same = same[same != j]
+            if same.size:
+                gap[j] = np.min(np.abs(1.0 - shifted[j] / others[same]))
+        eta = np.minimum(eps, eps**2 / gap)
+        est = frequency_estimate(eta * shifted / theta)
+        Rn = R / np.sqrt(np.einsum("ik,ik->k", R, system.M @ R)) if nr else R
+        shapes = np.column_stack([Rn, X])
+        rigid = np.r_[np.ones(nr, bool), np.zeros(k, bool)]
+        freqs = np.r_[np.zeros(nr), np.sqrt(np.clip(theta, 0.0, None)) / (2 * np.pi)]
+        sol = EigenSolution(freqs, shapes, rigid, np.r_[np.zeros(nr), eps],
+                            np.r_[np.zeros(nr), theta], np.r_[np.full(nr, np.nan), eps])
+        return describe_modes(system, bc, sol), shapes, np.r_[np.zeros(nr), est]
+
+
+def truncated(result: Any, count: int) -> Any:
+    """``result`` with only its rigid and ``count`` lowest elastic modes per pair (the rows a
+    modes stage of ``modes.count = count`` reports)."""
+    keep, shapes = [], {}
+    for key, X in result.shapes.items():
+        rows = result.select(bc=key[0], harmonic=key[1])
+        nr = sum(m.family == "rigid" for m in rows)
+        rows = rows[:nr + count]
+        keep += rows
+        shapes[key] = X[:, :len(rows)]
+    return dataclasses.replace(result, modes=keep, shapes=shapes, systems=result.systems,
+                               operators=result.operators, cavity=result.cavity)
+
+
+#: config sections whose keys may differ between the nominal model and a sample
+_SAMPLE_SECTIONS = ("geometry", "material")
+#: keys of those sections that change the mesh topology (refused)
+TOPOLOGY_KEYS = ("geometry.cells", "geometry.stiffening_rings")
+
+
+def check_same_model(nominal: Config, config: Config, parameter: str = "--method") -> None:
+    """A sample must differ from the nominal config only where the moved mesh can follow: the
+    geometry (not its cells or rings) and the material."""
+    a, b = nominal.to_dict(), config.to_dict()
+    for section in a:
+        if section in _SAMPLE_SECTIONS or section in ("rf", "detuning", "rom", "control", "llrf",
+                                                       "report", "limits", "supports"):
+            continue
+        if a[section] != b.get(section):
+            raise InputError(parameter, f"reduced: [{section}] differs from the reduced model's; "
+                                        "only geometry and material keys may vary")
+    for key in TOPOLOGY_KEYS:
+        sec, name = key.split(".")
+        if a[sec][name] != b[sec][name]:
+            raise InputError(parameter, f"reduced: {key} changes the mesh topology; use "
+                                        "--method full")
+    if b.get("supports", {}).get("end_spring"):
+        raise InputError(parameter, "reduced: the elastic end support (supports.end_spring) is "
+                                    "not part of the reduced model; use --method full")
+
+
+def build_reduced_model(config: Config, parameters: Sequence[Any],
+                        tolerance: float = DEFAULT_TOLERANCE, training: int = TRAINING_POINTS,
+                        max_snapshots: int = MAX_SNAPSHOTS, seed: int = 0,
+                        cavity: Any = None) -> ReducedModel:
+    """The offline phase: a :class:`ReducedModel` of the box ``parameters`` around ``config``.
+
+    Parameters
+    ----------
+    config : Config
+        The nominal config; the box's centre replaces the parameters' values.
+    parameters : sequence of Parameter
+        The box (:class:`cavityrom.calibrate.parameters.Parameter`).
+    tolerance : float
+        Relative frequency error allowed (``--rb-tolerance``).
+    training : int
+        Latin-hypercube training points of the greedy.
+    max_snapshots : int
+        Most full solves of the offline phase.
+    seed : int
+        Seed of the training points.
+    cavity : Cavity, optional
+        The geometry artifact of the centre config, if already meshed.
+
+    Returns
+    -------
+    ReducedModel
+    """
+    from ..calibrate.parameters import config_with
+
+    tolerance = check_tolerance(tolerance)
+    params = tuple(parameters)
+    centre = config_with(config, params, [0.5 * (p.lo + p.hi) for p in params]) if params else config
+    t0 = time.perf_counter()
+    model = ReducedModel(centre, params, tolerance, cavity=cavity)
+    model.add_snapshot(model.truth(centre), model.values(centre))
+    rng = np.random.default_rng(seed)
+    d = len(params)
+    u = (rng.permuted(np.tile(np.arange(training), (d, 1)), axis=1).T + rng.random((training, d))) / training
+    pool = [config_with(centre, params, [p.lo + x * (p.hi - p.lo) for p, x in zip(params, row)])
+            for row in u] if d else []
+    while pool and len(model.snapshots) < max_snapshots:
+        worst = [model.solve(c, enrich=False).error_estimate for c in pool]
+        i = int(np.argmax(worst))
+        logger.info("rb offline: %d snapshots, basis %s, worst training estimate %.2e",
+                    len(model.snapshots), max(model.basis_sizes.values()), worst[i])
+        if worst[i] <= GREEDY_MARGIN * tolerance:
+            break
+        chosen = pool.pop(i)
+        model.add_snapshot(model.truth(chosen), model.values(chosen))
+    model.offline_s = time.perf_counter() - t0
+    logger.info("rb offline: %d snapshots (full solves) in %.1f s; bases %s", len(model.snapshots),
+                model.offline_s, model.basis_sizes)
+    return model

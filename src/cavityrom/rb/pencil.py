@@ -1,0 +1,140 @@
+"""Rayleigh-Ritz on a reduced basis for one pencil (K, M), with residual error estimates.
+
+For a symmetric pencil K φ = λ M φ (M positive definite) and a basis V of the trial space (full
+dof vectors, zero on the clamped dofs), the Ritz pairs solve Vᵀ K V y = θ Vᵀ M V y; the Ritz
+vector x = V y (xᵀ M x = 1) has the residual r = K x − θ M x on the free dofs. With the dual norm
+‖r‖_{M⁻¹} = (rᵀ M⁻¹ r)^½:
+
+- some eigenvalue λ lies within ‖r‖_{M⁻¹} of θ (Bauer-Fike for a symmetric pencil);
+- if the interval around θ of half-width δ (the gap to the other eigenvalues) holds only λ,
+  |θ − λ| ≤ ‖r‖²_{M⁻¹} / δ (Kato-Temple), the quadratic bound that makes the estimate sharp.
+
+The Ritz values bound the eigenvalues from above, θ_j ≥ λ_j (Courant-Fischer): the frequencies of
+a reduced basis are never too low.
+
+:func:`mass_dual_bound` bounds ‖r‖_{M⁻¹} without a solve with M: the element mass matrices
+satisfy M_e ⪰ c_e D_e (D_e their diagonal), so M ⪰ M_vol ⪰ c D_vol with c = min c_e, and
+‖r‖²_{M⁻¹} ≤ rᵀ D_vol⁻¹ r / c — a rigorous bound (end masses only add to M). The gap δ is not
+known; it is taken from the neighbouring Ritz values of the same decoupled block (at n = 0 the
+torsional and the longitudinal/radial fields do not couple), which makes the quadratic estimate
+asymptotically rigorous (exact as the basis converges), not a bound. The estimate used is the
+smaller of the two, min(ε, ε²/δ) / θ, on λ; on the frequency f ∝ √λ it is
+1/√(1 − η) − 1 ≈ η/2.
+
+A basis that misses an eigenvector entirely (a mode that none of its snapshots resembles) is
+not detected by residuals: the Ritz values then skip that eigenvalue. The offline greedy and
+the snapshot margin (:data:`cavityrom.rb.model.SNAPSHOT_MARGIN`) guard against it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["m_orthonormalise", "element_mass_ratio", "mass_dual_bound", "RitzPairs", "ritz_pairs",
+           "frequency_estimate", "ORTHO_DROP"]
+
+#: eigenvalues of the projected mass below this fraction of the largest are left out (Ritz)
+GRAM_DROP = 1e-13
+#: a new direction whose M-norm after orthogonalisation is below this fraction of its own is dropped
+ORTHO_DROP = 1e-10
+
+
+def m_orthonormalise(V: np.ndarray, W: np.ndarray, M) -> np.ndarray:
+    """``[V', W']``: the span of ``V`` and ``W`` as M-orthonormal columns.
+
+    ``V`` (M-orthonormal for a nearby inner product, e.g. the mass matrix of another sample) is
+    made M-orthonormal by the Cholesky factor of its Gram matrix VᵀMV; then each column of ``W``
+    is M-orthogonalised against all before it by classical Gram-Schmidt, twice (Giraud et al.
+    2005: twice is enough), and dropped if (numerically) in their span (:data:`ORTHO_DROP`).
+
+    Parameters
+    ----------
+    V : (n, r) array
+        Columns M-orthonormal for a nearby inner product (r may be 0).
+    W : (n, k) array
+        New directions.
+    M : sparse matrix
+        The inner product (symmetric positive definite on the span).
+
+    Returns
+    -------
+    (n, r + k') array
+    """
+    if V.shape[1]:
+        L = np.linalg.cholesky(V.T @ (M @ V))
+        V = scipy.linalg.solve_triangular(L, V.T, lower=True).T
+    cols = [V[:, j] for j in range(V.shape[1])]
+    MV = [M @ c for c in cols]
+    for j in range(W.shape[1]):
+        w = np.array(W[:, j], dtype=float)
+        norm0 = np.sqrt(max(float(w @ (M @ w)), 0.0))
+        if norm0 == 0.0:
+            continue
+        for _ in range(2):
+            if cols:
+                B, MB = np.column_stack(cols), np.column_stack(MV)
+                w = w - B @ (MB.T @ w)
+        Mw = M @ w
+        norm = np.sqrt(max(float(w @ Mw), 0.0))
+        if norm <= ORTHO_DROP * norm0:
+            continue
+        cols.append(w / norm)
+        MV.append(Mw / norm)
+    return np.column_stack(cols) if cols else np.zeros((W.shape[0], 0))
+
+
+def element_mass_ratio(element_mass: np.ndarray) -> float:
+    """c = min over elements of λ_min(D_e^-½ M_e D_e^-½), so that M_e ⪰ c D_e (module docstring).
+
+    Parameters
+    ----------
+    element_mass : (E, nloc, nloc) array
+        The scalar element mass matrices (each component of the vector mass repeats them).
+
+    Returns
+    -------
+    float
+        In (0, 1]; 1/4 … 1/5 for P2 triangles.
+    """
+    d = np.sqrt(np.einsum("eaa->ea", element_mass))
+    scaled = element_mass / (d[:, :, None] * d[:, None, :])
+    return float(np.linalg.eigvalsh(scaled)[:, 0].min())
+
+
+def mass_dual_bound(residual: np.ndarray, diagonal: np.ndarray, ratio: float) -> np.ndarray:
+    """Upper bounds of ‖r‖_{M⁻¹} per column: (rᵀ D⁻¹ r / c)^½ (:func:`element_mass_ratio`)."""
+    return np.sqrt(np.einsum("ik,ik->k", residual, residual / diagonal[:, None]) / ratio)
+
+
+class RitzPairs:
+    """Ritz values ``theta`` (ω², ascending) and vectors ``X`` (full length, xᵀMx = 1) of a basis,
+    with ``KX`` and ``MX`` (full length) for the residuals."""
+
+    def __init__(self, theta: np.ndarray, X: np.ndarray, KX: np.ndarray, MX: np.ndarray):
+        self.theta, self.X, self.KX, self.MX = theta, X, KX, MX
+
+
+def ritz_pairs(K, M, V: np.ndarray) -> RitzPairs:
+    """Rayleigh-Ritz of the pencil (K, M) on the columns of ``V`` (zero on clamped dofs).
+
+    The projected pencil is solved by ``scipy.linalg.eigh`` (LAPACK's symmetric-definite
+    driver); K V and M V are formed once and carried, so a residual costs no further product.
+    """
+    KV, MV = K @ V, M @ V
+    Kr, Mr = V.T @ KV, V.T @ MV
+    # an M-orthonormal basis of the span from the Gram matrix; directions of relative M-norm
+    # below √GRAM_DROP (numerically in the span of the others) are left out
+    lam, Q = np.linalg.eigh(0.5 * (Mr + Mr.T))
+    keep = lam > GRAM_DROP * lam[-1]
+    T = Q[:, keep] / np.sqrt(lam[keep])
+    theta, Z = np.linalg.eigh(T.T @ (0.5 * (Kr + Kr.T)) @ T)
+    Y = T @ Z
+    return RitzPairs(theta, V @ Y, KV @ Y, MV @ Y)
+
+
+def frequency_estimate(eta: np.ndarray) -> np.ndarray:
+    """Relative frequency error from a relative eigenvalue error η: 1/√(1 − η) − 1 (inf for η ≥ 1)."""
+    eta = np.asarray(eta, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(eta < 1.0, 1.0 / np.sqrt(np.clip(1.0 - eta, 1e-300, None)) - 1.0, np.inf)

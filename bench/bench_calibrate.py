@@ -8,6 +8,9 @@ the imports). Prints the time, the iterations, the model evaluations and what th
 solves, Gmsh meshes, moved meshes), the time per iteration and per FE solve, the ratio to the
 modes call (issue 16: within 20x), and the recovered values. ``--workers N`` runs the
 calibration a second time with the Jacobian's solves on a Dask LocalCluster of N workers.
+Last, ``--method reduced`` (issue 22: a certified reduced-basis model of the bounds, offline phase
+included), with its time against the serial full calibration (target: at most a fifth) and
+the difference of the recovered values.
 
 Usage: ``python bench/bench_calibrate.py [--small] [--workers 2]`` (``--small``: one cell on a
 2.8 mm mesh, seconds instead of minutes).
@@ -56,14 +59,18 @@ def main() -> None:
         t_modes = _cli(["modes", "--no-figures", "--out", f"{tmp}/modes", *sets])
         print(f"cavityrom modes ({'one cell, 2.8 mm' if args.small else 'TESLA, default mesh'}, "
               f"supports {', '.join(SUPPORTS)}, harmonics 0, 1): {t_modes:.1f} s")
-        for workers in [0] + ([args.workers] if args.workers else []):
-            out = f"{tmp}/cal{workers}"
-            extra = ["--workers", str(workers)] if workers else []
+        times, found = {}, {}
+        runs = [(0, "full")] + ([(args.workers, "full")] if args.workers else []) + [(0, "reduced")]
+        for workers, method in runs:
+            out = f"{tmp}/cal{workers}{method}"
+            extra = (["--workers", str(workers)] if workers else []) + ["--method", method]
             t = _cli(["calibrate", "--targets", str(csv), "--vary", "geometry.wall_thickness_mm",
                       "--vary", "material.youngs_modulus_gpa", "--out", out, *sets, *extra])
             data = json.loads(Path(out, "calibration.json").read_text(encoding="utf-8"))
             w, it = data["work"], data["jacobian_evaluations"]
-            label = f"{workers} Dask workers" if workers else "serial"
+            label = (f"{workers} Dask workers" if workers else "serial") + f", {method}"
+            times[(workers, method)] = t
+            found[(workers, method)] = {p["key"]: p["value"] for p in data["parameters"]}
             print(f"cavityrom calibrate ({label}): {t:.1f} s = {t / t_modes:.1f} x the modes call; "
                   f"{it} iterations, {data['function_evaluations']} residual evaluations, "
                   f"{w['evaluations']} model evaluations: {w['solves']} FE solves, "
@@ -75,6 +82,12 @@ def main() -> None:
                 err = p["value"] / TRUE[p["key"]] - 1
                 print(f"  {p['key']}: {p['value']:.6g} (true {TRUE[p['key']]:g}, error {err:+.1e}, "
                       f"standard error {p['standard_error']:.2g})")
+        full, red = times[(0, "full")], times[(0, "reduced")]
+        print(f"reduced / full calibration time: {red:.1f} s / {full:.1f} s = {red / full:.2f} "
+              f"(target <= 0.2)")
+        for key in TRUE:
+            a, b = found[(0, "full")][key], found[(0, "reduced")][key]
+            print(f"  {key}: reduced {b:.9g}, full {a:.9g}, relative difference {b / a - 1:+.1e}")
 
 
 if __name__ == "__main__":

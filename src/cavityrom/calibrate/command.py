@@ -18,7 +18,7 @@ from pathlib import Path
 from ..config import Config
 from .job import prepare_job, run_job
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "quiet_solves"]
 
 logger = logging.getLogger(__name__)
 
@@ -42,6 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="central-difference step as a fraction of each range (default 0.01)")
     parser.add_argument("--max-iterations", default="30", metavar="N",
                         help="most Gauss-Newton iterations (default 30)")
+    parser.add_argument("--method", default="full", metavar="full|reduced",
+                        help="full (default): FE solves; reduced: a certified reduced-basis model "
+                             "of the bounds (geometry and material keys)")
+    parser.add_argument("--rb-tolerance", default=None, metavar="TOL",
+                        help="relative frequency error of --method reduced, in (0, 0.1) "
+                             "(default 1e-6)")
 
 
 #: loggers whose per-solve messages (meshing, assembly, eigen solves) the command keeps quiet;
@@ -50,7 +56,8 @@ _PER_SOLVE_LOGGERS = ("cavityrom.geometry", "cavityrom.fem", "cavityrom.compare"
 
 
 @contextlib.contextmanager
-def _quiet_solves() -> Iterator[None]:
+def quiet_solves() -> Iterator[None]:
+    """Keep the per-solve loggers (:data:`_PER_SOLVE_LOGGERS`) at WARNING inside the block."""
     saved = {}
     for name in _PER_SOLVE_LOGGERS:
         log = logging.getLogger(name)
@@ -73,13 +80,13 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     out = check_out_dir(out)
     check(plan(config, "modes"), label="calibrate")   # each evaluation: a modes-sized job
     job = prepare_job(config, args.targets, args.vary, args.workers, args.scheduler, args.step,
-                      args.max_iterations)
+                      args.max_iterations, args.method, args.rb_tolerance)
     logger.info("calibrate: %d targets, %d parameters (%s)%s", len(job.targets),
                 len(job.parameters), ", ".join(p.label for p in job.parameters),
                 f", Jacobian on {job.workers or 'the scheduler'} Dask workers"
                 if job.workers or job.scheduler else "")
     with output_lock(out):
-        with _quiet_solves():
+        with quiet_solves():
             result = run_job(job)
         # calibrated.toml keeps the user's supports: the fit only computed the targets' ones
         result.config = config

@@ -58,11 +58,15 @@ class CalibrationJob:
     scheduler: str | None
     #: where the targets came from, recorded in the outputs
     source: str
+    #: "full" (FE solves) or "reduced" (a certified reduced-basis model of the bounds)
+    method: str = "full"
+    #: relative frequency error of the reduced method
+    rb_tolerance: float | None = None
 
 
 def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any = 0,
-                scheduler: str | None = None, step: Any = 0.01, max_iterations: Any = 30
-                ) -> CalibrationJob:
+                scheduler: str | None = None, step: Any = 0.01, max_iterations: Any = 30,
+                method: str = "full", rb_tolerance: Any = None) -> CalibrationJob:
     """Every check of ``cavityrom calibrate``, before any work.
 
     Parameters
@@ -81,6 +85,11 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
         Central-difference step as a fraction of each range, 1e-6 to 0.5.
     max_iterations : int or str
         Most Gauss-Newton iterations, 1 to :data:`MAX_ITERATIONS`.
+    method : {"full", "reduced"}
+        ``reduced``: every evaluation from a certified reduced-basis model of the bounds
+        (geometry and material parameters only; :mod:`cavityrom.rb`).
+    rb_tolerance : float or str, optional
+        Relative frequency error of the reduced method, in (0, 0.1) (default 1e-6).
 
     Returns
     -------
@@ -95,6 +104,14 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
     from .parameters import check_box, parse_vary
     from .targets import check_targets, read_targets
 
+    from ..rb import DEFAULT_TOLERANCE, check_tolerance
+    from ..sweep.reduced import check_method
+
+    method = check_method(method)
+    if method == "full" and rb_tolerance is not None:
+        raise InputError("--rb-tolerance", "applies to --method reduced only")
+    tolerance = check_tolerance(DEFAULT_TOLERANCE if rb_tolerance is None else rb_tolerance) \
+        if method == "reduced" else None
     step_ = _number(step, "--step", 1e-6, 0.5)
     iterations = int(_number(max_iterations, "--max-iterations", 1, MAX_ITERATIONS, True))
     from ..sweep.engine import check_scheduler_address, check_workers
@@ -113,6 +130,17 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
                 q.key == p.key and q is not p for q in params)):
             raise InputError("--vary", f"{p.label} is varied twice")
     check_box(config, params)
+    if method == "reduced":
+        from ..rb.model import TOPOLOGY_KEYS
+
+        for p in params:
+            if p.key.split(".")[0] not in ("geometry", "material") or any(
+                    p.key == k or p.key.startswith(k + ".") for k in TOPOLOGY_KEYS):
+                raise InputError("--method", f"reduced: {p.label} is not a geometry or material "
+                                             "key that the moved mesh can follow; use --method full")
+        if config.supports.end_spring:
+            raise InputError("--method", "reduced: the elastic end support is not part of the "
+                                         "reduced model; use --method full")
     used = tuple(bc for bc in config.modes.supports if any(t.support == bc for t in ts))
     cfg = config.replace(modes=replace(config.modes, supports=used))
     if scheduler is not None:
@@ -120,7 +148,7 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
 
         check_scheduler(scheduler)
     return CalibrationJob(cfg, tuple(ts), tuple(params), step_, iterations, workers_, scheduler,
-                          "targets: " + targets)
+                          "targets: " + targets, method, tolerance)
 
 
 def run_job(job: CalibrationJob):
@@ -140,6 +168,13 @@ def run_job(job: CalibrationJob):
     from .model import DaskEvaluator
 
     kw = dict(step=job.step, max_iterations=job.max_iterations)
+    if job.method == "reduced":
+        from ..rb import build_reduced_model
+        from .model import ReducedEvaluator
+
+        model = build_reduced_model(job.config, job.parameters, job.rb_tolerance)
+        return calibrate(job.config, job.targets, job.parameters,
+                         evaluator=ReducedEvaluator(model), **kw)
     if job.workers or job.scheduler:
         with DaskEvaluator.connect(job.workers or None, job.scheduler) as ev:
             return calibrate(job.config, job.targets, job.parameters, evaluator=ev, **kw)

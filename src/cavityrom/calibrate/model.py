@@ -39,7 +39,8 @@ from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-__all__ = ["Entry", "evaluate", "model_listing", "SerialEvaluator", "DaskEvaluator", "E_REF_GPA",
+__all__ = ["Entry", "evaluate", "model_listing", "SerialEvaluator", "DaskEvaluator",
+           "ReducedEvaluator", "E_REF_GPA",
            "RHO_REF_KG_M3", "scales_with_density", "scales_with_modulus", "model_sections",
            "clear_caches", "reference_cavity", "MODEL_SECTIONS"]
 
@@ -273,3 +274,42 @@ class DaskEvaluator(_Counting):
         finally:
             for f in futures:
                 f.release()
+
+
+class ReducedEvaluator(_Counting):
+    """Evaluate configs on a certified reduced-basis model of the calibration box
+    (:func:`cavityrom.rb.build_reduced_model`): each evaluation moves the nominal mesh onto the
+    config's geometry and solves the projected eigenproblems; a config whose error estimate
+    exceeds the model's tolerance is solved in full and enriches the basis (counted in
+    ``solves``). ``reference`` is not needed: every evaluation is on the one moved mesh, so the
+    finite differences are those of one discrete model already."""
+
+    workers = 1
+
+    def __init__(self, model: Any):
+        super().__init__()
+        self.model = model
+        self.work["reduced"] = 0
+        self.work["error_estimate_max"] = 0.0
+
+    def map(self, configs: Sequence[dict], supports: Sequence[str],
+            reference: dict | None = None) -> list[dict]:
+        from ..compare.listing import listing_3d
+        from ..config import config_from_dict
+
+        out = []
+        for data in configs:
+            data = copy.deepcopy(data)
+            data["modes"]["supports"] = list(supports)
+            before = self.model.full_solves
+            sol = self.model.solve(config_from_dict(data))
+            self.work["evaluations"] += 1
+            self.work["morphs"] += 1
+            self.work["solves"] += self.model.full_solves - before
+            self.work["reduced"] += sol.method == "reduced"
+            self.work["error_estimate_max"] = max(self.work["error_estimate_max"],
+                                                  sol.error_estimate)
+            out.append({bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
+                             for e in listing_3d(sol.modal.modes, bc) if not e.is_rigid]
+                        for bc in supports})
+        return out

@@ -305,9 +305,15 @@ class ReducedModel:
         Rn = R / np.sqrt(np.einsum("ik,ik->k", R, system.M @ R)) if nr else R
         shapes = np.column_stack([Rn, X])
         rigid = np.r_[np.ones(nr, bool), np.zeros(k, bool)]
-        freqs = np.r_[np.zeros(nr), np.sqrt(np.clip(theta, 0.0, None)) / (2 * np.pi)]
+        # the reported ω²: strain energy (summed as non-negative terms) over φᵀMφ, as the full
+        # solve reports it; the Ritz value from K cancels to ε‖K‖‖φ‖² (1e-7 relative for the
+        # nine-cell cavity's lowest bending mode), below the tolerance but above the truth's
+        lam = theta
+        if system.strain_operator is not None:
+            lam = system.stiffness_energy(X) / np.einsum("ik,ik->k", X, pairs.MX[:, el])
+        freqs = np.r_[np.zeros(nr), np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)]
         sol = EigenSolution(freqs, shapes, rigid, np.r_[np.zeros(nr), eps],
-                            np.r_[np.zeros(nr), theta], np.r_[np.full(nr, np.nan), eps])
+                            np.r_[np.zeros(nr), lam], np.r_[np.full(nr, np.nan), eps])
         return describe_modes(system, bc, sol), shapes, np.r_[np.zeros(nr), est]
 
 

@@ -59,7 +59,7 @@ BASE = {"_io", "_layout", "_progress", "_version", "cache", "config", "config_sc
         "executor", "linalg", "lti", "outdir", "paper", "report", "stage", "supports"}
 #: what runs, checks, sweeps and fits stages, and the command line
 ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "config_command", "graph",
-                 "pipeline", "registry", "sweep"}
+                 "pipeline", "registry", "rb", "sweep"}
 
 
 def _package_of(stage) -> str:

@@ -21,7 +21,11 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["timed", "install_cli_handler"]
+__all__ = ["timed", "install_cli_handler", "quiet_solves", "PER_SOLVE_LOGGERS"]
+
+#: loggers whose per-solve messages (meshing, assembly, eigen solves) a command that runs many
+#: solves keeps quiet (calibrate; a reduced study's offline phase): one line per step instead
+PER_SOLVE_LOGGERS = ("cavityrom.geometry", "cavityrom.fem", "cavityrom.compare")
 
 _PACKAGE_LOGGER = logging.getLogger("cavityrom")
 
@@ -47,3 +51,16 @@ def install_cli_handler(quiet: bool = False) -> logging.Handler:
     _PACKAGE_LOGGER.addHandler(handler)
     _PACKAGE_LOGGER.setLevel(logging.WARNING if quiet else logging.INFO)
     return handler
+
+
+@contextmanager
+def quiet_solves() -> Iterator[None]:
+    """Keep the :data:`PER_SOLVE_LOGGERS` at WARNING inside the block (a command's choice)."""
+    saved = {name: logging.getLogger(name).level for name in PER_SOLVE_LOGGERS}
+    for name in PER_SOLVE_LOGGERS:
+        logging.getLogger(name).setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        for name, level in saved.items():
+            logging.getLogger(name).setLevel(level)

@@ -10,15 +10,14 @@ Examples
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
-from collections.abc import Iterator
 from pathlib import Path
 
+from .._progress import quiet_solves
 from ..config import Config
 from .job import prepare_job, run_job
 
-__all__ = ["add_arguments", "run", "quiet_solves"]
+__all__ = ["add_arguments", "run"]
 
 logger = logging.getLogger(__name__)
 
@@ -48,26 +47,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rb-tolerance", default=None, metavar="TOL",
                         help="relative frequency error of --method reduced, in (0, 0.1) "
                              "(default 1e-6)")
-
-
-#: loggers whose per-solve messages (meshing, assembly, eigen solves) the command keeps quiet;
-#: its progress is one line per iteration
-_PER_SOLVE_LOGGERS = ("cavityrom.geometry", "cavityrom.fem", "cavityrom.compare")
-
-
-@contextlib.contextmanager
-def quiet_solves() -> Iterator[None]:
-    """Keep the per-solve loggers (:data:`_PER_SOLVE_LOGGERS`) at WARNING inside the block."""
-    saved = {}
-    for name in _PER_SOLVE_LOGGERS:
-        log = logging.getLogger(name)
-        saved[name] = log.level
-        log.setLevel(logging.WARNING)
-    try:
-        yield
-    finally:
-        for name, level in saved.items():
-            logging.getLogger(name).setLevel(level)
 
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:

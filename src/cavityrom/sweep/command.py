@@ -105,7 +105,7 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     tolerance = None if args.rb_tolerance is None else check_tolerance(args.rb_tolerance)
     check(plan(config, "modes"), label="sweep")   # the base point: a modes-sized job at most
     spec = spec_from_args(args)
-    from ..calibrate.command import quiet_solves
+    from .._progress import quiet_solves
 
     with quiet_solves():   # the offline full solves of a reduced study: one line per snapshot
         run_sweep(spec, config, out, workers=args.workers,

@@ -269,7 +269,6 @@ class ReducedModel:
 
     def _pair(self, system, bc: str, modulus_gpa: float):
         """Rows, shapes and estimates of one (support, harmonic) from its basis."""
-        from ..fem.classify import energy_shares
         from ..fem.eigen import EigenSolution
         from ..fem.modal import describe_modes
         from ..fem.supports import rigid_body_fields, rigid_mode_count
@@ -278,7 +277,7 @@ class ReducedModel:
         V = self.bases[(bc, n)]
         nr = rigid_mode_count(bc, n)
         R = rigid_body_fields(system) if nr else np.zeros((V.shape[0], 0))
-        pairs = ritz_pairs(system.K, system.M, np.column_stack([R, V]))
+        pairs = ritz_pairs(system.K, system.M, np.column_stack([R, V]), keep=nr + self.count)
         free = system.free_dofs(bc)
         k = min(self.count, pairs.theta.size - nr)
         el = slice(nr, nr + k)
@@ -291,7 +290,7 @@ class ReducedModel:
         eps = np.sqrt(np.clip(dual, 0.0, None) / shifted)
         others = pairs.theta[nr:] - sigma
         if n == 0:   # the torsional and the longitudinal/radial fields do not couple at n = 0
-            block = energy_shares(system, pairs.X[:, nr:])[:, 2] > 0.5
+            block = pairs.component_share(system.component_dofs["theta"])[nr:] > 0.5
         else:
             block = np.zeros(others.size, dtype=bool)
         gap = np.full(k, np.inf)

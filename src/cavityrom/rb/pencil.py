@@ -108,29 +108,38 @@ def mass_dual_bound(residual: np.ndarray, diagonal: np.ndarray, ratio: float) ->
 
 
 class RitzPairs:
-    """Ritz values ``theta`` (ω², ascending) and vectors ``X`` (full length, xᵀMx = 1) of a basis,
-    with ``KX`` and ``MX`` (full length) for the residuals."""
+    """Ritz values ``theta`` (ω², ascending) of a basis V and their coefficients ``Y``
+    (x = V y, xᵀMx = 1); the first ``keep`` Ritz vectors ``X`` (full length) with ``KX`` and
+    ``MX`` for their residuals; ``V`` and ``MV`` for reduced quantities of the others."""
 
-    def __init__(self, theta: np.ndarray, X: np.ndarray, KX: np.ndarray, MX: np.ndarray):
-        self.theta, self.X, self.KX, self.MX = theta, X, KX, MX
+    def __init__(self, theta, Y, X, KX, MX, V, MV):
+        self.theta, self.Y, self.X, self.KX, self.MX, self.V, self.MV = theta, Y, X, KX, MX, V, MV
+
+    def component_share(self, dofs: np.ndarray) -> np.ndarray:
+        """Kinetic-energy share yᵀ V_cᵀ M V_c y of every Ritz pair on the dofs ``dofs`` of one
+        component (M is component-diagonal, so (MV)_c = M_cc V_c)."""
+        G = self.V[dofs].T @ self.MV[dofs]
+        return np.einsum("ik,ij,jk->k", self.Y, 0.5 * (G + G.T), self.Y)
 
 
-def ritz_pairs(K, M, V: np.ndarray) -> RitzPairs:
+def ritz_pairs(K, M, V: np.ndarray, keep: int | None = None) -> RitzPairs:
     """Rayleigh-Ritz of the pencil (K, M) on the columns of ``V`` (zero on clamped dofs).
 
-    The projected pencil is solved by ``scipy.linalg.eigh`` (LAPACK's symmetric-definite
-    driver); K V and M V are formed once and carried, so a residual costs no further product.
+    The projected pencil is reduced to a standard one on an M-orthonormal basis of the span
+    (from the projected mass, leaving out numerically dependent directions: :data:`GRAM_DROP`)
+    and solved by LAPACK's symmetric driver. K V and M V are formed once; the first ``keep``
+    Ritz vectors (default all) are formed in full with K x and M x, so a residual costs no
+    further sparse product.
     """
     KV, MV = K @ V, M @ V
     Kr, Mr = V.T @ KV, V.T @ MV
-    # an M-orthonormal basis of the span from the Gram matrix; directions of relative M-norm
-    # below √GRAM_DROP (numerically in the span of the others) are left out
     lam, Q = np.linalg.eigh(0.5 * (Mr + Mr.T))
-    keep = lam > GRAM_DROP * lam[-1]
-    T = Q[:, keep] / np.sqrt(lam[keep])
+    good = lam > GRAM_DROP * lam[-1]
+    T = Q[:, good] / np.sqrt(lam[good])
     theta, Z = np.linalg.eigh(T.T @ (0.5 * (Kr + Kr.T)) @ T)
     Y = T @ Z
-    return RitzPairs(theta, V @ Y, KV @ Y, MV @ Y)
+    Yk = Y if keep is None else Y[:, :keep]
+    return RitzPairs(theta, Y, V @ Yk, KV @ Yk, MV @ Yk, V, MV)
 
 
 def frequency_estimate(eta: np.ndarray) -> np.ndarray:

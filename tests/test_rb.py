@@ -185,3 +185,23 @@ def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path):
                 assert abs(b / a - 1) <= TOLERANCE, (c, a, b)
     header = (tmp_path / "reduced" / "sweep.csv").read_text().splitlines()[0].split(",")
     assert "method" in header and "rb_error_estimate" in header
+
+
+def test_reduced_row_statics_are_the_full_statics_of_the_moved_mesh(model):
+    """Oracle: the detuning stage through the graph on the moved mesh (full static solves and
+    the RF mode): a reduced row's stiffness and df/dL are those numbers, to round-off."""
+    from cavityrom.graph import evaluate as evaluate_stages
+    from cavityrom.sweep import evaluate_reduced
+    from cavityrom.sweep.outputs import stage_wants
+
+    m, params = model
+    cfg = config_with(m.config, params, [p.lo + 0.3 * p.span for p in params])
+    row = evaluate_reduced(m, cfg.to_dict(), ["stiffness", "tuning"])
+    assert row["error"] is None and row["method"] in ("reduced", "full")
+    cavity = m.moved_cavity(cfg)
+    art, _ = evaluate_stages(cfg, stage_wants(["stiffness", "tuning"]), given={"geometry": cavity})
+    d = art["detuning"]
+    assert row["outputs"]["axial_stiffness_kn_per_mm"] == pytest.approx(
+        d.axial_stiffness_n_per_m * 1e-6, rel=1e-9)
+    assert row["outputs"]["tuning_sensitivity_khz_per_mm"] == pytest.approx(
+        d.tuning_sensitivity_hz_per_m * 1e-6, rel=1e-9)

@@ -1107,5 +1107,11 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
 
 
 def default_config() -> Config:
-    """The built-in TESLA nine-cell niobium configuration."""
+    """The built-in TESLA nine-cell niobium configuration.
+
+    Returns
+    -------
+    Config
+        ``load_config()`` with no file and no overrides (``cavityrom/default.toml``).
+    """
     return load_config()

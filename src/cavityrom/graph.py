@@ -285,6 +285,8 @@ def evaluate(config: Config, wants: Mapping[str, Mapping[str, Any]],
     config : Config
     wants : mapping
         Stage name -> options of that stage (the others take their defaults).
+    stages : sequence of Stage, optional
+        The registry (default :data:`cavityrom.registry.STAGES`).
     memo : mutable mapping, optional
         Digest -> artifact kept across calls (the caller bounds it): a stage whose digest is
         in it is not computed again (a worker meshes each geometry once).
@@ -697,10 +699,14 @@ def run_command(target: str, config: Config, options: Mapping[str, Any], out: st
         Recompute every stage.
     background : bool
         Use the second core (as :func:`execute`).
+    stages : sequence of Stage, optional
+        The registry to plan on (default :data:`cavityrom.registry.STAGES`; a test registers a
+        toy stage this way).
 
     Returns
     -------
-    The target stage's artifact.
+    Any
+        The target stage's artifact.
     """
     out = check_out_dir(out)
     the_plan = plan(config, target, options, stages)

@@ -247,6 +247,13 @@ def design_controller(rom: ModalROM, cfg: ControlConfig | None = None,
     gamma : float, optional
         Explicit gain; must be > 0 (overrides ``cfg.gamma``).
 
+    Returns
+    -------
+    ControllerDesign
+        The velocity-feedback gain γ (u = −γ bᵀδ̇, eqs. 46/52 corrected: the paper prints δ),
+        the observer (eqs. 63-70 or a Kalman filter), the modal/PBH controllability verdict per
+        mode, where the gain came from and the warnings.
+
     Raises
     ------
     InputError

@@ -170,6 +170,25 @@ def detuning_plant(modal, config: Any, bc: str | None = None, detuning=None,
     much as the left half's, but the sensor does not see them, so the design ROM's detuning output
     misses them (measured on the TESLA cavity: 92 % low next to 143 Hz). The control stage closes
     the designed controller around this plant for its detuning figures.
+
+    Parameters
+    ----------
+    modal : ModalResult
+        The modes stage's artifact (its n = 0 operators and modes of ``bc``).
+    config : Config or ConfigPart
+        Reads ``rom`` (damping, keep) and ``control.spillover_fmax_hz`` (the band kept).
+    bc : str, optional
+        Support (default ``rom.bc``).
+    detuning : DetuningResult, optional
+        The detuning artifact (Slater's vector, the Lorentz and helium loads); None gives None.
+    solution : optional
+        Modes of ``bc`` already solved to the band (else solved here).
+
+    Returns
+    -------
+    ModalROM or None
+        Every driven longitudinal mode up to the band, with the detuning row (Hz per unit modal
+        coordinate) and the input vectors of the tuner, the Lorentz force and the helium pressure.
     """
     from .build import build_rom
 

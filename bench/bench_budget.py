@@ -33,8 +33,8 @@ print(json.dumps(dict(elements=cm.n_elements, unknowns=int(system.ndof), t_mesh=
 
 
 def main() -> None:
-    from cavityrom.geometry.budget import _assembly_s, _eigen_s, estimate_work
     from cavityrom.config import load_config
+    from cavityrom.geometry.budget import _assembly_s, _eigen_s, estimate_work
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="only the 2.8 and 1.4 mm meshes")

@@ -21,8 +21,16 @@ import time
 
 import numpy as np
 
-from cavityrom.llrf import (CavityParameters, RFLoop, beam_current, default_gains, drive_for,
-                            plant_from_modes, simulate, steady_state)
+from cavityrom.llrf import (
+    CavityParameters,
+    RFLoop,
+    beam_current,
+    default_gains,
+    drive_for,
+    plant_from_modes,
+    simulate,
+    steady_state,
+)
 
 
 def main(argv: list[str]) -> None:

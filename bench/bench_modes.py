@@ -64,7 +64,6 @@ from cavityrom.fem.supports import CLAMPED_BOUNDARIES, rigid_mode_count
 from cavityrom.fem.system import FourierOperators
 from cavityrom.geometry import build_geometry, mesh_geometry
 
-
 #: the shift of every solve, σ = −(2π · 1 Hz)², as cavityrom's default ``shift_hz = −1``
 SIGMA = -(2 * np.pi * 1.0) ** 2
 #: where the optional DOLFINx environment is looked for (see the module docstring)

@@ -60,14 +60,14 @@ import statistics
 import sys
 import time
 
-import dolfinx_solver  # noqa: F401  (orders mpi4py.MPI ahead of the bindings; must come first)
-
 import basix.ufl
 import dolfinx
+import dolfinx_solver  # noqa: F401  (orders mpi4py.MPI ahead of the bindings; must come first)
 import meshio
 import numpy as np
 import ufl
-from dolfinx import fem, mesh as dmesh
+from dolfinx import fem
+from dolfinx import mesh as dmesh
 from dolfinx.fem.petsc import assemble_matrix
 from dolfinx.io.utils import distribute_entity_data
 from mpi4py import MPI

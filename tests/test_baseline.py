@@ -26,8 +26,8 @@ import os
 from pathlib import Path
 
 import pytest
-
 from baseline import FILES, differences, read_numbers, value_differences
+
 from cavityrom import load_config
 from cavityrom.pipeline import run_pipeline
 

@@ -4,8 +4,13 @@ import math
 
 import pytest
 
-from cavityrom.geometry.budget import (available_memory_gb, check_harmonics, contour_length_mm,
-                                       estimate_work, max_resolved_harmonic)
+from cavityrom.geometry.budget import (
+    available_memory_gb,
+    check_harmonics,
+    contour_length_mm,
+    estimate_work,
+    max_resolved_harmonic,
+)
 from cavityrom.graph import check, estimate, plan
 
 

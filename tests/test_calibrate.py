@@ -19,11 +19,9 @@ import os
 
 import numpy as np
 import pytest
-
 from baseline import RTOL
 
-from cavityrom.calibrate import (Problem, SerialEvaluator, Target, calibrate, evaluate,
-                                 parse_vary)
+from cavityrom.calibrate import Problem, SerialEvaluator, Target, calibrate, evaluate, parse_vary
 from cavityrom.calibrate.model import clear_caches
 from cavityrom.calibrate.residuals import assign, frequencies_of
 from cavityrom.config import load_config

@@ -10,7 +10,6 @@ import pytest
 from cavityrom.cli import main
 from cavityrom.compare import PAPER_TABLE2_HZ, Table2Comparison
 
-
 COARSE = "mesh.size_mm=3.0"
 
 

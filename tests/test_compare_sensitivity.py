@@ -15,7 +15,6 @@ from cavityrom.config import load_config
 from cavityrom.errors import InputError
 
 
-
 @pytest.fixture(scope="module")
 def tube_rows():
     cfg = load_config(overrides=["geometry.cells=0", "geometry.beam_pipe_length_mm=[200.0, 200.0]",

@@ -11,7 +11,6 @@ from cavityrom.config import default_config
 from cavityrom.fem import compute_modes, tube_mesh
 
 
-
 @pytest.fixture(scope="module")
 def tube():
     # 1 m tube of the beam-pipe section: many bending modes below a few hundred Hz

@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cavityrom.config import load_config
 from cavityrom.cli import stage_options
-from cavityrom.graph import run_command
+from cavityrom.config import load_config
 from cavityrom.control.disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ
 from cavityrom.errors import InputError
+from cavityrom.graph import run_command
 from cavityrom.rom.analytic import UniformRod, rod_rom
 from cavityrom.rom.model import ModalROM
 

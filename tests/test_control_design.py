@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from cavityrom.config import ControlConfig
-from cavityrom.control import (ControllerDesign, attenuation_db, design_controller,
-                               full_state_loop, open_loop, simulated_attenuation_db, spillover_check)
+from cavityrom.control import (
+    ControllerDesign,
+    attenuation_db,
+    design_controller,
+    full_state_loop,
+    open_loop,
+    simulated_attenuation_db,
+    spillover_check,
+)
 from cavityrom.errors import InputError
 from cavityrom.rom.analytic import UniformRod, rod_rom
 from cavityrom.rom.model import ModalROM

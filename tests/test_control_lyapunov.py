@@ -1,11 +1,10 @@
 """Lyapunov velocity feedback u = -gamma b^T d(delta)/dt on modal ROMs."""
 
 import numpy as np
-import scipy.integrate
 import pytest
+import scipy.integrate
 
-from cavityrom.control import (full_state_loop, lyapunov_function, lyapunov_rate, simulate,
-                               velocity_feedback_gain)
+from cavityrom.control import full_state_loop, lyapunov_function, lyapunov_rate, simulate, velocity_feedback_gain
 from cavityrom.control.lyapunov import added_damping_ratio
 from cavityrom.errors import InputError
 from cavityrom.rom.model import ModalROM

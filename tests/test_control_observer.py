@@ -4,8 +4,14 @@ import numpy as np
 import pytest
 
 from cavityrom.config import ControlConfig, load_config
-from cavityrom.control import (default_observer_poles, design_controller, full_state_loop,
-                               kalman_observer, place_observer, poles_from_pairs)
+from cavityrom.control import (
+    default_observer_poles,
+    design_controller,
+    full_state_loop,
+    kalman_observer,
+    place_observer,
+    poles_from_pairs,
+)
 from cavityrom.errors import InputError
 from cavityrom.rom.model import ModalROM
 

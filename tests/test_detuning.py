@@ -62,8 +62,8 @@ def test_pillbox_uniform_expansion_slater_and_resolve(h_mm):
     and the re-solve of the mesh moved by u_r = δ r/R both give it within 1e-4."""
     from cavityrom.detuning.resolve import extend_into_vacuum, resolved_frequency
     from cavityrom.detuning.wall import wall_fields_at
-    from cavityrom.fem.surface import boundary_load, wall_quadrature
     from cavityrom.fem import assemble, tube_mesh
+    from cavityrom.fem.surface import boundary_load, wall_quadrature
     from cavityrom.rf import ModeField, mesh_vacuum, mode_figures, pillbox_contour, solve_tm0
 
     R = 0.1

@@ -18,7 +18,7 @@ import os
 import numpy as np
 import pytest
 from scipy.sparse.linalg import eigsh
-from skfem import (Basis, BilinearForm, ElementTetP2, ElementVector, MeshTet, MeshTet2, asm)
+from skfem import Basis, BilinearForm, ElementTetP2, ElementVector, MeshTet, MeshTet2, asm
 from skfem.helpers import ddot, dot, sym_grad, trace
 
 from cavityrom.config import MaterialConfig

@@ -12,9 +12,9 @@ from skfem import asm
 from cavityrom.config import default_config
 from cavityrom.fem import compute_modes, solve_modes, tube_mesh
 from cavityrom.fem.eigen import support_operators
-from cavityrom.linalg import BandedCholesky, factorise
 from cavityrom.fem.forms import mass_form, stiffness_form
 from cavityrom.fem.system import FourierOperators
+from cavityrom.linalg import BandedCholesky, factorise
 
 MATERIAL = default_config().material
 

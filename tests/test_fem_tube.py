@@ -10,8 +10,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from cavityrom.config import MaterialConfig
-from cavityrom.fem import (SUPPORTS, assemble, compute_modes, effective_axial_mass, modes_of,
-                           solve_modes, tube_mesh)
+from cavityrom.fem import SUPPORTS, assemble, compute_modes, effective_axial_mass, modes_of, solve_modes, tube_mesh
 
 NIOBIUM = MaterialConfig(youngs_modulus_gpa=104.9, poisson_ratio=0.397, density_kg_m3=8570.0)
 E, NU, RHO = NIOBIUM.youngs_modulus_pa, NIOBIUM.poisson_ratio, NIOBIUM.density_kg_m3

@@ -22,15 +22,15 @@ import sys
 import threading
 
 import pytest
-
 from baseline import file_differences
+from conftest import SMALL_RUN_OVERRIDES
+
 from cavityrom import load_config
 from cavityrom.cache import Cache
 from cavityrom.errors import InputError
 from cavityrom.executor import ProcessExecutor, SerialExecutor, can_fork, current, use
 from cavityrom.graph import run_command
 from cavityrom.pipeline import MARKER, run_pipeline
-from conftest import SMALL_RUN_OVERRIDES
 
 REDUCED = os.environ.get("CAVITYROM_REDUCED") == "1"
 

@@ -23,7 +23,6 @@ import os
 import time
 
 import pytest
-
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 

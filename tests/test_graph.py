@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 import pytest
+from baseline import PROSE_KEYS, file_differences  # noqa: E402
+from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 import cavityrom.registry as registry
 from cavityrom import load_config
@@ -30,9 +32,6 @@ from cavityrom.geometry.budget import estimate_work
 from cavityrom.pipeline import run_pipeline
 from cavityrom.report import Section
 from cavityrom.stage import Option, Output, Stage
-
-from baseline import PROSE_KEYS, file_differences  # noqa: E402
-from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 SETS = [a for s in SMALL for a in ("--set", s)]
 

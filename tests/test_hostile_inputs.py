@@ -57,8 +57,13 @@ def test_out_dir_refuses_names_beyond_the_file_system_limits(tmp_path):
 
 # ---------------------------------------------------------------------------- item 10: resources
 def test_vacuum_mesh_estimate_matches_gmsh_and_bounds_the_mesh():
-    from cavityrom.rf.mesh import (MAX_VACUUM_ELEMENTS, check_vacuum_mesh, estimate_vacuum_elements,
-                                   mesh_vacuum, pillbox_contour)
+    from cavityrom.rf.mesh import (
+        MAX_VACUUM_ELEMENTS,
+        check_vacuum_mesh,
+        estimate_vacuum_elements,
+        mesh_vacuum,
+        pillbox_contour,
+    )
 
     contour = pillbox_contour(100.0, 50.0)
     for h, w in ((10.0, 2.5), (5.0, 5.0)):

@@ -13,11 +13,30 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cavityrom.errors import InputError
-from cavityrom.llrf import (BISTABILITY_THRESHOLD, CavityParameters, MechanicalController, RFLoop, beam_current, default_gains,
-                            drive_for, eigenvalues, forward_power_w, operating_points, optimal_detuning_hz,
-                            optimal_loaded_q, plant_from_modes, predicted_phase_error_deg, pulse_tables,
-                            reflected_power_w, resonance_curve, simulate, stability_map, static_plant,
-                            steady_state_voltage, turning_points)
+from cavityrom.llrf import (
+    BISTABILITY_THRESHOLD,
+    CavityParameters,
+    MechanicalController,
+    RFLoop,
+    beam_current,
+    default_gains,
+    drive_for,
+    eigenvalues,
+    forward_power_w,
+    operating_points,
+    optimal_detuning_hz,
+    optimal_loaded_q,
+    plant_from_modes,
+    predicted_phase_error_deg,
+    pulse_tables,
+    reflected_power_w,
+    resonance_curve,
+    simulate,
+    stability_map,
+    static_plant,
+    steady_state_voltage,
+    turning_points,
+)
 
 TESLA = CavityParameters(1.3e9, 1036.0, 3e6, 1.038)
 TRIUMF = CavityParameters(1.3e9, 1036.0, 1e6, 1.038)

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 from cavityrom import graph, load_config
 from cavityrom.cli import main
@@ -25,8 +26,6 @@ from cavityrom.pipeline import MARKER, digests, run_pipeline
 from cavityrom.registry import STAGES
 from cavityrom.report import Section
 from cavityrom.stage import Stage
-
-from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 
 def _cli(out: Path, *sets: str) -> list[str]:

@@ -18,10 +18,10 @@ import scipy.sparse as sp
 
 from cavityrom import load_config
 from cavityrom.calibrate.parameters import config_with, parse_vary
+from cavityrom.errors import InputError
 from cavityrom.rb import build_reduced_model, check_tolerance
 from cavityrom.rb.model import truncated
 from cavityrom.rb.pencil import m_orthonormalise, ritz_pairs
-from cavityrom.errors import InputError
 
 TOLERANCE = 1e-6
 #: relative precision of the truth's frequencies (Lanczos residual and the energy quotient)
@@ -124,7 +124,8 @@ def test_tolerance_is_refused_outside_its_range(value):
 
 
 def test_sweep_list_keys_set_one_item_or_every_item():
-    from cavityrom.sweep import SweepSpec, parse_sample, parse_vary as sweep_vary, prepare
+    from cavityrom.sweep import SweepSpec, parse_sample, prepare
+    from cavityrom.sweep import parse_vary as sweep_vary
 
     base = load_config(overrides=OVERRIDES)
     grid = SweepSpec(axes=(sweep_vary("geometry.beam_pipe_length_mm[1]=110,130"),),
@@ -164,7 +165,8 @@ def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path):
     method's within the tolerance. Material and end-mass keys leave the geometry alone, so the
     full method's Gmsh mesh and the reduced model's moved mesh are the same mesh: the rows differ
     by the reduction alone."""
-    from cavityrom.sweep import SweepSpec, parse_vary as sweep_vary, run_sweep
+    from cavityrom.sweep import SweepSpec, run_sweep
+    from cavityrom.sweep import parse_vary as sweep_vary
 
     base = load_config(overrides=OVERRIDES)
     spec = SweepSpec(axes=(sweep_vary("material.youngs_modulus_gpa=100:110:5"),

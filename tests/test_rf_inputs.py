@@ -3,12 +3,12 @@
 
 import pytest
 
+from cavityrom.cli import stage_options
 from cavityrom.config import load_config
 from cavityrom.errors import InputError
 from cavityrom.geometry import build_geometry
-from cavityrom.rf import mesh_vacuum, pillbox_contour, solve_tm0
-from cavityrom.cli import stage_options
 from cavityrom.graph import run_command
+from cavityrom.rf import mesh_vacuum, pillbox_contour, solve_tm0
 
 
 def _args(**kw):

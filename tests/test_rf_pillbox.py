@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from scipy.special import j0, j1, jn_zeros
 
-from cavityrom.rf import (C0, ETA0, EPS0, MU0, X01, ModeField, mesh_vacuum, mode_figures,
-                          pillbox_contour, solve_tm0)
+from cavityrom.rf import C0, EPS0, ETA0, MU0, X01, ModeField, mesh_vacuum, mode_figures, pillbox_contour, solve_tm0
 
 R_MM, D_MM = 100.0, 50.0
 R, D = R_MM * 1e-3, D_MM * 1e-3

@@ -12,8 +12,8 @@ import os
 
 import pytest
 
-from cavityrom.config import load_config
 from cavityrom.cli import stage_options
+from cavityrom.config import load_config
 from cavityrom.graph import run_command
 from cavityrom.rf.tuning import tune_equator
 

@@ -16,9 +16,18 @@ from cavityrom.cli import main
 from cavityrom.config import default_config
 from cavityrom.errors import InputError
 from cavityrom.fem import assemble, solve_modes, tube_mesh
-from cavityrom.rom import (ModalROM, actuator_load_vector, build_rom, check_response,
-                           effective_mass_check, face_load_vector, harmonic_response, rod_table,
-                           sensor_row, static_response)
+from cavityrom.rom import (
+    ModalROM,
+    actuator_load_vector,
+    build_rom,
+    check_response,
+    effective_mass_check,
+    face_load_vector,
+    harmonic_response,
+    rod_table,
+    sensor_row,
+    static_response,
+)
 from cavityrom.rom.boundary import face_area_m2, rigid_modes_n0
 from cavityrom.rom.build import elastic_modes_below
 from cavityrom.rom.selection import rotate_degenerate

@@ -16,12 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 from cavityrom import load_config
 from cavityrom.errors import InputError
 from cavityrom.supports import ACTUATED_SUPPORTS
-
-from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 #: the modal sum plus residual against the static solve (two sparse direct solves of the same
 #: K: their agreement is limited by the factorisations' round-off, 1e-12 measured)

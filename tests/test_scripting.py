@@ -12,10 +12,10 @@ from pathlib import Path
 
 import nbformat
 import pytest
+from baseline import RTOL
 from nbclient import NotebookClient
 
 import cavityrom as cr
-from baseline import RTOL
 
 DATA = Path(__file__).parent / "data" / "baseline_default"
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "00_scripting.ipynb"

@@ -16,14 +16,13 @@ import tomllib
 from importlib import resources
 
 import pytest
+from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 from cavityrom import load_config
 from cavityrom.config import config_from_dict
 from cavityrom.pipeline import digests, run_pipeline
 from cavityrom.registry import STAGES, downstream_of
 from cavityrom.stage import ConfigPart, UndeclaredRead, source_digest
-
-from conftest import SMALL_RUN_OVERRIDES as SMALL  # noqa: E402
 
 #: another valid value for keys whose type alone does not give one
 ALTERNATIVES = {

@@ -19,12 +19,10 @@ Examples
 from __future__ import annotations
 
 import importlib
+import logging as _logging  # noqa: E402
 from typing import Any
 
 from ._version import __version__  # noqa: E402
-
-import logging as _logging  # noqa: E402
-
 from .config import Config, default_config, load_config  # noqa: E402
 from .errors import InputError, SolverError  # noqa: E402
 

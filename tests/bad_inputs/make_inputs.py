@@ -17,7 +17,8 @@ HERE = Path(__file__).resolve().parent
 
 def rod_rom(modes: int, bc: str = "fixed-free") -> dict:
     """A valid ROM file (the paper's uniform rod fitted to 142 Hz) with ``modes`` modes."""
-    from cavityrom.rom.analytic import UniformRod, rod_rom as make
+    from cavityrom.rom.analytic import UniformRod
+    from cavityrom.rom.analytic import rod_rom as make
 
     rod = UniformRod.fitted(bc, 142.0, 1.27, 21.7)
     rom = make(rod, bc, modes, damping_ratio=0.01, normalisation="mass", static_correction=False)

@@ -51,10 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     """Check everything, fit, then write calibration.json, calibrated.toml, targets.png, summary.md."""
+    from ..graph import check, plan
     from ..outdir import check_out_dir, output_lock
     from .report import save_outputs
-
-    from ..graph import check, plan
 
     out = check_out_dir(out)
     check(plan(config, "modes"), label="calibrate")   # each evaluation: a modes-sized job

@@ -101,11 +101,10 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
     InputError
         Naming the option (``--step``, ``--vary``, ...) that is out of range or inconsistent.
     """
-    from .parameters import check_box, parse_vary
-    from .targets import check_targets, read_targets
-
     from ..rb import DEFAULT_TOLERANCE, check_tolerance
     from ..sweep.reduced import check_method
+    from .parameters import check_box, parse_vary
+    from .targets import check_targets, read_targets
 
     method = check_method(method)
     if method == "full" and rb_tolerance is not None:

@@ -149,9 +149,9 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
     from ..compare.listing import listing_3d
     from ..config import config_from_dict
     from ..executor import ProcessExecutor, current, use
-    from ..graph import evaluate as evaluate_stages
     from ..geometry import build_geometry
     from ..geometry.morph import can_morph, morph_mesh
+    from ..graph import evaluate as evaluate_stages
 
     cfg = config_from_dict(config)
     sections = model_sections(config)

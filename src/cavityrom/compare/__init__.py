@@ -13,11 +13,6 @@ Examples
 [0, 1]
 """
 
-from .comparison import COMPARISON_SCHEMA, Table2Comparison, compare_table2, default_fmax_hz
-from .figures import plot_lines, plot_table2
-from .lines import LineMatch, LinesVerdict, SupportLineScore, line_score, lines_verdict, nearest_modes
-from .listing import ListedMode, copies_3d, listing_3d
-from .matching import UNMATCHED, Table2Row, assign_one_to_one, assignment_cost, match_table2
 from ..paper import (
     MEASURED_LINES_HZ,
     PAPER_CITATION,
@@ -27,8 +22,12 @@ from ..paper import (
     paper_entries,
     table2_max_hz,
 )
+from .comparison import COMPARISON_SCHEMA, Table2Comparison, compare_table2, default_fmax_hz
+from .figures import plot_lines, plot_table2
+from .lines import LineMatch, LinesVerdict, SupportLineScore, line_score, lines_verdict, nearest_modes
+from .listing import ListedMode, copies_3d, listing_3d
+from .matching import UNMATCHED, Table2Row, assign_one_to_one, assignment_cost, match_table2
 from .report import model_assumptions, summary_markdown, table2_markdown
-from .spectrum import Table2Spectrum, table2_modes
 from .sensitivity import (
     SENSITIVITY_PARAMETERS,
     SensitivityRow,
@@ -37,7 +36,7 @@ from .sensitivity import (
     sensitivity_table,
     solve_config_modes,
 )
-
+from .spectrum import Table2Spectrum, table2_modes
 from .stage import save_outputs, table2
 
 __all__ = [

@@ -24,10 +24,10 @@ from typing import Any
 
 from .._io import read_json, write_json, write_text
 from ..errors import InputError
+from ..paper import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_TABLE2_HZ, check_supports, table2_max_hz
 from .lines import LineMatch, LinesVerdict, SupportLineScore, lines_verdict
 from .listing import ListedMode, listing_3d
 from .matching import Table2Row, match_table2
-from ..paper import MEASURED_LINES_HZ, PAPER_CITATION, PAPER_TABLE2_HZ, check_supports, table2_max_hz
 from .sensitivity import SensitivityRow
 
 __all__ = ["Table2Comparison", "compare_table2", "default_fmax_hz", "COMPARISON_SCHEMA"]

@@ -10,11 +10,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .._layout import fixed_margins, styled  # noqa: E402
 from .._io import save_figure  # noqa: E402
+from .._layout import fixed_margins, styled  # noqa: E402
+from ..paper import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
 from .comparison import Table2Comparison  # noqa: E402
 from .listing import distinct_elastic  # noqa: E402
-from ..paper import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
 
 __all__ = ["FAMILY_STYLE", "plot_table2", "plot_lines"]
 

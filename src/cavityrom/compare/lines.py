@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .listing import distinct_elastic, listing_3d
 from ..paper import MEASURED_LINES_HZ
+from .listing import distinct_elastic, listing_3d
 
 __all__ = [
     "LineMatch",

@@ -65,8 +65,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError
-from .listing import ListedMode, listing_3d
 from ..paper import PAPER_TABLE2_HZ, check_supports
+from .listing import ListedMode, listing_3d
 
 __all__ = ["UNMATCHED", "NEAR_TIE", "TIE_TOL", "assign_one_to_one", "assignment_cost", "Table2Row", "match_table2"]
 

@@ -12,9 +12,9 @@ from collections import Counter
 from typing import Any
 
 from ..config import Config
+from ..paper import PAPER_CITATION, PAPER_COLUMN
 from .comparison import Table2Comparison
 from .listing import distinct_elastic
-from ..paper import PAPER_CITATION, PAPER_COLUMN
 
 __all__ = ["model_assumptions", "assumptions_markdown", "table2_markdown", "summary_markdown"]
 

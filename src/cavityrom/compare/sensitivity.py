@@ -21,9 +21,8 @@ harmonic" of the support, which holds as long as the step does not reorder modes
 
 from __future__ import annotations
 
-import logging
-
 import dataclasses
+import logging
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass

@@ -26,20 +26,51 @@ Examples
 
 from .closed_loop import ClosedLoop, attenuation_db, close_loop, damping_ratios, full_state_loop, open_loop
 from .compensator import Compensator, ObserverBasedController, observer_based_controller, with_rolloff
-from .controllability import ControllabilityReport, ModeVerdict, assess, gramian_closed_form, gramians, kalman_rank, modal_test, pbh_test
+from .controllability import (
+    ControllabilityReport,
+    ModeVerdict,
+    assess,
+    gramian_closed_form,
+    gramians,
+    kalman_rank,
+    modal_test,
+    pbh_test,
+)
+from .curves import (
+    DetuningSpectrum,
+    FrequencyCurves,
+    PoleSet,
+    RootLocus,
+    detuning_spectrum,
+    frequency_curves,
+    root_locus,
+)
 from .design import DESIGN_SCHEMA, ControllerDesign, choose_gamma, design_controller, make_observer
 from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force, sine_force
 from .lyapunov import added_damping_ratio, check_gamma, lyapunov_function, lyapunov_rate, velocity_feedback_gain
-from .observer import Observer, default_observer_poles, kalman_observer, place_observer, poles_from_pairs, validate_poles
-from .simulation import ActuatorDemand, Response, actuator_demand, simulate, simulated_attenuation_db, steady_state_amplitude
-from .spillover import SpilloverResult, spillover_check
-from .study import ControlStudy, run_control_study
-from .curves import DetuningSpectrum, FrequencyCurves, PoleSet, RootLocus, detuning_spectrum, frequency_curves, root_locus
-
+from .observer import (
+    Observer,
+    default_observer_poles,
+    kalman_observer,
+    place_observer,
+    poles_from_pairs,
+    validate_poles,
+)
 from .result import ControlResult
+from .simulation import (
+    ActuatorDemand,
+    Response,
+    actuator_demand,
+    simulate,
+    simulated_attenuation_db,
+    steady_state_amplitude,
+)
+from .spillover import SpilloverResult, spillover_check
+
 # last: the name `design` is the scripting API function (cr.control.design), not the module
 # control/design.py, whose contents are imported above
 from .stage import design  # noqa: E402
+from .study import ControlStudy, run_control_study
 
 __all__ = [
     "design", "ControlResult",

@@ -40,8 +40,7 @@ from .closed_loop import ClosedLoop, attenuation_db, close_loop, full_state_loop
 from .compensator import ObserverBasedController, observer_based_controller
 from .controllability import ControllabilityReport, assess
 from .lyapunov import check_gamma
-from .observer import (Observer, default_observer_poles, kalman_observer, place_observer,
-                       poles_from_pairs)
+from .observer import Observer, default_observer_poles, kalman_observer, place_observer, poles_from_pairs
 from .statespace import check_rom_for_control
 
 __all__ = ["DESIGN_SCHEMA", "ControllerDesign", "design_controller", "make_observer",

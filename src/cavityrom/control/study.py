@@ -37,8 +37,8 @@ from .closed_loop import (
     open_loop,
 )
 from .design import ControllerDesign, design_controller, kept_modes
-from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
 from .detuning import detuning_summary
+from .disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, microphonic_force
 from .result import DETUNING_FIGURE, FIGURES, ControlResult, summary_markdown
 from .simulation import (
     ActuatorDemand,

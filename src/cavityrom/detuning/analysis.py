@@ -42,8 +42,8 @@ import numpy as np
 from ..errors import InputError
 from ..fem.springs import check_spring
 from ..fem.supports import balanced_load, rigid_body_fields
-from ..supports import ACTUATED_SUPPORTS
 from ..fem.surface import boundary_load, face_mean_row, wall_quadrature
+from ..supports import ACTUATED_SUPPORTS
 from .statics import StaticSolver, clamp_dofs
 from .wall import wall_fields_at
 

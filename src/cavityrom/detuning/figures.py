@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._layout import styled
 from .._io import save_figure
+from .._layout import styled
 from .analysis import DetuningResult
 
 __all__ = ["plot_wall", "plot_end_stiffness", "plot_mode_detuning", "plot_slater_check",

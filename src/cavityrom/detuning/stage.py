@@ -12,13 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from .._io import write_text
+from ..errors import InputError
 from ..fem.springs import configured_spring
 from ..report import Figure, Section
-from ..errors import InputError
 from ..stage import Option, Output, Stage
 from .analysis import DetuningResult, analyse_detuning
-from .resolve import MAX_AMPLITUDES, check_amplitudes
 from .figures import figure_captions, write_figures
+from .resolve import MAX_AMPLITUDES, check_amplitudes
 from .result import load_result, save_result
 from .summary import summary_markdown
 

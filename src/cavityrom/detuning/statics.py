@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..linalg import factorise
 from ..fem.springs import face_axial_dofs
+from ..linalg import factorise
 
 __all__ = ["StaticSolver", "clamp_dofs"]
 

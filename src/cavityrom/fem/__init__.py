@@ -17,14 +17,13 @@ Examples
 
 from .classify import FAMILIES, classify, effective_axial_mass, energy_shares, multiplicity
 from .eigen import EigenSolution, solve_modes
+from .endmass import end_mass_matrix
 from .modal import compute_modes, modes_of
 from .result import MODES_SCHEMA, ModalResult, Mode
+from .stage import load_modes, operators, save_outputs, solve
 from .supports import CLAMPED_BOUNDARIES, SUPPORTS, rigid_body_fields, rigid_mode_count
-from .endmass import end_mass_matrix
 from .system import COMPONENTS, FourierOperators, HarmonicSystem, assemble, harmonic_basis
 from .tube import tube_mesh
-
-from .stage import load_modes, operators, save_outputs, solve
 
 __all__ = [
     "solve", "operators", "load_modes", "save_outputs",

@@ -33,7 +33,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import BilinearForm, Functional, FacetBasis, asm
+from skfem import BilinearForm, FacetBasis, Functional, asm
 
 from ..errors import InputError
 from .forms import harmonic_weight

@@ -28,9 +28,9 @@ from ..report import Figure, Section
 from ..stage import Option, Output, Stage, section_dict
 from .classify import FAMILIES
 from .modal import compute_modes
+from .result import ModalResult
 from .springs import model_spring
 from .supports import SUPPORTS
-from .result import ModalResult
 
 __all__ = ["solve", "operators", "provenance", "load_modes", "save_outputs", "summary_markdown",
            "figure_captions", "STAGE"]

@@ -17,13 +17,12 @@ Examples
 (0.637316, 21.762)
 """
 
+from .artifact import Cavity, build
 from .cavity import HALF_CELL_SECTIONS, SCHEMA, CavityGeometry, Ring, build_geometry
 from .contour import EllipseArc, Line, contour_distance
 from .halfcell import HalfCell, solve_half_cell
 from .mesh import BOUNDARY_NAMES, CavityMesh, mesh_geometry, outer_offset_error
 from .plot import plot_profile
-
-from .artifact import Cavity, build
 
 __all__ = [
     "build", "Cavity",

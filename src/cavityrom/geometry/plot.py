@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._layout import styled
 from .._io import save_figure
+from .._layout import styled
 from .cavity import CavityGeometry
 from .mesh import CavityMesh
 

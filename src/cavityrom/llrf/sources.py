@@ -20,8 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.disturbance import (LINE_PHASES_RAD, MEASURED_LINES_HZ, golden_angle_phases,
-                                   microphonic_force)
+from ..control.disturbance import LINE_PHASES_RAD, MEASURED_LINES_HZ, golden_angle_phases, microphonic_force
 from ..errors import InputError
 
 __all__ = ["DetuningSeries", "read_detuning_csv", "check_detuning_csv", "microphonic_lines",

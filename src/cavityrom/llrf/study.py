@@ -31,16 +31,23 @@ import numpy as np
 
 from .._progress import timed
 from ..errors import InputError
+from .cavity import (
+    CavityParameters,
+    beam_current,
+    drive_for,
+    forward_power_w,
+    optimal_detuning_hz,
+    optimal_loaded_q,
+    reflected_power_w,
+)
 from .cmoc import cmoc_parameters
-from .cavity import (CavityParameters, beam_current, drive_for, forward_power_w,
-                     optimal_detuning_hz, optimal_loaded_q, reflected_power_w)
 from .feedback import LoopDesign, default_gains, margins
 from .mechanics import MechanicalPlant, discretize, steady_state
 from .piezo import fit_piezo_feedforward
 from .ponderomotive import operating_points, stability_map, stability_margin
-from .timestep import MechanicalController, RFLoop, Signals, check_sample_time, simulate
 from .sources import DetuningSeries, helium_pressure_mbar, microphonic_force_n, microphonic_lines
 from .steady import lorentz_kappa, resonance_curve
+from .timestep import MechanicalController, RFLoop, Signals, check_sample_time, simulate
 
 __all__ = ["LLRFResult", "analyse_llrf", "CASES", "case_metrics", "plant_of", "cavity_of",
            "PULSE_LEAD_MS"]

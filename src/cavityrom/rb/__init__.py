@@ -7,9 +7,17 @@ ReducedModel.solve(config) -> ReducedSolution                        one sample,
 check_tolerance(value)                                               ``--rb-tolerance``
 """
 
-from .model import (DEFAULT_TOLERANCE, MAX_SNAPSHOTS, SNAPSHOT_MARGIN, TRAINING_POINTS,
-                    ReducedModel, ReducedSolution, build_reduced_model, check_same_model,
-                    check_tolerance)
+from .model import (
+                    DEFAULT_TOLERANCE,
+                    MAX_SNAPSHOTS,
+                    SNAPSHOT_MARGIN,
+                    TRAINING_POINTS,
+                    ReducedModel,
+                    ReducedSolution,
+                    build_reduced_model,
+                    check_same_model,
+                    check_tolerance,
+)
 
 __all__ = ["ReducedModel", "ReducedSolution", "build_reduced_model", "check_tolerance",
            "check_same_model", "DEFAULT_TOLERANCE", "SNAPSHOT_MARGIN", "MAX_SNAPSHOTS",

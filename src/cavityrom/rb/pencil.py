@@ -36,17 +36,21 @@ __all__ = ["m_orthonormalise", "element_mass_ratio", "mass_dual_bound", "RitzPai
 
 #: eigenvalues of the projected mass below this fraction of the largest are left out (Ritz)
 GRAM_DROP = 1e-13
-#: a new direction whose M-norm after orthogonalisation is below this fraction of its own is dropped
-ORTHO_DROP = 1e-10
+#: a new direction whose M-norm after orthogonalisation is below this fraction of its own is
+#: dropped: 1e-7, above the round-off of a Gram matrix (its eigenvalues are squares, ε ≈ 1e-16);
+#: a direction that small changes an eigenvalue by its square, 1e-14
+ORTHO_DROP = 1e-7
 
 
 def m_orthonormalise(V: np.ndarray, W: np.ndarray, M) -> np.ndarray:
     """``[V', W']``: the span of ``V`` and ``W`` as M-orthonormal columns.
 
     ``V`` (M-orthonormal for a nearby inner product, e.g. the mass matrix of another sample) is
-    made M-orthonormal by the Cholesky factor of its Gram matrix VᵀMV; then each column of ``W``
-    is M-orthogonalised against all before it by classical Gram-Schmidt, twice (Giraud et al.
-    2005: twice is enough), and dropped if (numerically) in their span (:data:`ORTHO_DROP`).
+    made M-orthonormal by the Cholesky factor of its Gram matrix VᵀMV. ``W`` is M-orthogonalised
+    against it by block classical Gram-Schmidt, twice (Giraud et al. 2005: twice is enough), and
+    its own span made M-orthonormal from the eigen-decomposition of its Gram matrix, leaving out
+    directions whose M-norm fell below :data:`ORTHO_DROP` of the column's own (numerically in
+    the span already). All products are BLAS-3 blocks.
 
     Parameters
     ----------
@@ -61,27 +65,28 @@ def m_orthonormalise(V: np.ndarray, W: np.ndarray, M) -> np.ndarray:
     -------
     (n, r + k') array
     """
+    W = np.array(W, dtype=float)
+    norms0 = np.sqrt(np.clip(np.einsum("ik,ik->k", W, M @ W), 0.0, None))
+    W = W[:, norms0 > 0]
+    norms0 = norms0[norms0 > 0]
     if V.shape[1]:
         L = np.linalg.cholesky(V.T @ (M @ V))
         V = scipy.linalg.solve_triangular(L, V.T, lower=True).T
-    cols = [V[:, j] for j in range(V.shape[1])]
-    MV = [M @ c for c in cols]
-    for j in range(W.shape[1]):
-        w = np.array(W[:, j], dtype=float)
-        norm0 = np.sqrt(max(float(w @ (M @ w)), 0.0))
-        if norm0 == 0.0:
-            continue
+        MV = M @ V
         for _ in range(2):
-            if cols:
-                B, MB = np.column_stack(cols), np.column_stack(MV)
-                w = w - B @ (MB.T @ w)
-        Mw = M @ w
-        norm = np.sqrt(max(float(w @ Mw), 0.0))
-        if norm <= ORTHO_DROP * norm0:
-            continue
-        cols.append(w / norm)
-        MV.append(Mw / norm)
-    return np.column_stack(cols) if cols else np.zeros((W.shape[0], 0))
+            W = W - V @ (MV.T @ W)
+    if W.shape[1] == 0:
+        return V
+    W = W / norms0           # each new column at unit M-norm before it was projected
+    MW = M @ W
+    lam, Q = np.linalg.eigh(0.5 * (W.T @ MW + (W.T @ MW).T))
+    keep = lam > ORTHO_DROP ** 2
+    W = W @ (Q[:, keep] / np.sqrt(lam[keep]))
+    if V.shape[1]:           # a last pass against V: the Gram step may reintroduce round-off
+        W = W - V @ (MV.T @ W)
+        L = np.linalg.cholesky(W.T @ (M @ W))
+        W = scipy.linalg.solve_triangular(L, W.T, lower=True).T
+    return np.column_stack([V, W]) if V.shape[1] else W
 
 
 def element_mass_ratio(element_mass: np.ndarray) -> float:

@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-
 from .mesh import MAX_VACUUM_ELEMENTS, check_vacuum_mesh
 from .tuning import check_tune_options, check_tune_target
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._layout import fixed_margins, styled
 from .._io import save_figure
+from .._layout import fixed_margins, styled
 from .result import RFResult
 
 __all__ = ["plot_field_map", "plot_axis_field", "plot_surface_fields", "plot_dispersion",

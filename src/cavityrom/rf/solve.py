@@ -43,8 +43,8 @@ from threadpoolctl import threadpool_limits
 
 from ..config import END_CLOSURES
 from ..errors import InputError, SolverError
-from ..linalg import RESIDUAL_TOL, BandedCholesky, factorise
 from ..geometry.mesh import CavityMesh
+from ..linalg import RESIDUAL_TOL, BandedCholesky, factorise
 
 __all__ = ["TM0Modes", "TM0System", "tm0_system", "solve_tm0", "assemble_tm0", "C0", "MU0", "EPS0", "ETA0", "X01", "INTORDER"]
 

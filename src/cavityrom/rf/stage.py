@@ -9,7 +9,6 @@ from typing import Any
 
 from .._io import write_text
 from ..report import Figure, Section
-from ..errors import InputError
 from ..stage import Option, Stage, copy_stage_files
 from .analysis import analyse_rf
 from .figures import write_figures

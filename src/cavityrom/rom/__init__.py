@@ -19,12 +19,10 @@ Examples
 """
 
 from .analytic import UniformRod, fit_wave_speed, paper_input_vectors, rod_rom
-from .boundary import (actuator_load_vector, face_load_vector, harmonic_response, sensor_row,
-                       static_response)
+from .boundary import actuator_load_vector, face_load_vector, harmonic_response, sensor_row, static_response
 from .build import KEEP_CHOICES, build_rom
 from .check import ResponseCheck, check_response, effective_mass_check, rod_table
 from .model import ROM_BCS, ROM_SCHEMA, ModalROM, check_rom_bc
-
 from .reduction import RomAnalysis, analyse, detuning_plant, reduce, rom_options, spillover_model
 from .stage import RomSet
 

@@ -16,19 +16,17 @@ full model's exactly.
 from __future__ import annotations
 
 import logging
-
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .._version import __version__
 from .._progress import timed
+from .._version import __version__
 from ..config import ROM_KEEP_CHOICES
 from ..errors import InputError, SolverError
-from .boundary import (actuator_load_vector, face_load_vector, mid_plane_z, sensor_row,
-                       static_response)
+from .boundary import actuator_load_vector, face_load_vector, mid_plane_z, sensor_row, static_response
 from .model import ModalROM, check_rom_bc
 from .selection import classify_n0, find_pairs, half_of, rotate_degenerate
 

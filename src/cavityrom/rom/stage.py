@@ -15,14 +15,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import InputError
 from ..executor import current
 from ..report import Figure, Section
-from ..errors import InputError
 from ..stage import Option, Output, Stage, copy_stage_files
 from ..supports import ACTUATED_SUPPORTS
 from .model import ModalROM
-from .reduction import (RomAnalysis, analyse, detuning_plant, spillover_model, spillover_solution,
-                        summary_markdown)
+from .reduction import RomAnalysis, analyse, detuning_plant, spillover_model, spillover_solution, summary_markdown
 
 __all__ = ["RomSet", "STAGE", "CHECK_FREQUENCIES", "OTHER_CHECK_FREQUENCIES", "MASS_CHECK_MODES"]
 

@@ -18,10 +18,10 @@ Examples
 
 from .outputs import DEFAULT_OUTPUTS, OUTPUTS, Output, stages_needed
 from .points import SamplePoint, prepare
+from .reduced import box_parameters, evaluate_reduced, reduced_model
 from .spec import Axis, Distribution, SweepSpec, parse_sample, parse_vary, spec_from_toml
 from .study import SweepResult, run_sweep
 from .summary import SweepSummary, analyse
-from .reduced import box_parameters, evaluate_reduced, reduced_model
 from .task import evaluate
 
 __all__ = ["SweepSpec", "Axis", "Distribution", "parse_vary", "parse_sample", "spec_from_toml",

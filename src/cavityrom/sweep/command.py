@@ -95,10 +95,9 @@ def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     """Parse the spec, then :func:`cavityrom.sweep.run_sweep`."""
     from ..graph import check, plan
     from ..outdir import check_out_dir
-    from .study import run_sweep
-
     from ..rb import check_tolerance
     from .reduced import check_method
+    from .study import run_sweep
 
     check_out_dir(out)
     method = check_method(args.method)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._layout import styled
 from .._io import save_figure
+from .._layout import styled
 from .summary import SweepSummary, unit_of
 
 __all__ = ["write_figures", "MAX_PANELS"]

@@ -2,8 +2,8 @@
 
 Oracles: the published TESLA figures (Aune et al., Phys. Rev. ST Accel. Beams 3, 092001 (2000);
 DESY TESLA page: 1300 MHz, k_cc 1.87 %, R/Q 1036 Ohm, G 270 Ohm, Epk/Eacc 2.0, Bpk/Eacc
-4.26 mT/(MV/m)) and an independent solver on the same bare inner contour (cavsim2d, NGSolve:
-R/Q 1012.8 Ohm). The bare contour gives an R/Q 2.4 % below the published value (within the 3 %
+4.26 mT/(MV/m)) and an independent solver run on the same contour and closure (cavsim2d 0.1.1,
+NGSolve, by ``bench/bench_rf.py``: π mode 1300.176651 MHz, R/Q 1011.868 Ohm). The bare contour gives an R/Q 2.4 % below the published value (within the 3 %
 of the issue); the summary states by how much and what the published convention likely is.
 """
 
@@ -31,8 +31,9 @@ def tesla():
 
 def test_pi_mode_near_design_frequency(tesla):
     assert abs(tesla.pi_mode_frequency_hz / 1.3e9 - 1) < 1e-3
-    # the cells were designed for 1300 MHz; cavsim2d on the same contour: 1300.006 MHz
-    assert abs(tesla.pi_mode_frequency_hz / 1300.006e6 - 1) < 2e-4
+    # the cells were designed for 1300 MHz; cavsim2d on the same contour and closure:
+    # 1300.176651 MHz (bench/bench_rf.py: 7e-7 apart on the default meshes of both)
+    assert abs(tesla.pi_mode_frequency_hz / 1300.176651e6 - 1) < 1e-5
 
 
 def test_passband_is_the_tm010_band(tesla):
@@ -61,7 +62,8 @@ def test_figures_of_merit_against_published(tesla):
 def test_r_over_q_against_cavsim2d_bare_contour(tesla):
     """The honest number: the bare contour's R/Q is below the published one, as cavsim2d finds."""
     assert tesla.r_over_q_ohm < 1036.0
-    assert abs(tesla.r_over_q_ohm / 1012.8 - 1) < 0.005
+    # cavsim2d on the same contour: 1011.868 Ohm (5e-4 apart; 1.2e-4 with both meshes refined)
+    assert abs(tesla.r_over_q_ohm / 1011.868 - 1) < 2e-3
     # cells only (iris to iris): the pipe fringes at v = c decelerate, so R/Q rises
     assert tesla.r_over_q_iris_to_iris_ohm > tesla.r_over_q_ohm
     text = summary_markdown(tesla)

@@ -20,14 +20,16 @@ TESLA_PUBLISHED = {
     "epk_over_eacc": 2.0,
     "bpk_over_eacc_mt_per_mv_m": 4.26,
 }
-#: cavsim2d's TESLA notebook (elliptical_tesla.ipynb), bare inner contour
+#: cavsim2d 0.1.1 (NGSolve) run on this very contour and closure by ``bench/bench_rf.py``
+#: (``bench/cavsim2d_peer.py``: its default mesh h = 20 mm, p = 3; coupling from the same
+#: dispersion fit, Epk/Eacc and Bpk/Eacc with Eacc over N·λ/2, as here)
 TESLA_CAVSIM2D = {
-    "pi_mode_frequency_hz": 1300.006e6,
-    "cell_coupling": 0.0183,
-    "r_over_q_ohm": 1012.8,
-    "geometry_factor_ohm": 271.3,
-    "epk_over_eacc": 2.008,
-    "bpk_over_eacc_mt_per_mv_m": 4.188,
+    "pi_mode_frequency_hz": 1300.176651e6,
+    "cell_coupling": 0.018793,
+    "r_over_q_ohm": 1011.868,
+    "geometry_factor_ohm": 271.378,
+    "epk_over_eacc": 2.02042,
+    "bpk_over_eacc_mt_per_mv_m": 4.24458,
 }
 _ROWS = (
     ("pi-mode frequency (MHz)", "pi_mode_frequency_hz", 1e-6, "{:.4f}"),
@@ -113,7 +115,8 @@ def summary_markdown(result: RFResult, heading: bool = True) -> str:
         "",
         f"R/Q: the bare inner contour gives {r.r_over_q_ohm:.1f} Ohm, {rq_dev:+.2f} % from the "
         f"published 1036 Ohm; an independent solver on the same bare contour (cavsim2d, NGSolve) "
-        f"reports 1012.8 Ohm ({rq_cs:+.2f} % from ours), so the gap is in what is integrated, not "
+        f"reports {TESLA_CAVSIM2D['r_over_q_ohm']:.1f} Ohm ({rq_cs:+.2f} % from ours; "
+        "bench/bench_rf.py), so the gap is in what is integrated, not "
         "in the discretisation (halving both mesh sizes moves R/Q by under 0.2 %, "
         "tests/test_rf_cavity.py). Here V runs along the whole axis, beam pipes included; the "
         "fringe fields of the end cells reach into the pipes, where a particle at v = c sees them "

@@ -7,6 +7,10 @@ CI runs; ``CAVITYROM_FULL=1 python -m pytest`` runs them at full size.
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the two xdist workers share the cores already: BLAS/OpenMP threads on top only oversubscribe
+# them (set before numpy is first imported, here through matplotlib)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import matplotlib  # noqa: E402
 

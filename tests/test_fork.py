@@ -65,7 +65,7 @@ def _ran_afresh(request) -> bool:
     thread behind, e.g. Dask's offload thread), so that the forking path is what it tests."""
     if can_fork():
         return False
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
                            f"{__file__}::{request.node.name}"], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]

@@ -12,6 +12,8 @@ Oracles:
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -24,6 +26,8 @@ from cavityrom.rb.model import truncated
 from cavityrom.rb.pencil import m_orthonormalise, ritz_pairs
 
 TOLERANCE = 1e-6
+#: CAVITYROM_FULL=1: the issue's 10-point grid; else its reduced form (conftest.py)
+FULL = os.environ.get("CAVITYROM_REDUCED") != "1"
 #: relative precision of the truth's frequencies (Lanczos residual and the energy quotient)
 TRUTH_FLOOR = 1e-9
 OVERRIDES = ["geometry.cells=1", "mesh.size_mm=2.8", "modes.count=4",
@@ -160,8 +164,10 @@ def test_box_of_a_sampled_key_is_its_distribution_cut_at_the_quantile():
     assert (pipe.key, pipe.item, pipe.lo, pipe.hi) == ("geometry.beam_pipe_length_mm", 0, 110.0, 130.0)
 
 
+@pytest.mark.slow
 def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path):
-    """A 10-point grid (5 moduli x 2 end masses): ``--method reduced`` rows equal the full
+    """A 10-point grid (5 moduli x 2 end masses; 2 x 2 in the reduced form): ``--method reduced``
+    rows equal the full
     method's within the tolerance. Material and end-mass keys leave the geometry alone, so the
     full method's Gmsh mesh and the reduced model's moved mesh are the same mesh: the rows differ
     by the reduction alone."""
@@ -169,12 +175,18 @@ def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path):
     from cavityrom.sweep import parse_vary as sweep_vary
 
     base = load_config(overrides=OVERRIDES)
-    spec = SweepSpec(axes=(sweep_vary("material.youngs_modulus_gpa=100:110:5"),
+    moduli = 5 if FULL else 2     # CI: the reduced form, 2 x 2 points
+    spec = SweepSpec(axes=(sweep_vary(f"material.youngs_modulus_gpa=100:110:{moduli}"),
                            sweep_vary("geometry.end_mass_kg[0]=0,0.8")), outputs=("lowest",))
+    from cavityrom.sweep import reduced_model
+
     full = run_sweep(spec, base, tmp_path / "full", workers=1, figures=False)
+    # a small offline phase (the box has no geometric key: few snapshots reach the tolerance);
+    # a sample beyond it is enriched, as any row may be
+    model = reduced_model(spec, base, TOLERANCE, training=4, max_snapshots=3)
     red = run_sweep(spec, base, tmp_path / "reduced", workers=1, figures=False, method="reduced",
-                    rb_tolerance=TOLERANCE)
-    assert len(full.points) == len(red.points) == 10
+                    rb_tolerance=TOLERANCE, model=model)
+    assert len(full.points) == len(red.points) == 2 * moduli
     columns = [c for c in full.records[full.points[0].hash]["outputs"]]
     for pf, pr in zip(full.points, red.points):
         rf, rr = full.records[pf.hash], red.records[pr.hash]

@@ -264,7 +264,8 @@ class FourierOperators:
         # and dof sets
         same = template is not None and np.array_equal(template.mesh.t, mesh.t) \
             and intorder == template.intorder
-        self._pattern = template._pattern if same else _Pattern(nodes, np.array(b.split_indices()))
+        self._pattern = template._pattern if template is not None and same \
+            else _Pattern(nodes, np.array(b.split_indices()))
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
         #: scalar element mass matrices ρπ∫φ_a φ_b r dA (E, nloc, nloc), and their scalar nodes
         self.element_mass = material.density_kg_m3 * G[0, 0]
@@ -276,7 +277,7 @@ class FourierOperators:
             self._M = self._M + self._pattern.mass_data_of(face)
         self._systems: dict[int, HarmonicSystem] = {}
         # dofs, slices and band maps: the same for every harmonic (and every moved mesh)
-        self._dof_cache: dict = template._dof_cache if same else {}
+        self._dof_cache: dict = template._dof_cache if template is not None and same else {}
 
     @property
     def ndof(self) -> int:

@@ -129,8 +129,9 @@ class ReducedModel:
         self.count = int(config.modes.count)
         self.cavity = build(config) if cavity is None else cavity
         self.morph = MeshMorph(self.cavity.mesh, self.cavity.geometry)
-        self._template = None
+        self._nominal_operators: Any = None
         self._factors: dict = {}
+        self.offline_s = 0.0
         self.bases: dict[tuple[str, int], np.ndarray] = {}
         self.snapshots: list[dict[str, float]] = []
         self.full_solves = 0
@@ -159,16 +160,33 @@ class ReducedModel:
         return Cavity(geometry=geom, mesh=mesh, density_kg_m3=rho, mass_kg=mesh.mass_kg(rho),
                       contour_mass_kg=geom.contour_mass_kg(rho), outer_offset_error=None)
 
+    def __getstate__(self) -> dict:
+        """What a Dask worker receives: the bases and the nominal mesh, not the nominal operators
+        and factors (rebuilt there on first use, far smaller to send)."""
+        state = dict(self.__dict__)
+        state["_nominal_operators"], state["_factors"] = None, {}
+        return state
+
+    @property
+    def nominal_operators(self) -> Any:
+        """The Fourier operators of the nominal mesh and config (the template of every sample's
+        pattern, and the inner product of the error estimates), built on first use."""
+        if self._nominal_operators is None:
+            self._nominal_operators = self._assemble(self.config, self.cavity, None)
+        return self._nominal_operators
+
     def operators(self, config: Config, cavity: Any) -> Any:
         """K0, K1, K2, M of ``cavity`` at the material and end masses of ``config``."""
+        return self._assemble(config, cavity, self.nominal_operators)
+
+    @staticmethod
+    def _assemble(config: Config, cavity: Any, template: Any) -> Any:
         from ..fem.system import FourierOperators
 
         mesh, facets = cavity.to_skfem()
-        ops = FourierOperators(mesh, facets, config.material, template=self._template,
-                               end_mass_kg=tuple(config.geometry.end_mass_kg))
-        if self._template is None:
-            self._template = ops
-        return ops
+        left, right = config.geometry.end_mass_kg
+        return FourierOperators(mesh, facets, config.material, template=template,
+                                end_mass_kg=(float(left), float(right)))
 
     # ------------------------------------------------------------------ full solves
     def truth(self, config: Config) -> Any:
@@ -259,12 +277,13 @@ class ReducedModel:
         if key not in self._factors:
             from ..linalg import factorise
 
-            system = self._template.system(n)
+            nominal = self.nominal_operators
+            system = nominal.system(n)
             free = system.free_dofs(bc)
             sigma = -(2 * np.pi * DUAL_SHIFT_HZ) ** 2
             A = (system.K - sigma * system.M)[free][:, free]
             self._factors[key] = (factorise(A.tocsr()), sigma,
-                                  float(self._template.material.youngs_modulus_gpa))
+                                  float(nominal.material.youngs_modulus_gpa))
         return self._factors[key]
 
     def _pair(self, system, bc: str, modulus_gpa: float):

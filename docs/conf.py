@@ -53,9 +53,8 @@ def _config_page() -> str:
     """One table per config section: every key's allowed values (type, unit, range) from its
     declaration and its value in the built-in TESLA config."""
     import json
-    import typing
 
-    from cavityrom.config import default_config, key_specs
+    from cavityrom.config import allowed_values, default_config, key_specs
 
     defaults = default_config().to_dict()
     sections: dict[str, list[str]] = {}
@@ -63,13 +62,8 @@ def _config_page() -> str:
         node = defaults
         for part in spec.key.split("."):
             node = node.get(part) if isinstance(node, dict) else None
-        tp = typing.get_args(spec.type)[0] if typing.get_origin(spec.type) is tuple else spec.type
-        tp = float if typing.get_origin(tp) is tuple else tp
-        allowed = spec.bound.allowed(tp)
-        if typing.get_origin(spec.type) is tuple:
-            allowed = "list of " + allowed.replace("one of ", "")
         value = json.dumps(node) if node is not None else ""
-        row = f"| `{spec.key}` | {allowed} | `{value}` | {spec.bound.doc} |"
+        row = f"| `{spec.key}` | {allowed_values(spec)} | `{value}` | {spec.bound.doc} |"
         sections.setdefault(spec.key.split(".")[0], []).append(row.replace("\n", " "))
     out = ["# Configuration keys", "",
            "Every key of the config, generated at build time from its declaration in "

@@ -64,6 +64,7 @@ __all__ = [
     "check_fields",
     "key_spec",
     "key_specs",
+    "allowed_values",
     "validate_value",
     "check_value",
     "check_array",
@@ -851,18 +852,23 @@ def validate_value(key: str, value: Any, parameter: str | None = None, *, item: 
     return check_value(parameter or key, value, tp, s.bound.given() if given else s.bound)
 
 
+def allowed_values(spec: "KeySpec") -> str:
+    """What a key takes, in words with its unit (``a number in (0, 100] mm``, ``list of ...``)."""
+    tp = typing.get_args(spec.type)[0] if typing.get_origin(spec.type) is tuple else spec.type
+    tp = float if typing.get_origin(tp) is tuple else tp
+    allowed = spec.bound.allowed(tp)
+    if typing.get_origin(spec.type) is tuple:
+        allowed = ("list of " + allowed.replace("one of ", "").replace("a number", "numbers")
+                   .replace("an integer", "integers"))
+    return allowed
+
+
 def describe_keys() -> str:
     """Markdown table of every key: type, unit, allowed values, default, meaning."""
     rows = ["| key | allowed | default | meaning |", "|---|---|---|---|"]
     for s in key_specs():
-        tp = typing.get_args(s.type)[0] if typing.get_origin(s.type) is tuple else s.type
-        tp = float if typing.get_origin(tp) is tuple else tp
-        allowed = s.bound.allowed(tp)
-        if typing.get_origin(s.type) is tuple:
-            allowed = ("list of " + allowed.replace("one of ", "").replace("a number", "numbers")
-                       .replace("an integer", "integers"))
         default = "" if s.default is dataclasses.MISSING else _fmt(s.default)
-        rows.append(f"| `{s.key}` | {allowed} | {default} | {s.bound.doc} |")
+        rows.append(f"| `{s.key}` | {allowed_values(s)} | {default} | {s.bound.doc} |")
     return "\n".join(rows)
 
 

@@ -130,16 +130,11 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
             raise InputError("--vary", f"{p.label} is varied twice")
     check_box(config, params)
     if method == "reduced":
-        from ..rb.model import TOPOLOGY_KEYS
+        from ..rb.model import check_reduced_config, check_varied_key
 
         for p in params:
-            if p.key.split(".")[0] not in ("geometry", "material") or any(
-                    p.key == k or p.key.startswith(k + ".") for k in TOPOLOGY_KEYS):
-                raise InputError("--method", f"reduced: {p.label} is not a geometry or material "
-                                             "key that the moved mesh can follow; use --method full")
-        if config.supports.end_spring:
-            raise InputError("--method", "reduced: the elastic end support is not part of the "
-                                         "reduced model; use --method full")
+            check_varied_key(p.label)
+        check_reduced_config(config)
     used = tuple(bc for bc in config.modes.supports if any(t.support == bc for t in ts))
     cfg = config.replace(modes=replace(config.modes, supports=used))
     if scheduler is not None:

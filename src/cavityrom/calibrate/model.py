@@ -146,7 +146,6 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
     work : dict
         ``meshes``, ``morphs``, ``solves``: what this call did (0: cached).
     """
-    from ..compare.listing import listing_3d
     from ..config import config_from_dict
     from ..executor import ProcessExecutor, current, use
     from ..geometry import build_geometry
@@ -193,13 +192,20 @@ def evaluate(config: dict, supports: Sequence[str], threads: int | None = None,
         with use(current() if threads is None else ProcessExecutor(threads)):
             result = evaluate_stages(ccfg, {"modes": {}}, given={"geometry": cavity})[0]["modes"]
         work["solves"] = 1
-        return {bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
-                     for e in listing_3d(result.modes, bc) if not e.is_rigid]
-                for bc in supports}
+        return elastic_listing(result.modes, supports)
 
     listing, _ = _cached(_SOLVES, _key(canon), solve)
     s = math.sqrt(factor)
     return {bc: [(f * s, *rest) for f, *rest in rows] for bc, rows in listing.items()}, work
+
+
+def elastic_listing(modes: Sequence[Any], supports: Sequence[str]) -> dict[str, list[Entry]]:
+    """support -> the elastic entries of the 3-D listing (:func:`cavityrom.compare.listing.listing_3d`)
+    of the modes stage's rows ``modes``, as :func:`evaluate` returns them."""
+    from ..compare.listing import listing_3d
+
+    return {bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
+                 for e in listing_3d(modes, bc) if not e.is_rigid] for bc in supports}
 
 
 def model_listing(config: dict, supports: Sequence[str]) -> dict[str, list[Entry]]:
@@ -294,7 +300,6 @@ class ReducedEvaluator(_Counting):
 
     def map(self, configs: Sequence[dict], supports: Sequence[str],
             reference: dict | None = None) -> list[dict]:
-        from ..compare.listing import listing_3d
         from ..config import config_from_dict
 
         out = []
@@ -309,7 +314,5 @@ class ReducedEvaluator(_Counting):
             self.work["reduced"] += sol.method == "reduced"
             self.work["error_estimate_max"] = max(self.work["error_estimate_max"],
                                                   sol.error_estimate)
-            out.append({bc: [(e.frequency_hz, e.family, e.harmonic, e.index, e.copy)
-                             for e in listing_3d(sol.modal.modes, bc) if not e.is_rigid]
-                        for bc in supports})
+            out.append(elastic_listing(sol.modal.modes, supports))
         return out

@@ -31,7 +31,7 @@ from typing import Any
 from ..config import Config, config_from_dict, key_spec, validate_value
 from ..errors import InputError
 
-__all__ = ["Parameter", "parse_vary", "apply_values", "config_with", "check_box",
+__all__ = ["Parameter", "parse_vary", "apply_values", "config_with", "check_box", "current_value",
            "DEFAULT_RELATIVE_RANGE", "MODEL_STAGES"]
 
 logger = logging.getLogger(__name__)
@@ -77,6 +77,15 @@ def _get(data: dict, key: str) -> Any:
     for part in key.split("."):
         node = node[part]
     return node
+
+
+def current_value(data: dict, key: str, item: int | None = None) -> float:
+    """The value of ``key`` in the config dict ``data``: item ``item`` of a list key, the mean of
+    its items for a whole list key (the common value a :class:`Parameter` sets them to)."""
+    node = _get(data, key)
+    if isinstance(node, (list, tuple)):
+        return float(node[item]) if item is not None else float(sum(node) / len(node))
+    return float(node)
 
 
 def _set(data: dict, key: str, value: Any) -> None:
@@ -131,16 +140,15 @@ def parse_vary(text: str, config: Config) -> Parameter:
     if key == "supports.end_spring_n_per_m" and not config.supports.end_spring:
         raise InputError("--vary", f"{key} acts only with the elastic end support on: add "
                                    "--set supports.end_spring=true")
-    current = _get(config.to_dict(), key)
+    data = config.to_dict()
+    current = _get(data, key)
     item = None if m["item"] is None else int(m["item"])
     if is_list:
         if item is not None and not 0 <= item < len(current):
             raise InputError("--vary", f"{key} has {len(current)} items; index {item} is out of range")
-        start = float(current[item]) if item is not None else float(sum(current) / len(current))
-    else:
-        if item is not None:
-            raise InputError("--vary", f"{key} is not a list; drop [{item}]")
-        start = float(current)
+    elif item is not None:
+        raise InputError("--vary", f"{key} is not a list; drop [{item}]")
+    start = current_value(data, key, item)
     label = key + (f"[{item}]" if item is not None else "")
     if m["lo"] is not None:
         try:

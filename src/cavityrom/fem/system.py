@@ -267,9 +267,6 @@ class FourierOperators:
         self._pattern = template._pattern if template is not None and same \
             else _Pattern(nodes, np.array(b.split_indices()))
         self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
-        #: scalar element mass matrices ρπ∫φ_a φ_b r dA (E, nloc, nloc), and their scalar nodes
-        self.element_mass = material.density_kg_m3 * G[0, 0]
-        self.element_nodes = nodes
         self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
         self.end_mass_kg = check_end_mass(end_mass_kg)
         if any(self.end_mass_kg):   # θ-weight π, as M1 (harmonic 1 of the face form)

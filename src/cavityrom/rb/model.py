@@ -34,7 +34,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
-from .pencil import frequency_estimate, m_orthonormalise, ritz_pairs
+from .pencil import eigenvalue_estimates, frequency_estimate, m_orthonormalise, ritz_pairs
 
 __all__ = ["ReducedModel", "ReducedSolution", "build_reduced_model", "DEFAULT_TOLERANCE",
            "SNAPSHOT_MARGIN", "MAX_SNAPSHOTS", "TRAINING_POINTS", "check_tolerance",
@@ -139,15 +139,10 @@ class ReducedModel:
     # ------------------------------------------------------------------ the moved model
     def values(self, config: Config) -> dict[str, float]:
         """The box parameters' values in ``config`` (label -> value)."""
+        from ..calibrate.parameters import current_value
+
         data = config.to_dict()
-        out = {}
-        for p in self.parameters:
-            node: Any = data
-            for part in p.key.split("."):
-                node = node[part]
-            out[p.label] = float(node[p.item] if p.item is not None else
-                                 (sum(node) / len(node) if p.is_list else node))
-        return out
+        return {p.label: current_value(data, p.key, p.item) for p in self.parameters}
 
     def moved_cavity(self, config: Config) -> Any:
         """The geometry stage's artifact of ``config`` on the nominal mesh moved onto its geometry."""
@@ -306,19 +301,12 @@ class ReducedModel:
         # ‖r‖² in the dual norm of the nominal K − σM, scaled by the modulus (K ∝ E exactly)
         dual = np.einsum("ik,ik->k", res, factor.solve(res)) * (e_nom / modulus_gpa)
         shifted = theta - sigma
-        eps = np.sqrt(np.clip(dual, 0.0, None) / shifted)
         others = pairs.theta[nr:] - sigma
         if n == 0:   # the torsional and the longitudinal/radial fields do not couple at n = 0
             block = pairs.component_share(system.component_dofs["theta"])[nr:] > 0.5
         else:
             block = np.zeros(others.size, dtype=bool)
-        gap = np.full(k, np.inf)
-        for j in range(k):
-            same = np.flatnonzero(block == block[j])
-            same = same[same != j]
-            if same.size:
-                gap[j] = np.min(np.abs(1.0 - shifted[j] / others[same]))
-        eta = np.minimum(eps, eps**2 / gap)
+        eta, eps = eigenvalue_estimates(dual, shifted, others, block[:k], block)
         est = frequency_estimate(eta * shifted / theta)
         Rn = R / np.sqrt(np.einsum("ik,ik->k", R, system.M @ R)) if nr else R
         shapes = np.column_stack([Rn, X])
@@ -345,35 +333,49 @@ def truncated(result: Any, count: int) -> Any:
         rows = rows[:nr + count]
         keep += rows
         shapes[key] = X[:, :len(rows)]
-    return dataclasses.replace(result, modes=keep, shapes=shapes, systems=result.systems,
-                               operators=result.operators, cavity=result.cavity)
+    return dataclasses.replace(result, modes=keep, shapes=shapes)
 
 
-#: config sections whose keys may differ between the nominal model and a sample
-_SAMPLE_SECTIONS = ("geometry", "material")
-#: keys of those sections that change the mesh topology (refused)
+#: config sections a sample may vary: the moved mesh follows them
+VARIABLE_SECTIONS = ("geometry", "material")
+#: the other sections the modes depend on (the geometry and modes stages' reads): a sample keeps them
+FIXED_SECTIONS = ("mesh", "modes")
+#: keys of the variable sections that change the mesh topology (refused)
 TOPOLOGY_KEYS = ("geometry.cells", "geometry.stiffening_rings")
+
+
+def check_varied_key(key: str, parameter: str = "--method") -> None:
+    """``key`` (``KEY`` or ``KEY[i]``) may vary in a reduced study: a geometry or material key
+    that keeps the mesh topology (not the cells or the rings), else :class:`InputError`."""
+    name = key.split("[", 1)[0]
+    if any(name == k or name.startswith(k + ".") for k in TOPOLOGY_KEYS):
+        raise InputError(parameter, f"reduced: {key} changes the mesh topology (cells, rings), so "
+                                    "one moved mesh cannot follow it; use --method full")
+    if name.split(".")[0] not in VARIABLE_SECTIONS:
+        raise InputError(parameter, f"reduced: {key} is not a geometry or material key; the "
+                                    "reduced model varies only those (use --method full)")
+
+
+def check_reduced_config(config: Config, parameter: str = "--method") -> None:
+    """A config a reduced model can stand for: no elastic end support (not part of the model)."""
+    if config.supports.end_spring:
+        raise InputError(parameter, "reduced: the elastic end support (supports.end_spring) is "
+                                    "not part of the reduced model; use --method full")
 
 
 def check_same_model(nominal: Config, config: Config, parameter: str = "--method") -> None:
     """A sample must differ from the nominal config only where the moved mesh can follow: the
-    geometry (not its cells or rings) and the material."""
+    geometry (not its cells or rings) and the material (:data:`FIXED_SECTIONS` the same)."""
     a, b = nominal.to_dict(), config.to_dict()
-    for section in a:
-        if section in _SAMPLE_SECTIONS or section in ("rf", "detuning", "rom", "control", "llrf",
-                                                       "report", "limits", "supports"):
-            continue
-        if a[section] != b.get(section):
+    for section in FIXED_SECTIONS:
+        if a[section] != b[section]:
             raise InputError(parameter, f"reduced: [{section}] differs from the reduced model's; "
                                         "only geometry and material keys may vary")
     for key in TOPOLOGY_KEYS:
         sec, name = key.split(".")
         if a[sec][name] != b[sec][name]:
-            raise InputError(parameter, f"reduced: {key} changes the mesh topology; use "
-                                        "--method full")
-    if b.get("supports", {}).get("end_spring"):
-        raise InputError(parameter, "reduced: the elastic end support (supports.end_spring) is "
-                                    "not part of the reduced model; use --method full")
+            check_varied_key(key, parameter)
+    check_reduced_config(config, parameter)
 
 
 def build_reduced_model(config: Config, parameters: Sequence[Any],

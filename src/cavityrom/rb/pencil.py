@@ -2,24 +2,24 @@
 
 For a symmetric pencil K φ = λ M φ (M positive definite) and a basis V of the trial space (full
 dof vectors, zero on the clamped dofs), the Ritz pairs solve Vᵀ K V y = θ Vᵀ M V y; the Ritz
-vector x = V y (xᵀ M x = 1) has the residual r = K x − θ M x on the free dofs. With the dual norm
-‖r‖_{M⁻¹} = (rᵀ M⁻¹ r)^½:
+vector x = V y (xᵀ M x = 1) has the residual r = K x − θ M x on the free dofs. The Ritz values
+bound the eigenvalues from above, θ_j ≥ λ_j (Courant-Fischer): the frequencies of a reduced basis
+are never too low.
 
-- some eigenvalue λ lies within ‖r‖_{M⁻¹} of θ (Bauer-Fike for a symmetric pencil);
-- if the interval around θ of half-width δ (the gap to the other eigenvalues) holds only λ,
-  |θ − λ| ≤ ‖r‖²_{M⁻¹} / δ (Kato-Temple), the quadratic bound that makes the estimate sharp.
+The estimate (:func:`eigenvalue_estimates`) works on the shifted pencil K̃ = K − σM (σ < 0, so
+that free-free is definite; θ̃ = θ − σ) in the energy dual norm ‖r‖_{K̃⁻¹} = (rᵀ K̃⁻¹ r)^½. For
+the operator K̃⁻¹M, self-adjoint in the K̃ inner product, with eigenvalues 1/λ̃:
 
-The Ritz values bound the eigenvalues from above, θ_j ≥ λ_j (Courant-Fischer): the frequencies of
-a reduced basis are never too low.
+- some eigenvalue lies within ε = ‖r‖_{K̃⁻¹}/√θ̃ of θ̃, relatively (Bauer-Fike);
+- if the relative gap δ to the other eigenvalues is known, the error is at most ε²/δ
+  (Kato-Temple), the quadratic bound that makes the estimate sharp.
 
-:func:`mass_dual_bound` bounds ‖r‖_{M⁻¹} without a solve with M: the element mass matrices
-satisfy M_e ⪰ c_e D_e (D_e their diagonal), so M ⪰ M_vol ⪰ c D_vol with c = min c_e, and
-‖r‖²_{M⁻¹} ≤ rᵀ D_vol⁻¹ r / c — a rigorous bound (end masses only add to M). The gap δ is not
-known; it is taken from the neighbouring Ritz values of the same decoupled block (at n = 0 the
-torsional and the longitudinal/radial fields do not couple), which makes the quadratic estimate
-asymptotically rigorous (exact as the basis converges), not a bound. The estimate used is the
-smaller of the two, min(ε, ε²/δ) / θ, on λ; on the frequency f ∝ √λ it is
-1/√(1 − η) − 1 ≈ η/2.
+Two things are not known exactly and make the estimate asymptotically rigorous (exact as the
+basis converges), not a bound: K̃⁻¹ is the *nominal* factor scaled by E_nom/E (exact for a
+change of E, approximate for a change of geometry), and δ is taken from the neighbouring Ritz
+values of the same decoupled block (at n = 0 the torsional and the longitudinal/radial fields
+do not couple). The estimate is min(ε, ε²/δ) on λ̃; on the frequency f ∝ √λ it is
+1/√(1 − η) − 1 ≈ η/2 (:func:`frequency_estimate`).
 
 A basis that misses an eigenvector entirely (a mode that none of its snapshots resembles) is
 not detected by residuals: the Ritz values then skip that eigenvalue. The offline greedy and
@@ -31,8 +31,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-__all__ = ["m_orthonormalise", "element_mass_ratio", "mass_dual_bound", "RitzPairs", "ritz_pairs",
-           "frequency_estimate", "ORTHO_DROP"]
+__all__ = ["m_orthonormalise", "RitzPairs", "ritz_pairs", "eigenvalue_estimates",
+           "frequency_estimate", "ORTHO_DROP", "GRAM_DROP"]
 
 #: eigenvalues of the projected mass below this fraction of the largest are left out (Ritz)
 GRAM_DROP = 1e-13
@@ -89,29 +89,6 @@ def m_orthonormalise(V: np.ndarray, W: np.ndarray, M) -> np.ndarray:
     return np.column_stack([V, W]) if V.shape[1] else W
 
 
-def element_mass_ratio(element_mass: np.ndarray) -> float:
-    """c = min over elements of λ_min(D_e^-½ M_e D_e^-½), so that M_e ⪰ c D_e (module docstring).
-
-    Parameters
-    ----------
-    element_mass : (E, nloc, nloc) array
-        The scalar element mass matrices (each component of the vector mass repeats them).
-
-    Returns
-    -------
-    float
-        In (0, 1]; 1/4 … 1/5 for P2 triangles.
-    """
-    d = np.sqrt(np.einsum("eaa->ea", element_mass))
-    scaled = element_mass / (d[:, :, None] * d[:, None, :])
-    return float(np.linalg.eigvalsh(scaled)[:, 0].min())
-
-
-def mass_dual_bound(residual: np.ndarray, diagonal: np.ndarray, ratio: float) -> np.ndarray:
-    """Upper bounds of ‖r‖_{M⁻¹} per column: (rᵀ D⁻¹ r / c)^½ (:func:`element_mass_ratio`)."""
-    return np.sqrt(np.einsum("ik,ik->k", residual, residual / diagonal[:, None]) / ratio)
-
-
 class RitzPairs:
     """Ritz values ``theta`` (ω², ascending) of a basis V and their coefficients ``Y``
     (x = V y, xᵀMx = 1); the first ``keep`` Ritz vectors ``X`` (full length) with ``KX`` and
@@ -145,6 +122,39 @@ def ritz_pairs(K, M, V: np.ndarray, keep: int | None = None) -> RitzPairs:
     Y = T @ Z
     Yk = Y if keep is None else Y[:, :keep]
     return RitzPairs(theta, Y, V @ Yk, KV @ Yk, MV @ Yk, V, MV)
+
+
+def eigenvalue_estimates(dual: np.ndarray, shifted: np.ndarray, others: np.ndarray,
+                         block: np.ndarray, others_block: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Relative error estimates of shifted Ritz values (module docstring): min(ε, ε²/δ).
+
+    Parameters
+    ----------
+    dual : (k,) array
+        ‖r‖²_{K̃⁻¹} of each Ritz pair's residual.
+    shifted : (k,) array
+        Its shifted Ritz value θ̃ = θ − σ > 0.
+    others : (m,) array
+        The shifted Ritz values of the basis, ``shifted`` among them (its first k).
+    block, others_block : bool arrays
+        The decoupled block of each (a gap is taken within a block only).
+
+    Returns
+    -------
+    eta : (k,) array
+        The estimated relative error of each θ̃.
+    eps : (k,) array
+        ε = ‖r‖_{K̃⁻¹}/√θ̃, the relative residual (the linear bound).
+    """
+    eps = np.sqrt(np.clip(dual, 0.0, None) / shifted)
+    gap = np.full(shifted.size, np.inf)
+    for j in range(shifted.size):
+        same = np.flatnonzero(others_block == block[j])
+        same = same[same != j]
+        if same.size:
+            gap[j] = np.min(np.abs(1.0 - shifted[j] / others[same]))
+    return np.minimum(eps, eps**2 / gap), eps
 
 
 def frequency_estimate(eta: np.ndarray) -> np.ndarray:

@@ -93,20 +93,16 @@ def spec_from_args(args: argparse.Namespace):
 
 def run(args: argparse.Namespace, config: Config, out: Path) -> None:
     """Parse the spec, then :func:`cavityrom.sweep.run_sweep`."""
+    from .._progress import quiet_solves
     from ..graph import check, plan
     from ..outdir import check_out_dir
-    from ..rb import check_tolerance
-    from .reduced import check_method
     from .study import run_sweep
 
     check_out_dir(out)
-    method = check_method(args.method)
-    tolerance = None if args.rb_tolerance is None else check_tolerance(args.rb_tolerance)
     check(plan(config, "modes"), label="sweep")   # the base point: a modes-sized job at most
     spec = spec_from_args(args)
-    from .._progress import quiet_solves
-
     with quiet_solves():   # the offline full solves of a reduced study: one line per snapshot
         run_sweep(spec, config, out, workers=args.workers,
                   scheduler=args.scheduler, retries=_int(args.retries, "--retries", 0),
-                  figures=not args.no_figures, method=method, rb_tolerance=tolerance)
+                  figures=not args.no_figures, method=args.method,
+                  rb_tolerance=args.rb_tolerance)

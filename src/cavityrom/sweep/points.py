@@ -25,7 +25,7 @@ from ..stage import source_digest
 from .outputs import stage_wants, stages_needed
 from .spec import SweepSpec
 
-__all__ = ["SamplePoint", "prepare", "point_hash", "check_point_budget"]
+__all__ = ["SamplePoint", "prepare", "point_hash", "check_point_budget", "split_item"]
 
 
 @dataclass(frozen=True)
@@ -41,14 +41,20 @@ class SamplePoint:
         return f"point {self.index} (" + ", ".join(f"{k}={v!r}" for k, v in self.values.items()) + ")"
 
 
+def split_item(key: str) -> tuple[str, int | None]:
+    """``("a.b", 1)`` for ``"a.b[1]"``, ``("a.b", None)`` for ``"a.b"`` (a spec key names one item
+    of a list key so; the spec's key pattern admits only digits in the brackets)."""
+    if key.endswith("]") and "[" in key:
+        name, index = key[:-1].split("[", 1)
+        return name, int(index)
+    return key, None
+
+
 def _set(data: dict[str, Any], key: str, value: Any) -> None:
     """Set ``key`` in the config dict ``data``: ``KEY[i]`` sets one item of a list key, and one
     number given for a list key sets every item (``geometry.beam_pipe_length_mm=121``)."""
     node = data
-    item = None
-    if key.endswith("]") and "[" in key:
-        key, index = key[:-1].split("[", 1)
-        item = int(index)
+    key, item = split_item(key)
     *sections, last = key.split(".")
     for i, name in enumerate(sections):
         if name not in node or not isinstance(node[name], dict):
@@ -197,7 +203,7 @@ def _check_keys_read(keys: Sequence[str], stages: Sequence[str], base: Config) -
     reads = {r for name in stages for r in stage_named(name).reads}
     for key in keys:
         _set(copy.deepcopy(base.to_dict()), key, None)  # an unknown key: InputError naming it
-        key = key.split("[", 1)[0]
+        key = split_item(key)[0]
         if not any(key == r or key.startswith(r + ".") for r in reads):
             raise InputError(key, "is not read by any stage the outputs need "
                                   f"({', '.join(stages)}), so varying it would change nothing; "

@@ -17,15 +17,13 @@ reference to it; a worker's enrichments stay in its copy.
 from __future__ import annotations
 
 import logging
-import os
-import socket
-import time
-from collections import OrderedDict
+import typing
 from collections.abc import Sequence
 from typing import Any
 
 from ..config import Config
 from ..errors import InputError
+from .task import LRUCache
 
 __all__ = ["BOX_QUANTILE", "box_parameters", "check_reduced_spec", "reduced_model",
            "evaluate_reduced", "METHODS", "check_method"]
@@ -36,11 +34,9 @@ logger = logging.getLogger(__name__)
 BOX_QUANTILE = 0.0005
 #: ``--method`` values
 METHODS = ("full", "reduced")
-#: config sections a reduced study may vary (the moved mesh follows them)
-VARIABLE_SECTIONS = ("geometry", "material")
 #: RF results kept per worker process, by inner contour
 RF_CACHE_SIZE = 8
-_RF: "OrderedDict[str, Any]" = OrderedDict()
+_RF = LRUCache(RF_CACHE_SIZE)
 
 
 def check_method(value: Any, parameter: str = "--method") -> str:
@@ -50,47 +46,31 @@ def check_method(value: Any, parameter: str = "--method") -> str:
     return value
 
 
-def _split_key(key: str) -> tuple[str, int | None]:
-    if key.endswith("]") and "[" in key:
-        name, item = key[:-1].split("[", 1)
-        return name, int(item)
-    return key, None
-
-
 def check_reduced_spec(spec: Any, base: Config) -> None:
-    """Every varied key must keep the mesh topology (geometry and material keys, not the cells
-    or the rings), and be real-valued.
+    """Every varied key must keep the mesh topology (:func:`cavityrom.rb.model.check_varied_key`)
+    and take numbers; the base config must be one a reduced model stands for.
 
     Raises
     ------
     InputError
         Naming ``--method`` and the key.
     """
-    from ..rb.model import TOPOLOGY_KEYS
+    from ..rb.model import check_reduced_config, check_varied_key
 
     for key in spec.keys:
-        name, _ = _split_key(key)
-        section = name.split(".")[0]
-        if any(name == k or name.startswith(k + ".") for k in TOPOLOGY_KEYS):
-            raise InputError("--method", f"reduced: {key} changes the mesh topology (cells, "
-                                         "rings), so one moved mesh cannot follow it; use "
-                                         "--method full")
-        if section not in VARIABLE_SECTIONS:
-            raise InputError("--method", f"reduced: {key} is not a geometry or material key; "
-                                         "the reduced model varies only those (use --method full)")
+        check_varied_key(key)
     for axis in spec.axes:
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in axis.values):
             raise InputError("--method", f"reduced: {axis.key} takes non-numeric values; use "
                                          "--method full")
-    if base.supports.end_spring:
-        raise InputError("--method", "reduced: the elastic end support (supports.end_spring) is "
-                                     "not part of the reduced model; use --method full")
+    check_reduced_config(base)
 
 
 def box_parameters(spec: Any, base: Config, quantile: float = BOX_QUANTILE) -> tuple:
     """The box of ``spec`` as calibration parameters (key, item, lo, hi; module docstring)."""
-    from ..calibrate.parameters import Parameter
+    from ..calibrate.parameters import Parameter, current_value
     from ..config import key_spec
+    from .points import split_item
 
     params = []
     for axis in spec.axes:
@@ -103,17 +83,11 @@ def box_parameters(spec: Any, base: Config, quantile: float = BOX_QUANTILE) -> t
     out = []
     data = base.to_dict()
     for key, lo, hi in params:
-        name, item = _split_key(key)
-        node: Any = data
-        for part in name.split("."):
-            node = node[part]
-        is_list = isinstance(node, (list, tuple))
-        start = float(node[item] if item is not None else
-                      (sum(node) / len(node) if is_list else node))
-        if hi <= lo:   # a one-value axis: a box of zero width around it
-            hi = lo
-        out.append(Parameter(name, item, lo, hi, min(max(start, lo), hi),
-                             key_spec(name).bound.unit, is_list))
+        name, item = split_item(key)
+        spec_ = key_spec(name)
+        start = current_value(data, name, item)
+        out.append(Parameter(name, item, lo, hi, min(max(start, lo), hi), spec_.bound.unit,
+                             typing.get_origin(spec_.type) is tuple))
     return tuple(out)
 
 
@@ -151,47 +125,24 @@ def _inner_contour_key(config: Config) -> str:
 
 
 def evaluate_reduced(model: Any, config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
-    """The row of one sample from the reduced ``model`` (the reduced twin of
-    :func:`cavityrom.sweep.task.evaluate`, same keys, plus ``method`` and ``error_estimate``)."""
-    from threadpoolctl import threadpool_limits
-
-    from ..config import config_from_dict
-    from ..errors import SolverError
+    """The row of one sample from the reduced ``model``: the row of
+    :func:`cavityrom.sweep.task.evaluate` (:func:`~cavityrom.sweep.task.sample_row`), plus
+    ``method`` and ``error_estimate``."""
     from ..graph import evaluate as evaluate_stages
-    from ..stage import source_digest
-    from .outputs import OUTPUTS, stage_wants
+    from .outputs import stage_wants, stages_needed
+    from .task import sample_row
 
-    t0 = time.perf_counter()
-    cfg = config_from_dict(config)
-    row: dict[str, Any] = {}
-    error, method, estimate = None, "reduced", None
-    with threadpool_limits(1):
-        try:
-            solution = model.solve(cfg)
-            method = solution.method
-            estimate = solution.error_estimate
-            given = {"geometry": solution.modal.cavity, "modes": solution.modal}
-            wants = stage_wants(outputs)
-            if "rf" in _needed(wants):
-                key = _inner_contour_key(cfg)
-                if key not in _RF:
-                    _RF[key] = evaluate_stages(cfg, {"rf": {}},
-                                               given={"geometry": given["geometry"]})[0]["rf"]
-                    while len(_RF) > RF_CACHE_SIZE:
-                        _RF.popitem(last=False)
-                given["rf"] = _RF[key]
-            artifacts, _ = evaluate_stages(cfg, wants, given=given)
-            for name in outputs:
-                row.update(OUTPUTS[name].compute(artifacts, cfg))
-        except (SolverError, InputError) as exc:
-            error, row = str(exc), {}
-    return {"outputs": row, "error": error, "code": source_digest(),
-            "elapsed_s": time.perf_counter() - t0, "mesh_reused": True,
-            "worker": f"{socket.gethostname()}:{os.getpid()}", "method": method,
-            "error_estimate": estimate}
+    def artifacts_of(cfg):
+        solution = model.solve(cfg)
+        given = {"geometry": solution.modal.cavity, "modes": solution.modal}
+        if "rf" in stages_needed(outputs):
+            key = _inner_contour_key(cfg)
+            if key not in _RF:
+                _RF[key] = evaluate_stages(cfg, {"rf": {}},
+                                           given={"geometry": given["geometry"]})[0]["rf"]
+            given["rf"] = _RF[key]
+        artifacts, _ = evaluate_stages(cfg, stage_wants(outputs), given=given)
+        return artifacts, {"method": solution.method, "error_estimate": solution.error_estimate}
 
-
-def _needed(wants: dict) -> set[str]:
-    from ..graph import wanted_stages
-
-    return {st.name for st in wanted_stages(wants)}
+    return sample_row(config, outputs, artifacts_of,
+                      {"mesh_reused": True, "method": "reduced", "error_estimate": None})

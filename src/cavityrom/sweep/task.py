@@ -17,14 +17,18 @@ from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["evaluate", "clear_cache", "MESH_CACHE_SIZE"]
+__all__ = ["evaluate", "clear_cache", "sample_row", "LRUCache", "MESH_CACHE_SIZE"]
 
 #: geometries kept per worker process
 MESH_CACHE_SIZE = 16
 
 
-class _Meshes(OrderedDict):
-    """Digest -> geometry artifact, the least recently used dropped beyond MESH_CACHE_SIZE."""
+class LRUCache(OrderedDict):
+    """Key -> artifact kept per worker process, the least recently used dropped beyond ``size``."""
+
+    def __init__(self, size: int):
+        super().__init__()
+        self.size = size
 
     def __getitem__(self, key):
         self.move_to_end(key)
@@ -32,16 +36,47 @@ class _Meshes(OrderedDict):
 
     def __setitem__(self, key, value) -> None:
         super().__setitem__(key, value)
-        while len(self) > MESH_CACHE_SIZE:
+        while len(self) > self.size:
             self.popitem(last=False)
 
 
-_MESHES = _Meshes()
+#: geometry stage digest -> its artifact
+_MESHES = LRUCache(MESH_CACHE_SIZE)
 
 
 def clear_cache() -> None:
     """Forget the cached meshes of this process."""
     _MESHES.clear()
+
+
+def sample_row(config: dict[str, Any], outputs: Sequence[str], artifacts_of: Any,
+               defaults: dict[str, Any]) -> dict[str, Any]:
+    """The row of one sample: ``artifacts_of(cfg)`` gives the stage artifacts and the row's extra
+    fields (``defaults`` when it raised), the outputs are computed from them, BLAS pinned to one
+    thread; a :class:`~cavityrom.errors.SolverError` or :class:`~cavityrom.errors.InputError`
+    gives ``"error"`` and no outputs (the sample is recorded as failed, not retried)."""
+    from threadpoolctl import threadpool_limits
+
+    from ..config import config_from_dict
+    from ..errors import InputError, SolverError
+    from ..stage import source_digest
+    from .outputs import OUTPUTS
+
+    t0 = time.perf_counter()
+    cfg = config_from_dict(config)
+    row: dict[str, Any] = {}
+    extra, error = dict(defaults), None
+    with threadpool_limits(1):
+        try:
+            artifacts, found = artifacts_of(cfg)
+            extra.update(found)
+            for name in outputs:
+                row.update(OUTPUTS[name].compute(artifacts, cfg))
+        except (SolverError, InputError) as exc:
+            error, row = str(exc), {}
+    return {"outputs": row, "error": error, "code": source_digest(),
+            "elapsed_s": time.perf_counter() - t0,
+            "worker": f"{socket.gethostname()}:{os.getpid()}", **extra}
 
 
 def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
@@ -61,28 +96,12 @@ def evaluate(config: dict[str, Any], outputs: Sequence[str]) -> dict[str, Any]:
         "mesh_reused", "worker"}``; a :class:`~cavityrom.errors.SolverError` gives
         ``"error"`` and no outputs (the sample is recorded as failed, not retried).
     """
-    from threadpoolctl import threadpool_limits
-
-    from ..config import config_from_dict
-    from ..errors import InputError, SolverError
     from ..graph import evaluate as evaluate_stages
-    from ..stage import source_digest
-    from .outputs import OUTPUTS, stage_wants
+    from .outputs import stage_wants
 
-    t0 = time.perf_counter()
-    cfg = config_from_dict(config)
-    reused = False
-    row: dict[str, Any] = {}
-    error = None
-    with threadpool_limits(1):
-        try:
-            artifacts, from_memo = evaluate_stages(cfg, stage_wants(outputs), memo=_MESHES,
-                                                   memo_stages=("geometry",))
-            reused = "geometry" in from_memo
-            for name in outputs:
-                row.update(OUTPUTS[name].compute(artifacts, cfg))
-        except (SolverError, InputError) as exc:   # a failed sample, recorded, not retried
-            error, row = str(exc), {}
-    return {"outputs": row, "error": error, "code": source_digest(),
-            "elapsed_s": time.perf_counter() - t0, "mesh_reused": reused,
-            "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    def artifacts_of(cfg):
+        artifacts, from_memo = evaluate_stages(cfg, stage_wants(outputs), memo=_MESHES,
+                                               memo_stages=("geometry",))
+        return artifacts, {"mesh_reused": "geometry" in from_memo}
+
+    return sample_row(config, outputs, artifacts_of, {"mesh_reused": False})

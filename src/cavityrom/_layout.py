@@ -6,20 +6,26 @@ laid out twice). For the same reason titles sit at a fixed height (:data:`FIGURE
 :func:`styled`): with matplotlib's default ``axes.titley = None`` every draw measures the tick
 labels of each titled axes to lift the title over them (5.8 of the 22 s of drawing in a profiled
 ``cavityrom run``), although no cavityrom figure has tick labels above its axes.
+
+Figures are :class:`matplotlib.figure.Figure` objects made without pyplot (:func:`subplots`,
+:func:`figure`): the library never switches the caller's backend nor registers a figure with
+pyplot, so a notebook's own plots stay inline and nothing needs closing.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, TypeVar
 
-__all__ = ["fixed_margins", "styled", "FIGURE_RC"]
+__all__ = ["fixed_margins", "styled", "subplots", "figure", "FIGURE_RC"]
 
 #: rc settings under which every cavityrom figure is made (see the module docstring)
 FIGURE_RC = {"axes.titley": 1.0}
 
 _F = TypeVar("_F", bound=Callable)
+#: keywords of :func:`matplotlib.pyplot.subplots` that belong to the figure, not to its axes grid
+_FIGURE_KEYWORDS = ("figsize", "dpi", "layout", "constrained_layout", "tight_layout", "facecolor")
 
 
 def styled(fn: _F) -> _F:
@@ -54,3 +60,21 @@ def fixed_margins(fig, left: float = 0.9, right: float = 0.2, bottom: float = 0.
     axes_w = (w - left - right - wgap * (cols - 1)) / cols
     fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
                         hspace=hgap / max(axes_h, 1e-3), wspace=wgap / max(axes_w, 1e-3))
+
+
+def figure(**kwargs: Any) -> Any:
+    """A :class:`matplotlib.figure.Figure` made without pyplot (its keywords: ``figsize``, ...)."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
+
+
+def subplots(nrows: int = 1, ncols: int = 1, **kwargs: Any) -> tuple[Any, Any]:
+    """``(fig, axes)`` as :func:`matplotlib.pyplot.subplots` returns them, made without pyplot
+    and under :data:`FIGURE_RC`."""
+    import matplotlib
+
+    fig_kw = {k: kwargs.pop(k) for k in _FIGURE_KEYWORDS if k in kwargs}
+    with matplotlib.rc_context(FIGURE_RC):
+        fig = figure(**fig_kw)
+        return fig, fig.subplots(nrows, ncols, **kwargs)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .._io import save_figure, write_json, write_text
-from .._layout import fixed_margins, styled
+from .._layout import fixed_margins, styled, subplots
 from .driver import CalibrationResult
 from .residuals import mean_errors_by_support
 
@@ -200,14 +200,10 @@ def summary_markdown(result: CalibrationResult, heading: bool = True) -> str:
 @styled
 def targets_figure(result: CalibrationResult, path: str | Path) -> Path:
     """Model frequency against target frequency, before and after, one marker per support."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     f_t = np.array([t.frequency_hz for t in result.targets])
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.6))
+    fig, (ax, ax2) = subplots(1, 2, figsize=(11, 4.6))
     markers = "osD^v<>"
     for k, bc in enumerate(dict.fromkeys(t.support for t in result.targets)):
         sel = np.array([t.support == bc for t in result.targets])

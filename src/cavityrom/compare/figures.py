@@ -1,20 +1,17 @@
-"""Figures of the comparison: ``table2.png`` and ``lines.png`` (matplotlib, Agg backend)."""
+"""Figures of the comparison: ``table2.png`` and ``lines.png`` (matplotlib, without pyplot)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.lines import Line2D
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins, styled  # noqa: E402
-from ..paper import MEASURED_LINES_HZ, PAPER_COLUMN  # noqa: E402
-from .comparison import Table2Comparison  # noqa: E402
-from .listing import distinct_elastic  # noqa: E402
+from .._io import save_figure
+from .._layout import fixed_margins, styled, subplots
+from ..paper import MEASURED_LINES_HZ, PAPER_COLUMN
+from .comparison import Table2Comparison
+from .listing import distinct_elastic
 
 __all__ = ["FAMILY_STYLE", "plot_table2", "plot_lines"]
 
@@ -45,7 +42,7 @@ def plot_table2(cmp: Table2Comparison, path: str | Path) -> Path:
     log-frequency axis, computed modes marked by family, each paper entry joined to the mode
     assigned to it. Paper zeros and rigid modes are counted in the corner."""
     supports = cmp.supports
-    fig, axes = plt.subplots(len(supports), 1, figsize=(10, 1.9 * len(supports) + 0.8),
+    fig, axes = subplots(len(supports), 1, figsize=(10, 1.9 * len(supports) + 0.8),
                              sharex=True, squeeze=False)
     lo, hi = _band(cmp)
     used = set()
@@ -94,7 +91,7 @@ def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
     elastic modes marked by family, with the line score of each support."""
     supports = cmp.supports
     scores = {s.support: s for s in cmp.scores("computed")}
-    fig, axes = plt.subplots(len(supports), 1, figsize=(10, 1.6 * len(supports) + 0.8),
+    fig, axes = subplots(len(supports), 1, figsize=(10, 1.6 * len(supports) + 0.8),
                              sharex=True, squeeze=False)
     lo, hi = _band(cmp)
     used = set()
@@ -123,7 +120,7 @@ def plot_lines(cmp: Table2Comparison, path: str | Path) -> Path:
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    handles.append(plt.Line2D([], [], color="k", ls="--"))
+    handles.append(Line2D([], [], color="k", ls="--"))
     labels.append("measured line (TRIUMF)")
     fig.suptitle("Measured microphonic lines over the computed spectra (score: < 1 = closer than chance)",
                  x=0.01, ha="left", fontsize=10)

@@ -8,15 +8,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins, styled  # noqa: E402
-from .disturbance import MEASURED_LINES_HZ  # noqa: E402
+from .._io import save_figure
+from .._layout import fixed_margins, styled, subplots
+from .disturbance import MEASURED_LINES_HZ
 
 if TYPE_CHECKING:  # pragma: no cover
     from .curves import DetuningSpectrum, FrequencyCurves
@@ -53,14 +49,14 @@ def write_time_figures(study, out: Path) -> list[Path]:
     t = dist["open"].t
     paths = []
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     ax.plot(t, dist["open"].y * UM, lw=0.7, color="tab:blue")
     ax.set(xlabel="time (s)", ylabel="end displacement y (µm)",
            title="Fig. 9: end displacement without control (measured microphonic lines)")
     ax.grid(alpha=0.3)
     paths.append(_save(fig, out / "fig09_end_displacement_open.png"))
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     ax.plot(t, dist["open"].y * UM, lw=0.7, color="tab:blue", label="without control")
     ax.plot(t, dist["closed"].y * UM, lw=0.7, color="tab:red", label="observer-based controller")
     if "full_closed" in dist:
@@ -74,7 +70,7 @@ def write_time_figures(study, out: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     paths.append(_save(fig, out / "fig10_end_displacement_closed.png"))
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     ax.plot(t, dist["open"].d, lw=0.5, color="0.6", label="disturbance force d")
     ax.plot(t, dist["closed"].u, lw=0.7, color="tab:green", label="control force u")
     ax.set(xlabel="time (s)", ylabel="force (N)", title="Fig. 11: control input (tuner force)")
@@ -83,7 +79,7 @@ def write_time_figures(study, out: Path) -> list[Path]:
     paths.append(_save(fig, out / "fig11_control_force.png"))
 
     ti = init["open"].t
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     ax.plot(ti, _mode_share(rom, init["open"], 0) * UM, color="tab:blue", lw=0.8, label="without control")
     ax.plot(ti, _mode_share(rom, init["closed"], 0) * UM, color="tab:red", lw=0.8, label="with control")
     ax.set(xlabel="time (s)", ylabel="end displacement of mode 1, c₁δ₁ (µm)",
@@ -93,7 +89,7 @@ def write_time_figures(study, out: Path) -> list[Path]:
     paths.append(_save(fig, out / "fig12_mode1.png"))
 
     k = min(rom.n_modes, 3)
-    fig, axs = plt.subplots(k, 1, figsize=(8, 2.4 * k), sharex=True, squeeze=False)
+    fig, axs = subplots(k, 1, figsize=(8, 2.4 * k), sharex=True, squeeze=False)
     for i in range(k):
         a = axs[i, 0]
         a.plot(ti, _mode_share(rom, init["open"], i) * UM, color="tab:blue", lw=0.8, label="without control")
@@ -127,7 +123,7 @@ def write_frequency_figures(curves: FrequencyCurves, out: Path) -> list[Path]:
     out = Path(out)
     paths = []
     f = curves.bode_hz
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (a1, a2) = subplots(2, 1, figsize=(8, 6), sharex=True)
     for name, h in curves.bode:
         col, ls = BODE_STYLE[name]
         a1.loglog(f, np.abs(h), color=col, ls=ls, lw=0.9, label=name)
@@ -142,7 +138,7 @@ def write_frequency_figures(curves: FrequencyCurves, out: Path) -> list[Path]:
     paths.append(_save(fig, out / "bode.png", rows=2, hgap=0.15, left=0.95))
 
     fk, hk = curves.controller_hz, curves.controller
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    fig, (a1, a2) = subplots(2, 1, figsize=(8, 5), sharex=True)
     a1.loglog(fk, np.abs(hk), color="tab:purple")
     a2.semilogx(fk, np.degrees(np.unwrap(np.angle(hk))), color="tab:purple")
     for fr in curves.mode_hz:
@@ -154,7 +150,7 @@ def write_frequency_figures(curves: FrequencyCurves, out: Path) -> list[Path]:
     paths.append(_save(fig, out / "controller.png", rows=2, hgap=0.15, left=0.95))
 
     gam, fs, ob = curves.root_locus
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = subplots(figsize=(7, 5))
     sc = None
     for poles, mk in ((fs, "o"), (ob, ".")):
         cols = np.repeat(np.log10(gam), poles.shape[1])
@@ -177,7 +173,7 @@ def write_frequency_figures(curves: FrequencyCurves, out: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     paths.append(_save(fig, out / "root_locus.png", left=1.05, right=0.1))
 
-    fig, (ax, az) = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, (ax, az) = subplots(1, 2, figsize=(11, 4.5))
     if curves.spillover_stable is not None:
         ax.set_title(f"Spillover: closed-loop poles on the full model "
                      f"({'stable' if curves.spillover_stable else 'UNSTABLE'})", fontsize=10)
@@ -225,7 +221,7 @@ def plot_detuning_spectrum(spectrum: DetuningSpectrum, path: Path) -> Path:
     det = spectrum.summary
     f = spectrum.frequencies_hz
     amp = det["amplitude_n_each"]
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = subplots(figsize=(8, 4.5))
     ax.loglog(f, np.abs(spectrum.open) * amp, color="tab:blue", lw=0.9,
               label=f"open loop, {amp:g} N disturbance")
     ax.loglog(f, np.abs(spectrum.closed) * amp, color="tab:red", lw=0.9,

@@ -7,28 +7,18 @@ from pathlib import Path
 import numpy as np
 
 from .._io import save_figure
-from .._layout import styled
+from .._layout import subplots
 from .analysis import DetuningResult
 
 __all__ = ["plot_wall", "plot_end_stiffness", "plot_mode_detuning", "plot_slater_check",
            "write_figures", "figure_captions"]
 
 
-@styled
-def _subplots(*args, **kwargs):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt.subplots(*args, **kwargs)
-
-
 def plot_wall(r: DetuningResult, path: str | Path) -> Path:
     """Radiation pressure and the normal wall displacement along the wall, at Eacc = 1 MV/m."""
     p = r.wall_profile
     z = np.asarray(p["z_m"]) * 1e3
-    fig, (a1, a2) = _subplots(2, 1, figsize=(9, 6), sharex=True)
+    fig, (a1, a2) = subplots(2, 1, figsize=(9, 6), sharex=True)
     a1.plot(z, p["pressure_pa_at_1mv_m"], ".", ms=2)
     a1.axhline(0, color="k", lw=0.5)
     a1.set_ylabel("radiation pressure p (Pa)\nat Eacc = 1 MV/m")
@@ -48,7 +38,7 @@ def plot_end_stiffness(r: DetuningResult, path: str | Path) -> Path:
     k = np.array([row["k_end_n_per_m"] for row in r.lorentz_vs_end_stiffness])
     kl = np.array([row["lorentz_coefficient_hz_per_mv_m2"] for row in r.lorentz_vs_end_stiffness])
     c = r.lorentz_coefficient_hz_per_mv_m2
-    fig, ax = _subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     ax.semilogx(k, kl, "o-", ms=3, label="spring k_end at the left end, right end clamped")
     ax.axhline(c["both-clamped"], color="g", ls="--", label=f"both ends clamped ({c['both-clamped']:.2f})")
     ax.axhline(c["one-free"], color="r", ls=":", label=f"left end free ({c['one-free']:.2f})")
@@ -66,7 +56,7 @@ def plot_mode_detuning(r: DetuningResult, path: str | Path) -> Path:
     """Per n = 0 elastic mode: Hz per unit modal coordinate and Hz per µm of left-end motion."""
     rows = [m for m in r.mode_detuning if m["family"] != "torsional"]
     bcs = list(dict.fromkeys(m["bc"] for m in rows))
-    fig, (a1, a2) = _subplots(2, 1, figsize=(10, 6.5))
+    fig, (a1, a2) = subplots(2, 1, figsize=(10, 6.5))
     width = 0.8 / max(len(bcs), 1)
     for j, bc in enumerate(bcs):
         sel = [m for m in rows if m["bc"] == bc]
@@ -85,7 +75,7 @@ def plot_mode_detuning(r: DetuningResult, path: str | Path) -> Path:
 
 def plot_slater_check(r: DetuningResult, path: str | Path) -> Path:
     """Re-solved over Slater's detuning against the amplitude of the wall displacement."""
-    fig, ax = _subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     for name, case in r.slater_check["cases"].items():
         a = [row["amplitude_m"] for row in case["amplitudes"]]
         ax.semilogx(a, [row["one_sided_over_slater"] for row in case["amplitudes"]], "o-",

@@ -1,6 +1,7 @@
 """Figures of the modal stage: frequency chart, deformed r-z sections, 3-D view of bending.
 
-All functions write one PNG (atomically) and return its path; matplotlib runs headless (Agg).
+All functions write one PNG (atomically) and return its path; the figures are made without pyplot
+(:mod:`cavityrom._layout`), so the caller's matplotlib backend is left alone.
 """
 
 from __future__ import annotations
@@ -8,18 +9,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+import skfem
+from matplotlib.lines import Line2D
+from matplotlib.tri import Triangulation
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import skfem  # noqa: E402
-from matplotlib.tri import Triangulation  # noqa: E402
-
-from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins, styled  # noqa: E402
-from .classify import FAMILIES  # noqa: E402
-from .export import P2Nodes  # noqa: E402
-from .result import ModalResult, Mode  # noqa: E402
+from .._io import save_figure
+from .._layout import figure, fixed_margins, styled, subplots
+from .classify import FAMILIES
+from .export import P2Nodes
+from .result import ModalResult, Mode
 
 __all__ = ["frequency_chart", "section_shapes", "bending_3d", "FAMILY_COLOURS"]
 
@@ -36,7 +35,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
     Each marker is one harmonic mode; n >= 1 markers stand for a pair of 3-D modes.
     """
     supports = result.supports
-    fig, axes = plt.subplots(len(supports), 1, figsize=(9, 1.2 + 1.5 * len(supports)),
+    fig, axes = subplots(len(supports), 1, figsize=(9, 1.2 + 1.5 * len(supports)),
                              sharex=True, squeeze=False)
     families = [f for f in FAMILIES if any(m.family == f for m in result.modes)]
     for ax, bc in zip(axes[:, 0], supports):
@@ -50,7 +49,7 @@ def frequency_chart(result: ModalResult, path: str | Path) -> Path:
         ax.set_ylim(-0.6, len(families) - 0.4)
         ax.set_title(bc, loc="left", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
-    handles = [plt.Line2D([], [], marker=_MARKERS[n % len(_MARKERS)], ls="", color="k",
+    handles = [Line2D([], [], marker=_MARKERS[n % len(_MARKERS)], ls="", color="k",
                           label=f"harmonic n = {n}" + (" (pairs in 3-D)" if n else ""))
                for n in result.harmonics]
     axes[0, 0].legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.12), ncol=4,
@@ -92,7 +91,7 @@ def section_shapes(result: ModalResult, basis: skfem.Basis, bc: str, path: str |
     # the undeformed boundary as one polyline with NaN breaks (one artist, not one per edge)
     seg = np.stack([mesh.p[::-1, edges[0]].T, mesh.p[::-1, edges[1]].T,
                     np.full((edges.shape[1], 2), np.nan)], axis=1).reshape(-1, 2) * 1e3
-    fig, axes = plt.subplots(max(len(chosen), 1), 1, figsize=(11, 0.6 + 1.9 * max(len(chosen), 1)),
+    fig, axes = subplots(max(len(chosen), 1), 1, figsize=(11, 0.6 + 1.9 * max(len(chosen), 1)),
                              squeeze=False)
     for ax, mode in zip(axes[:, 0], chosen):
         U = nodes.field(result.shape(mode))[:nv] * 1e3  # mm per unit modal coordinate
@@ -154,7 +153,7 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
     modes = [m for bc in result.supports for m in first_of_each_family(result, bc)
              if m.family == "bending" and m.harmonic == 1]
     ncol, nrow = 1, max(1, len(modes))   # long bodies: one view per row
-    fig = plt.figure(figsize=(12, 2.6 * nrow))
+    fig = figure(figsize=(12, 2.6 * nrow))
     theta = np.linspace(0, 2 * np.pi, n_theta + 1)
     for k, mode in enumerate(modes):
         U = nodes.field(result.shape(mode))[chain]
@@ -169,7 +168,7 @@ def bending_3d(result: ModalResult, basis: skfem.Basis, facets: dict[str, np.nda
         mag = np.sqrt(ur_t**2 + ut_t**2 + uz_t**2)
         ax = fig.add_subplot(nrow, ncol, k + 1, projection="3d")
         # the cos θ partner bends in the x-z plane: show x upwards
-        ax.plot_surface(Z * 1e3, Y * 1e3, X * 1e3, facecolors=plt.cm.viridis(mag / mag.max()),
+        ax.plot_surface(Z * 1e3, Y * 1e3, X * 1e3, facecolors=matplotlib.colormaps["viridis"](mag / mag.max()),
                         rstride=1, cstride=1, linewidth=0, antialiased=False, shade=True)
         ax.set_xlabel("z (mm)")
         ax.set_ylabel("y (mm)")

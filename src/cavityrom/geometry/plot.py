@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import save_figure
-from .._layout import styled
+from .._layout import figure, styled
 from .cavity import CavityGeometry
 from .mesh import CavityMesh
 
@@ -54,15 +54,12 @@ def plot_profile(geom: CavityGeometry, mesh: CavityMesh, path: str | Path) -> Pa
     path : str or Path
         Output PNG (written atomically).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     inner = geom.inner_contour(65) * 1e3
     outer = geom.outer_contour(65) * 1e3
     t = geom.wall_thickness_mm
-    fig = plt.figure(figsize=(12, 6.8), constrained_layout=True)
+    fig = figure(figsize=(12, 6.8), constrained_layout=True)
     gs = fig.add_gridspec(2, 2, height_ratios=[0.8, 1.0])
     ax = fig.add_subplot(gs[0, :])
     ax.fill(np.r_[inner[:, 1], outer[::-1, 1]], np.r_[inner[:, 0], outer[::-1, 0]],
@@ -71,7 +68,7 @@ def plot_profile(geom: CavityGeometry, mesh: CavityMesh, path: str | Path) -> Pa
     ax.plot(outer[:, 1], outer[:, 0], color=_COLOURS["outer"], lw=1.0,
             label=f"outer surface (offset {t:g} mm)")
     for g in geom.rings:
-        ax.add_patch(plt.Rectangle((g.z_center_mm - g.thickness_mm / 2, g.r_inner_mm), g.thickness_mm,
+        ax.add_patch(Rectangle((g.z_center_mm - g.thickness_mm / 2, g.r_inner_mm), g.thickness_mm,
                                    g.r_outer_mm - g.r_inner_mm, color="0.45", lw=0))
     zm = geom.mid_plane_z_m * 1e3
     ax.axvline(zm, color=_COLOURS["mid"], ls="--", lw=1.0, label=f"mid-plane z = {zm:.3f} mm")

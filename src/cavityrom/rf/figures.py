@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import save_figure
-from .._layout import fixed_margins, styled
+from .._layout import fixed_margins, subplots
 from .result import RFResult
 
 __all__ = ["plot_field_map", "plot_axis_field", "plot_surface_fields", "plot_dispersion",
@@ -21,16 +21,6 @@ __all__ = ["plot_field_map", "plot_axis_field", "plot_surface_fields", "plot_dis
 
 #: file names written by :func:`write_figures`
 FIGURES = ("field_map.png", "axis_field.png", "surface_fields.png", "dispersion.png")
-
-
-@styled
-def _figure(*args, **kwargs):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt.subplots(*args, **kwargs)
 
 
 def plot_field_map(result: RFResult, path: str | Path) -> Path:
@@ -42,7 +32,7 @@ def plot_field_map(result: RFResult, path: str | Path) -> Path:
     # corner nodes only (gouraud shading between them): 4x fewer triangles to draw than the
     # mid-side subdivision, the same picture at this resolution
     tri = mtri.Triangulation(nodes[:, 1], nodes[:, 0], result.field.mesh.triangles[:, :3])
-    fig, axes = _figure(2, 1, figsize=(11, 4.4), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(11, 4.4), sharex=True)
     for ax, values, label, cmap in ((axes[0], E / 1e6, "|E| (MV/m)", "inferno"),
                                     (axes[1], H / 1e3, "|H| (kA/m)", "viridis")):
         pc = ax.tripcolor(tri, values, shading="gouraud", cmap=cmap, rasterized=True)
@@ -58,7 +48,7 @@ def plot_field_map(result: RFResult, path: str | Path) -> Path:
 
 def plot_axis_field(result: RFResult, path: str | Path) -> Path:
     """E_z(0, z) of the π mode (MV/m at Eacc = 1 MV/m) with the iris planes dashed."""
-    fig, ax = _figure(figsize=(9, 3.8))
+    fig, ax = subplots(figsize=(9, 3.8))
     ax.plot(result.axis.z * 1e3, result.axis.Ez / 1e6, lw=1.2)
     for z in result.iris_planes_m:
         ax.axvline(z * 1e3, color="0.5", ls="--", lw=0.8)
@@ -76,7 +66,7 @@ def plot_surface_fields(result: RFResult, path: str | Path) -> Path:
     from .solve import MU0
 
     w = result.wall
-    fig, ax = _figure(figsize=(9, 3.8))
+    fig, ax = subplots(figsize=(9, 3.8))
     ax.plot(w.s * 1e3, w.E / 1e6, color="tab:red", lw=1.0, label="|E| (MV/m)")
     ax.set_xlabel("arc length along the wall from the left pipe end (mm)")
     ax.set_ylabel("|E| (MV/m)", color="tab:red")
@@ -93,7 +83,7 @@ def plot_dispersion(result: RFResult, path: str | Path) -> Path:
     """Passband frequencies against phase advance mπ/N with the fitted dispersion curve."""
     n = result.cells
     phi = np.arange(1, n + 1) / n
-    fig, ax = _figure(figsize=(6.4, 4.2))
+    fig, ax = subplots(figsize=(6.4, 4.2))
     ax.plot(phi, result.passband_hz / 1e6, "o", label="computed TM010 modes")
     fit = result.coupling_fit
     if fit is not None:

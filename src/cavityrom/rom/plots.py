@@ -4,16 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
 import matplotlib.ticker
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .._io import save_figure  # noqa: E402
-from .._layout import fixed_margins, styled  # noqa: E402
-from .model import ModalROM  # noqa: E402
+from .._io import save_figure
+from .._layout import fixed_margins, styled, subplots
+from .model import ModalROM
 
 __all__ = ["plot_bode", "plot_couplings"]
 
@@ -27,7 +23,7 @@ def plot_bode(path, check, rod_rom: ModalROM | None = None, title: str = "") -> 
     from the 2 % comparison (+-3 % around resonances and anti-resonances).
     """
     f = check.frequencies_hz
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 9), sharex=True,
+    fig, (ax1, ax2, ax3) = subplots(3, 1, figsize=(8, 9), sharex=True,
                                         gridspec_kw={"height_ratios": [3, 2, 1.5]})
     ax1.loglog(f, np.abs(check.fe), "k-", lw=2.2, label="full FE (direct solve)")
     ax1.loglog(f, np.abs(check.rom), "C1--", lw=1.5, label="ROM + static correction")
@@ -62,7 +58,7 @@ def plot_couplings(path, rom: ModalROM, title: str = "") -> Path:
     """Bar chart of |b_i| and |c_i| per mode (mode frequency on the axis)."""
     k = rom.n_modes
     x = np.arange(k)
-    fig, ax = plt.subplots(figsize=(max(5, 0.7 * k + 3), 4))
+    fig, ax = subplots(figsize=(max(5, 0.7 * k + 3), 4))
     ax.bar(x - 0.2, np.abs(rom.b), 0.4, label="|b_i| (actuator, eq. 24)")
     ax.bar(x + 0.2, np.abs(rom.c), 0.4, label="|c_i| (sensor, eq. 29)")
     ax.set_xticks(x, [f"{fr:.1f}" for fr in rom.frequencies_hz], rotation=45)

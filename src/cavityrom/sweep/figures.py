@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import save_figure
-from .._layout import styled
+from .._layout import styled, subplots
 from .summary import SweepSummary, unit_of
 
 __all__ = ["write_figures", "MAX_PANELS"]
@@ -29,14 +29,9 @@ def _label(name: str) -> str:
 
 @styled
 def _grid(n: int, figsize_per=(3.6, 2.8)):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     cols = min(n, 4)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(figsize_per[0] * cols, figsize_per[1] * rows),
+    fig, axes = subplots(rows, cols, figsize=(figsize_per[0] * cols, figsize_per[1] * rows),
                              squeeze=False, layout="constrained")
     for ax in axes.flat[n:]:
         ax.set_visible(False)

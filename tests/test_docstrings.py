@@ -74,3 +74,21 @@ def test_the_check_fails_on_an_undocumented_parameter():
 
     assert undocumented(good) == []
     assert undocumented(broken) == ["parameter 'c'", "a Returns section"]
+
+
+def test_the_type_check_covers_every_curated_module():
+    """Oracle: the source file of every curated function (:func:`inspect.getsourcefile`) is among
+    the files ``mypy`` checks (``[tool.mypy] files`` in ``pyproject.toml``), so the type check
+    of ``.ci/run`` covers the whole curated API."""
+    import tomllib
+    from pathlib import Path
+
+    import cavityrom
+
+    root = Path(__file__).resolve().parents[1]
+    files = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mypy"]["files"]
+    checked = {Path(f).relative_to("src/cavityrom").as_posix() for f in files}
+    package = Path(cavityrom.__file__).resolve().parent   # the installed copy in CI
+    defining = {Path(inspect.getsourcefile(_resolve(name))).resolve().relative_to(package).as_posix()
+                for name in CURATED}
+    assert defining - checked == set()

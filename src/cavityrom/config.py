@@ -880,7 +880,7 @@ def _coerce(name: str, value: Any, tp: Any) -> Any:
     if type(value) is tp and tp in (float, int, str, bool):  # the common case, at once
         return value
     origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise InputError(name, f"must be a table of keys, got {_fmt(value)}")
         return build_section(tp, value, name)

@@ -164,6 +164,14 @@ def _replace_key(section: Any, dotted: str, value: Any) -> Any:
     return dataclasses.replace(section, **{head: value})
 
 
+def _stages(stages: Sequence[Stage] | None) -> tuple[Stage, ...]:
+    """``stages``, or the registry's when None."""
+    if stages is None:
+        from .registry import STAGES
+        return tuple(STAGES)
+    return tuple(stages)
+
+
 def plan(config: Config, target: str | None = None, options: Mapping[str, Any] | None = None,
          stages: Sequence[Stage] | None = None) -> Plan:
     """The stages that ``target`` needs (all of ``stages`` when None), with its options applied.
@@ -171,9 +179,7 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
     A given folder option (``--modes DIR``) loads that stage from the folder (checked by the
     stage's :attr:`~Stage.given`, the refusal naming the option) and cuts the graph above it.
     """
-    if stages is None:
-        from .registry import STAGES as stages
-    stages = tuple(stages)
+    stages = _stages(stages)
     by_name = {st.name: st for st in stages}
     seen: set[str] = set()
     for st in stages:
@@ -193,6 +199,8 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
         if opt.given is None or path is None:
             continue
         loader = by_name[opt.given].given
+        if loader is None:
+            raise ValueError(f"option {opt.name!r} names stage {opt.given!r}, which loads no given folder")
         p = Path(path)
         where = f"{opt.cli_flag} {p}"
         if not p.exists():
@@ -253,8 +261,7 @@ def plan(config: Config, target: str | None = None, options: Mapping[str, Any] |
 def wanted_stages(wants: Mapping[str, Any], stages: Sequence[Stage] | None = None) -> tuple[Stage, ...]:
     """The ``wants`` stages and their upstream (an optional one only when wanted too), in
     registry order: what :func:`evaluate` computes."""
-    if stages is None:
-        from .registry import STAGES as stages
+    stages = _stages(stages)
     by_name = {st.name: st for st in stages}
     needed: set[str] = set()
 
@@ -427,15 +434,21 @@ class Execution:
     cache: Cache | None = None
     in_cache: bool = False
 
+    def own_cache(self) -> Cache:
+        """The cache whose own entries the folders are (only when :attr:`in_cache`)."""
+        if self.cache is None or not self.in_cache:
+            raise RuntimeError("the folders are not a cache's own entries")
+        return self.cache
+
     def install(self, tmp: Path, folder: Path) -> None:
         if self.in_cache:
-            self.cache.install(tmp, folder)
+            self.own_cache().install(tmp, folder)
         else:
             _swap_in(tmp, folder)
 
     def new_folder(self, folder: Path) -> Path:
         if self.in_cache:
-            return self.cache.new_folder(folder)
+            return self.own_cache().new_folder(folder)
         tmp = folder.parent / f".{folder.name}.new-{os.getpid()}"
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
@@ -536,7 +549,7 @@ class _Run:
         self.artifacts[st.name] = st.load(folder, self.inputs(st))
         self.load_s[st.name] = time.perf_counter() - t0
         if self.where.in_cache:
-            self.where.cache.touch(folder)
+            self.where.own_cache().touch(folder)
 
     def _start(self, st: Stage, beside: bool):
         inputs, part = self.inputs(st), st.part(self.config)
@@ -628,7 +641,7 @@ def execute(the_plan: Plan, where: Execution, force: bool = False, background: b
             problems[st.name] = None
         elif problems[st.name] not in (None, "--force") and where.in_cache \
                 and where.folders[st.name].exists():
-            where.cache.discard_damaged(where.folders[st.name])
+            where.own_cache().discard_damaged(where.folders[st.name])
     run = _Run(the_plan, wanted, problems, background, where)
     try:
         for st in stages:

@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..config import Config
 from ..paper import PAPER_CITATION, PAPER_COLUMN
 from .comparison import Table2Comparison
 from .listing import distinct_elastic
+
+if TYPE_CHECKING:
+    from ..stage import ConfigPart
 
 __all__ = ["model_assumptions", "assumptions_markdown", "table2_markdown", "summary_markdown"]
 
@@ -25,7 +28,7 @@ _FAMILY_SHORT = {"rigid": "rigid", "longitudinal": "long.", "torsional": "tors."
                  "bending": "bend.", "shell": "shell"}
 
 
-def model_assumptions(config: Config, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def model_assumptions(config: Config | ConfigPart, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """What the computed model is, as a flat dict for the report (``extra``: e.g. mass, length)."""
     g, m = config.geometry, config.material
     out: dict[str, Any] = {

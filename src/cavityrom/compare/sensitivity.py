@@ -26,10 +26,13 @@ import logging
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..config import Config
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..stage import ConfigPart
 
 __all__ = [
     "SENSITIVITY_PARAMETERS",
@@ -225,7 +228,7 @@ def first_of_each_family(
 
 
 def sensitivity_table(
-    config: Config,
+    config: Config | ConfigPart,
     supports: Sequence[str] = ("free-free", "fixed-free", "mid-fixed", "fixed-fixed"),
     parameters: Sequence[str] = tuple(SENSITIVITY_PARAMETERS),
     families: Sequence[str] = ("longitudinal", "torsional", "bending"),

@@ -22,7 +22,7 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -76,8 +76,9 @@ class ObserverBasedController(Compensator):
     """Compensator built from the Lyapunov gain F = [0, γ bᵀ] and the observer gain L."""
 
     gamma: float = 0.0
-    F: np.ndarray | None = None
-    L: np.ndarray | None = None
+    #: the state feedback gain (1, 2m) and the observer gain (2m, 1)
+    F: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+    L: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
 
 
 def observer_based_controller(rom: ModalROM, gamma: float, observer: Observer,

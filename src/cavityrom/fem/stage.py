@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import logging
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -204,7 +205,7 @@ def _compute(inputs, part, options) -> ModalResult:
     return solve(inputs["geometry"], part)
 
 
-def _load(folder: Path, inputs: dict[str, Any]) -> ModalResult:
+def _load(folder: Path, inputs: Mapping[str, Any]) -> ModalResult:
     result = ModalResult.load(folder)
     result.cavity = inputs["geometry"]
     return result

@@ -60,7 +60,7 @@ class HarmonicSystem:
     strain_operator: StrainEnergy | None = field(default=None, repr=False)
     springs: tuple[RankOneStiffness, ...] = ()
 
-    def stiffness_energy(self, X: np.ndarray) -> np.ndarray | None:
+    def stiffness_energy(self, X: np.ndarray) -> np.ndarray | float | None:
         """xᵀKx of each column of ``X`` (full-length dof vectors) as a sum of non-negative terms.
 
         Eq. (1) of :mod:`cavityrom.fem.energy`: the strain energy of harmonic n at the assembly's
@@ -241,6 +241,8 @@ class FourierOperators:
     >>> bool(abs(ops.system(2).K - K_ref).max() < 1e-12 * abs(K_ref).max())
     True
     """
+
+    _pattern: _Pattern
 
     def __init__(self, mesh: skfem.MeshTri2, facets: dict[str, np.ndarray],
                  material: MaterialConfig, intorder: int = 4,

@@ -296,13 +296,14 @@ def build_geometry(cfg: GeometryConfig) -> CavityGeometry:
         half_cells.update(end_left=left, end_right=right)
         angles["end_left"] = left.wall_angle_deg
         angles["end_right"] = right.wall_angle_deg
-        mid = None
+        mids: list[HalfCell] = []
         if cfg.cells >= 2:
             mid = solve_half_cell(cfg.mid_cell, HALF_CELL_SECTIONS["mid"])
             half_cells["mid"] = mid
             angles["mid"] = mid.wall_angle_deg
+            mids = [mid] * (2 * cfg.cells - 2)
         _check_joints(cfg)
-        kinds = [left] + [mid] * (2 * cfg.cells - 2) + [right]
+        kinds = [left, *mids, right]
         z = lp_left
         if lp_left > 0:
             segments.append(Line((rp, 0.0), (rp, lp_left)))
@@ -373,7 +374,7 @@ def _check_offset(geom: CavityGeometry) -> None:
     t = geom.wall_thickness_mm
     radii = {key: min(s.min_concave_radius() for s in hc.segments) for key, hc in geom.half_cells.items()}
     if radii:
-        key = min(radii, key=radii.get)
+        key = min(radii, key=lambda name: radii[name])
         rho, p = radii[key], geom.half_cells[key].params
         if t >= rho:
             raise InputError(

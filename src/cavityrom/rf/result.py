@@ -214,6 +214,8 @@ class RFResult:
         E_z(0, z) in V/m at Eacc = 1 MV/m.
     wall : WallFields
         |E|, |H| along the wall at Eacc = 1 MV/m.
+    tuning : TuningResult or None
+        The equator and end-cell tuning behind this geometry (``cavityrom rf --tune``).
     """
 
     pi_mode_frequency_hz: float
@@ -248,6 +250,7 @@ class RFResult:
     axis: AxisField = dataclasses.field(repr=False)
     wall: WallFields = dataclasses.field(repr=False)
     timings_s: dict = dataclasses.field(default_factory=dict)
+    tuning: Any = dataclasses.field(default=None, repr=False)
 
     # ------------------------------------------------------------------ derived
     def stored_energy_j(self, eacc_mv_per_m: float) -> float:

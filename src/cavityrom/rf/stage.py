@@ -75,13 +75,11 @@ def _compute(inputs, part, options) -> RFResult:
     geom = inputs["geometry"].geometry
     if not options.get("tune"):
         return analyse(geom, part)
-    from types import SimpleNamespace
-
     from ..geometry import build_geometry
-    from .tuning import check_converged, check_tune_options, tune_equator
+    from .tuning import TuningInputs, check_converged, check_tune_options, tune_equator
 
     flat = check_tune_options(True, options.get("min_flatness"))
-    tuned = check_converged(tune_equator(SimpleNamespace(rf=part.rf, geometry=geom.config),
+    tuned = check_converged(tune_equator(TuningInputs(rf=part.rf, geometry=geom.config),
                                          min_flatness=flat), part.rf.target_frequency_hz, flat)
     result = analyse(build_geometry(tuned.geometry), part)
     result.tuning = tuned
@@ -93,7 +91,7 @@ def _save(result: RFResult, folder: Path, options) -> list[Path]:
     from ..stage import section_dict
 
     paths = save_outputs(result, folder, figures=options.get("figures", True))
-    tuned = getattr(result, "tuning", None)
+    tuned = result.tuning
     if tuned is not None:
         paths.append(write_json(folder / "tuning.json",
                                 {**tuned.to_dict(), "geometry": section_dict(tuned.geometry)}))

@@ -35,7 +35,7 @@ import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -115,13 +115,20 @@ def _end_ratios(p: np.ndarray) -> np.ndarray:
     return np.array([p[0] / inner, p[-1] / inner])
 
 
-def tune_equator(config: Config, min_flatness: float = DEFAULT_MIN_FLATNESS,
+class TuningInputs(NamedTuple):
+    """What the tuning reads of a configuration: its ``rf`` and ``geometry`` sections."""
+
+    rf: RFConfig
+    geometry: GeometryConfig
+
+
+def tune_equator(config: Config | TuningInputs, min_flatness: float = DEFAULT_MIN_FLATNESS,
                  tol_hz: float | None = None, max_solves: int = MAX_SOLVES) -> TuningResult:
     """Tune ``Req`` to ``config.rf.target_frequency_hz`` and the end cells to a flat field.
 
     Parameters
     ----------
-    config : Config
+    config : Config or TuningInputs
         Geometry and ``rf`` settings (mesh sizes, end closure, target frequency).
     min_flatness : float
         Field flatness (min/max of the cell peaks of |E_z|) to reach, in (0, 1].

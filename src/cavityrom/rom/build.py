@@ -248,8 +248,8 @@ def build_rom(
         raise InputError("lorentz_load", "give the Lorentz and the helium-pressure loads together")
     if driven_by not in ("tuner", "any"):
         raise InputError("driven_by", f"must be 'tuner' or 'any', got {driven_by!r}")
-    loads = None
-    if lorentz_load is not None:
+    loads: list[np.ndarray] | None = None
+    if lorentz_load is not None and pressure_load is not None:
         from ..fem.supports import balanced_load
 
         loads = [balanced_load(system, f) if bc == "free-free" else np.asarray(f, dtype=float)
@@ -367,7 +367,7 @@ def build_rom(
         # the omitted modes' static detuning per N of tuner force (the same residual flexibility)
         det_feedthrough = float(np.asarray(detuning) @ x_static) - float(np.sum(c_det * b / k_modal))
     load_fields = {}
-    if b_loads is not None:
+    if loads is not None and b_loads is not None:
         load_fields = {"b_lorentz": b_loads[0], "b_pressure": b_loads[1]}
         names = (("feedthrough_lorentz_m_per_mv_m2", "detuning_feedthrough_lorentz_hz_per_mv_m2"),
                  ("feedthrough_pressure_m_per_mbar", "detuning_feedthrough_pressure_hz_per_mbar"))

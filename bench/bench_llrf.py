@@ -86,4 +86,7 @@ def main(argv: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    from _record import recorded
+
+    with recorded(__file__):
+        main(sys.argv[1:])

@@ -39,4 +39,7 @@ def main(sizes: list[float]) -> None:
 
 
 if __name__ == "__main__":
-    main([float(s) for s in sys.argv[1:]] or [2.8, 1.4, 1.0, 0.7])
+    from _record import recorded
+
+    with recorded(__file__):
+        main([float(s) for s in sys.argv[1:]] or [2.8, 1.4, 1.0, 0.7])

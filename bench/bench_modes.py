@@ -22,12 +22,12 @@ Prints, at the configured mesh (``mesh.size_mm``, 1.4 mm by default, 54 117 unkn
      the ``mpich`` wheel; FFCx needs a C compiler for its JIT)::
 
          pyenv install 3.12        # or any CPython >= 3.12
-         ~/.pyenv/versions/3.12.*/bin/python -m venv /work/venv-dolfinx
-         /work/venv-dolfinx/bin/pip install -r bench/requirements-dolfinx.txt
+         ~/.pyenv/versions/3.12.*/bin/python -m venv ~/.venvs/cavityrom-dolfinx
+         ~/.venvs/cavityrom-dolfinx/bin/pip install -r bench/requirements-dolfinx.txt
          # (= dolfinx-solver-real==0.11.0.post0 meshio)
 
      The interpreter is ``--dolfinx-python``, else ``$CAVITYROM_DOLFINX_PYTHON``, else
-     ``/work/venv-dolfinx/bin/python`` if it exists, else this interpreter if it imports
+     ``~/.venvs/cavityrom-dolfinx/bin/python`` if it exists, else this interpreter if it imports
      ``dolfinx``; none of them: the line says so. ``UCX_TLS=self,sm,tcp`` is set for it
      unless already set (MPICH's UCX transport complains without it in a container).
 2. **``cavityrom modes --harmonics 0,1 --count 12``**, the whole command in a fresh
@@ -67,7 +67,7 @@ from cavityrom.geometry import build_geometry, mesh_geometry
 #: the shift of every solve, σ = −(2π · 1 Hz)², as cavityrom's default ``shift_hz = −1``
 SIGMA = -(2 * np.pi * 1.0) ** 2
 #: where the optional DOLFINx environment is looked for (see the module docstring)
-DOLFINX_VENV_PYTHON = "/work/venv-dolfinx/bin/python"
+DOLFINX_VENV_PYTHON = os.path.expanduser("~/.venvs/cavityrom-dolfinx/bin/python")
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
@@ -237,7 +237,7 @@ def timing(cfg, size_mm: float, count: int, repeat: int, peer: bool,
               f"largest frequency difference {_max_rel_diff(pf, freqs):.1e} (relative)")
     if dolfinx is None:
         print("  DOLFINx + SLEPc: no interpreter with dolfinx found (--dolfinx-python, "
-              "$CAVITYROM_DOLFINX_PYTHON or /work/venv-dolfinx), skipped; see the docstring for "
+              "$CAVITYROM_DOLFINX_PYTHON or ~/.venvs/cavityrom-dolfinx), skipped; see the docstring for "
               "its optional environment")
     else:
         try:
@@ -326,7 +326,7 @@ def main() -> None:
     parser.add_argument("--no-peer", action="store_true", help="skip the plain scikit-fem peer")
     parser.add_argument("--dolfinx-python", default=None,
                         help="interpreter of the DOLFINx + SLEPc peer (default: "
-                             "$CAVITYROM_DOLFINX_PYTHON, else /work/venv-dolfinx/bin/python)")
+                             "$CAVITYROM_DOLFINX_PYTHON, else ~/.venvs/cavityrom-dolfinx/bin/python)")
     parser.add_argument("--no-dolfinx", action="store_true", help="skip the DOLFINx peer")
     parser.add_argument("--dolfinx-solvers", default="mumps,petsc:rcm",
                         help="comma-separated factor packages[:ordering] of the peer's "
@@ -351,4 +351,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from _record import recorded
+
+    with recorded(__file__):
+        main()

@@ -58,4 +58,7 @@ def main(size_mm: float) -> None:
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else default_config().mesh.size_mm)
+    from _record import recorded
+
+    with recorded(__file__):
+        main(float(sys.argv[1]) if len(sys.argv) > 1 else default_config().mesh.size_mm)

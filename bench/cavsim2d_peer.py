@@ -1,11 +1,11 @@
 """cavsim2d (NGSolve) peer of cavityrom's rf stage (issue 23), run by its own interpreter.
 
 This script is *not* part of the cavityrom package and does not import it: it runs in the
-optional cavsim2d environment (``python3 -m venv /work/venv-cavsim2d &&
-/work/venv-cavsim2d/bin/pip install cavsim2d``; tested with cavsim2d 0.1.1, NGSolve 6.2.2608),
+optional cavsim2d environment (``python3 -m venv ~/.venvs/cavityrom-cavsim2d &&
+~/.venvs/cavityrom-cavsim2d/bin/pip install cavsim2d``; tested with cavsim2d 0.1.1, NGSolve 6.2.2608),
 which ``bench/bench_rf.py`` starts as a subprocess with a job file::
 
-    /work/venv-cavsim2d/bin/python bench/cavsim2d_peer.py job.json [--out result.json]
+    ~/.venvs/cavityrom-cavsim2d/bin/python bench/cavsim2d_peer.py job.json [--out result.json]
 
 The job (JSON, written by ``bench_rf.py`` from cavityrom's own config, so nothing here repeats
 it):

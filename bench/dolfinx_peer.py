@@ -4,7 +4,7 @@ This script is *not* part of the cavityrom package and does not import it: it ru
 optional DOLFINx environment (Python 3.12, ``pip install dolfinx-solver-real meshio``), which
 ``bench/bench_modes.py`` starts as a subprocess with a job file::
 
-    /work/venv-dolfinx/bin/python bench/dolfinx_peer.py job.json [--out result.json]
+    ~/.venvs/cavityrom-dolfinx/bin/python bench/dolfinx_peer.py job.json [--out result.json]
 
 The job (JSON, written by ``bench_modes.py`` from cavityrom's own config and support table, so
 nothing here repeats them):
@@ -60,9 +60,12 @@ import statistics
 import sys
 import time
 
+# isort: split
+import dolfinx_solver  # noqa: F401  (loads mpich's libmpi ahead of the bindings; must come first)
+
+# isort: split
 import basix.ufl
 import dolfinx
-import dolfinx_solver  # noqa: F401  (orders mpi4py.MPI ahead of the bindings; must come first)
 import meshio
 import numpy as np
 import ufl

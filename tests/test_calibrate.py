@@ -65,13 +65,14 @@ def _fe_listing(config):
                  for e in listing_3d(res.modes, bc) if not e.is_rigid] for bc in SUPPORTS}
 
 
-def test_cached_scaled_model_equals_the_modes_stage():
+def test_cached_scaled_model_equals_the_modes_stage(verification):
     """Oracle: fem.solve at the same config. The calibration's model solves at a canonical E
     (and ρ) and scales by sqrt(E/ρ); with end masses ρ is not scaled (they do not scale with it)
     and the operators come from `with_end_mass`. Both must equal the plain stage to the
     frequency tolerance of tests/baseline.py (1e-6): the two orders of arithmetic differ by up
     to 6.6e-10 on the lowest fixed-free bending mode (its float64 floor), a wrong scaling by
     1e-3 or more."""
+    worst = 0.0
     for values in ({"material.youngs_modulus_gpa": 112.0, "material.density_kg_m3": 8300.0},
                    {"material.youngs_modulus_gpa": 95.0, "geometry.end_mass_kg": [0.4, 1.1]}):
         cfg = small_config(values)
@@ -81,9 +82,13 @@ def test_cached_scaled_model_equals_the_modes_stage():
             assert [e[1:] for e in mine[bc]] == [e[1:] for e in stage[bc]]
             np.testing.assert_allclose([e[0] for e in mine[bc]], [e[0] for e in stage[bc]],
                                        rtol=RTOL)
+            worst = max(worst, np.max(np.abs(np.array([e[0] for e in mine[bc]])
+                                             / np.array([e[0] for e in stage[bc]]) - 1)))
+    verification("calibration model (cached, E/rho-scaled), one cell", "the modes stage at the same config",
+                 worst, f"< {RTOL:g} relative")
 
 
-def test_jacobian_against_independent_fe_differences():
+def test_jacobian_against_independent_fe_differences(verification):
     """Oracles: d ln f / d ln E = 1/2 exactly (the E column is analytic), checked against the
     modes stage solved at E(1 ± 1 %); and the wall-thickness column (central difference through
     the cached model, assignment frozen) against a central difference of fem.solve at
@@ -112,9 +117,13 @@ def test_jacobian_against_independent_fe_differences():
     dlnf_dt = (np.log(f[1]) - np.log(f[-1])) / (2 * h * t)
     assert np.max(np.abs(J[:, 0])) > 0.05             # the wall moves the frequencies
     np.testing.assert_allclose(J[:, 0] / ps[0].span, dlnf_dt, rtol=0.02)
+    verification("calibration Jacobian: d ln f / d ln E by the modes stage at E(1 ± 1 %)", "exactly 1/2",
+                 np.max(np.abs(dlnf_dlnE - 0.5)), "< 1e-8 absolute")
+    verification("calibration Jacobian: wall-thickness column", "central differences of the modes stage",
+                 np.max(np.abs(J[:, 0] / ps[0].span / dlnf_dt - 1)), "< 2 % relative")
 
 
-def test_synthetic_recovery_of_wall_thickness_and_modulus(truth):
+def test_synthetic_recovery_of_wall_thickness_and_modulus(truth, verification):
     """Oracle: the issue's synthetic case. Targets = the first 6 elastic modes of fixed-free and
     mid-fixed computed at t = 3.1 mm, E = 112 GPa; from the defaults (2.8 mm, 104.9 GPa), untied
     (assignment redone at every iteration), the fit recovers both within 0.5 % (asserted to
@@ -133,9 +142,13 @@ def test_synthetic_recovery_of_wall_thickness_and_modulus(truth):
     assert -1 < ident.correlation[0][1] < 1
     # the exact E/ρ shortcut: every evaluation at a new wall thickness is one solve, E is free
     assert res.work["solves"] <= res.work["evaluations"] <= 3 * res.nfev + 1
+    verification("synthetic recovery of t = 3.1 mm, E = 112 GPa from 2.8 mm, 104.9 GPa (one cell)",
+                 "the targets' own parameters", max(abs(v / TRUE[p.key] - 1) for p, v in zip(ps, res.values)),
+                 "< 1e-5 relative")
+    verification("synthetic recovery (one cell): Jacobian evaluations", "-", res.njev, "<= 15")
 
 
-def test_modulus_and_density_are_reported_unidentifiable_in_their_ratio():
+def test_modulus_and_density_are_reported_unidentifiable_in_their_ratio(verification):
     """Oracle: f ∝ sqrt(E/ρ). Varying E and ρ together, the scaled Jacobian has a zero singular
     value (below 1e-12 of the other) whose direction is d ln E = d ln ρ; neither gets an error,
     the sentence names their ratio, and the identified wave speed sqrt(E/ρ) is that of the
@@ -165,6 +178,10 @@ def test_modulus_and_density_are_reported_unidentifiable_in_their_ratio():
     rows = [line for line in summary_markdown(res).splitlines()
             if line.startswith("| `material.") and "(GPa)" in line or "(kg/m^3)" in line]
     assert len(rows) == 2 and all("not identified" in r and "±" not in r for r in rows), rows
+    verification("E and rho varied together: smallest / largest singular value", "f ∝ sqrt(E/rho): a null direction",
+                 s[1] / s[0], "< 1e-12")
+    verification("E and rho varied together: null direction vs d ln E = d ln rho", "f ∝ sqrt(E/rho)",
+                 abs(abs(v @ expected) / np.linalg.norm(expected) - 1), "< 1e-9")
 
 
 def test_tied_targets_and_block_tracking():
@@ -226,7 +243,7 @@ def _fe_listing_of(config):
 
 
 @pytest.mark.slow
-def test_noisy_targets_intervals_cover_the_truth(truth):
+def test_noisy_targets_intervals_cover_the_truth(truth, verification):
     """Oracle: the sampling distribution. 1 % Gaussian noise (seeded) on the synthetic targets;
     the reported 95 % intervals (± t·SE from JᵀJ and the residual variance) contain the true
     wall thickness and modulus in at least 8 of 10 trials (probability 0.99 for a correct
@@ -248,6 +265,9 @@ def test_noisy_targets_intervals_cover_the_truth(truth):
             covered[i] += abs(res.values[i] - TRUE[p.key]) <= ident.ci95[i]
     need = 2 if REDUCED else 8
     assert np.all(covered >= need), covered
+    for p, c in zip(ps, covered):
+        verification(f"noisy targets (1 % noise, seeded): trials whose 95 % interval covers {p.key}",
+                     "the true value", c, f">= {need} of {len(trials)}")
 
 
 def test_dask_evaluator_gives_the_serial_jacobian():

@@ -23,7 +23,7 @@ def tube_rows():
     return {(r.support, r.family, r.parameter): r for r in rows}
 
 
-def test_youngs_modulus_and_density_exact(tube_rows):
+def test_youngs_modulus_and_density_exact(tube_rows, verification):
     """Oracle: for a homogeneous elastic body f ∝ sqrt(E/ρ) at fixed Poisson ratio, so
     d(ln f)/d(ln E) = +1/2 and d(ln f)/d(ln ρ) = −1/2 exactly, for every mode and support."""
     for (bc, fam, p), r in tube_rows.items():
@@ -31,6 +31,10 @@ def test_youngs_modulus_and_density_exact(tube_rows):
             assert r.sensitivity == pytest.approx(0.5, abs=1e-6), (bc, fam)
         if p == "density":
             assert r.sensitivity == pytest.approx(-0.5, abs=1e-6), (bc, fam)
+    for p, want in (("youngs_modulus", 0.5), ("density", -0.5)):
+        verification(f"sensitivity d ln f / d ln {p}, tube, every mode and support",
+                     f"f ∝ sqrt(E/rho): {want:+}", max(abs(r.sensitivity - want) for (_, _, q), r in tube_rows.items()
+                                                        if q == p), "< 1e-6 absolute")
 
 
 def test_tube_torsion_length_and_thickness(tube_rows):

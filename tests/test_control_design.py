@@ -39,7 +39,7 @@ def test_hand_made_rom_is_the_rod(tesla_design):
     assert np.allclose(rom.modal_mass_kg, ref.modal_mass_kg, rtol=1e-9)
 
 
-def test_twenty_db_at_each_mode_frequency_response_and_simulation(tesla_design):
+def test_twenty_db_at_each_mode_frequency_response_and_simulation(tesla_design, verification):
     """Oracle: two methods - the closed-loop frequency response and a time simulation to steady state
     (sine at each resonance, amplitudes fitted) must agree within 1 dB, and both show >= 20 dB at
     each of the three modes (zeta = 0.01) with the default observer-based design."""
@@ -50,6 +50,10 @@ def test_twenty_db_at_each_mode_frequency_response_and_simulation(tesla_design):
     assert np.all(np.abs(sim - fr) < 1.0), (sim, fr)
     # the automatic gain is the smallest reaching the target: the binding mode sits on it
     assert abs(fr.min() - d.target_attenuation_db) < 0.01
+    verification("suppression, hand-made 3-mode TESLA-like ROM: smallest attenuation at a mode [dB]",
+                 "closed-loop frequency response", fr.min(), ">= 20 dB")
+    verification("suppression, hand-made 3-mode TESLA-like ROM: frequency response vs simulation [dB]",
+                 "steady-state time simulation at each resonance", np.abs(sim - fr).max(), "< 1 dB")
 
 
 def test_attenuation_needs_ten_times_the_damping():
@@ -86,7 +90,7 @@ def test_closed_loop_matches_python_control_feedback(tesla_design):
     assert np.allclose(ours, ref, rtol=1e-8)
 
 
-def test_spillover_on_the_analytic_rod(tesla_design):
+def test_spillover_on_the_analytic_rod(tesla_design, verification):
     """Oracle: passivity - collocated velocity feedback u = -gamma (stroke rate) is stable on any
     model, here the 11-mode rod up to 4.7 kHz; the default design's result there is reported."""
     full = rod_rom(ROD, "mid-fixed", 11, normalisation="sensor", static_correction=False)
@@ -97,6 +101,9 @@ def test_spillover_on_the_analytic_rod(tesla_design):
     assert res.design.spectral_abscissa_per_s < -100
     for g in (1.0, 1e3, 1e6):
         assert full_state_loop(full, g).is_stable
+    verification("spillover: default design on the 11-mode rod to 4.7 kHz, margin -max Re(pole) [1/s]",
+                 "closed-loop eigenvalues (passivity for collocated sensing)", -res.design.spectral_abscissa_per_s,
+                 "stable, margin > 100 1/s")
 
 
 def test_spillover_instability_detected_and_remedied():

@@ -19,13 +19,17 @@ def rom3(zeta=0.01, **kw):
 
 
 @pytest.mark.parametrize("zeta", [0.01, 0.0])
-def test_full_state_feedback_stable_for_every_gamma(zeta):
+def test_full_state_feedback_stable_for_every_gamma(zeta, verification):
     """Oracle: Lyapunov theorem (zeta > 0) and LaSalle's invariance principle (zeta = 0, all b_i != 0,
     distinct frequencies): every closed-loop pole has Re < 0 for every gamma > 0."""
     rom = rom3(zeta)
+    worst = -np.inf
     for g in np.logspace(-2, 6, 33):
         p = full_state_loop(rom, g).poles()
         assert p.real.max() < 0, (g, p.real.max())
+        worst = max(worst, p.real.max())
+    verification(f"Lyapunov feedback, 3-mode ROM, zeta = {zeta}: largest Re(pole) over gamma 1e-2 ... 1e6 [1/s]",
+                 "Lyapunov / LaSalle: every gamma > 0 stable", worst, "< 0")
 
 
 def test_single_mode_added_damping_exact():
@@ -50,7 +54,7 @@ def test_paper_displacement_feedback_adds_no_damping():
     assert full_state_loop(rom, 10.0).poles().real.max() < 0
 
 
-def test_energy_decreases_along_trajectory_and_balances():
+def test_energy_decreases_along_trajectory_and_balances(verification):
     """Oracle: V' = -d'^T D d' - gamma (b^T d')^2 <= 0 at every sample, and the energy identity
     V(T) - V(0) = integral of V' dt (trapezoid) to 0.5 % of V(0)."""
     rom = rom3(0.01)
@@ -68,6 +72,10 @@ def test_energy_decreases_along_trajectory_and_balances():
     balance = V[-1] - V[0] - scipy.integrate.trapezoid(Vdot, t)
     assert abs(balance) < 5e-3 * V[0]
     assert V[-1] < 1e-3 * V[0]
+    verification("Lyapunov feedback: largest dV/dt along a trajectory, relative to V(0)",
+                 "V' = -d'^T D d' - gamma (b^T d')^2 <= 0", Vdot.max() / V[0], "<= 1e-12")
+    verification("Lyapunov feedback: energy balance V(T) - V(0) - ∫V' dt, relative to V(0)", "energy identity",
+                 abs(balance) / V[0], "< 0.5 %")
 
 
 @pytest.mark.parametrize("gamma", [0.0, -1.0, float("nan"), "x"])

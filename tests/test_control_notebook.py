@@ -2,31 +2,21 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-import nbformat
-from nbclient import NotebookClient
+from gallery import execute
 
 from cavityrom.control import design_controller
 from cavityrom.rom.model import ModalROM
 
 ROOT = Path(__file__).resolve().parents[1]
-NOTEBOOK = ROOT / "notebooks" / "02_rom_and_control.ipynb"
 
 
-def test_notebook_02_runs_and_reports_physics(tmp_path, monkeypatch):
+def test_notebook_02_runs_and_reports_physics(tmp_path):
     """Oracles: the notebook's hand-written rom.json must give the same design as the API on the shipped
     hand-made ROM (gamma to 1e-9, cross-check of two routes to one file format); >= 20 dB at each mode,
     the steady-state simulation within 1 dB of it; dV/dt <= 0 (Lyapunov); spillover stable on the rod."""
-    monkeypatch.setenv("OMP_NUM_THREADS", "1")
-    monkeypatch.delenv("CAVITYROM_ROM", raising=False)
-    monkeypatch.delenv("CAVITYROM_FULL_ROM", raising=False)
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()
-    last = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream")
-    res = json.loads(last.strip().splitlines()[-1])
+    _, res = execute("02_rom_and_control.ipynb", tmp_path)
     ref = design_controller(ModalROM.load(ROOT / "tests" / "data" / "rom_tesla_like_3modes.json"))
     assert abs(res["gamma"] - ref.gamma) < 1e-9 * ref.gamma
     assert res["min_attenuation_db"] >= 20.0

@@ -35,7 +35,7 @@ def _match(a, b):
 
 @pytest.mark.parametrize("ratio, k, tol", [(1.0, 3, 1e-8), (4.0, 3, 1e-8), (1.0, 5, 1e-8),
                                            (4.0, 5, 1e-5)])
-def test_default_poles_placed_to_1e8(ratio, k, tol):
+def test_default_poles_placed_to_1e8(ratio, k, tol, verification):
     """Oracle: the requested poles themselves; eig(A - L C) must match them to 1e-8 relative on the
     three-mode design ROM. Single-output placement grows ill-conditioned with the order (5 modes,
     poles at 4x: ~1e-6; 6 modes: ~2e-4), which the design reports as a warning; held to 1e-5."""
@@ -47,6 +47,8 @@ def test_default_poles_placed_to_1e8(ratio, k, tol):
     assert obs.placement_error < tol
     assert np.allclose(np.abs(req[:k]), ratio * r.omega)      # own frequency x ratio, damping 0.7
     assert np.allclose(-req.real / np.abs(req), 0.7)
+    verification(f"observer poles, {k} modes at {ratio:g}x", "the requested poles",
+                 _match(np.linalg.eigvals(A - obs.gain @ C), req), f"< {tol:g} relative")
 
 
 def test_user_poles_from_config_placed():
@@ -84,7 +86,7 @@ def test_estimation_error_decays():
 
 @pytest.mark.parametrize("kind", ["place", "kalman"])
 @pytest.mark.parametrize("feedthrough", [0.0, 1e-8])
-def test_separation_principle(kind, feedthrough):
+def test_separation_principle(kind, feedthrough, verification):
     """Oracle: separation principle - poles of the observer-based loop = eig(A - B F) U eig(A - L C),
     to 1e-6 relative. With a static-correction feedthrough in the plant, which the observer's model
     leaves out on purpose, separation is not exact; that loop must still be stable."""
@@ -95,9 +97,13 @@ def test_separation_principle(kind, feedthrough):
     union = np.concatenate([full_state_loop(r, 3000.0).poles(), des.observer.poles])
     if feedthrough == 0.0:
         assert _match(cl, union) < 1e-6
+        verification(f"observer-based loop poles ({kind})", "separation principle: eig(A - B F) U eig(A - L C)",
+                     _match(cl, union), "< 1e-6 relative")
     else:
         # with D in the plant but not in the observer the loop differs; it must stay stable
         assert cl.real.max() < 0
+        verification(f"observer-based loop with feedthrough {feedthrough:g} ({kind}): largest Re(pole) [1/s]",
+                     "stability (separation not exact with D)", cl.real.max(), "< 0")
 
 
 @pytest.mark.parametrize("poles, what", [

@@ -56,7 +56,7 @@ def small():
 
 # ---------------------------------------------------------------------------- pillbox
 @pytest.mark.parametrize("h_mm", [5.0, 2.5])
-def test_pillbox_uniform_expansion_slater_and_resolve(h_mm):
+def test_pillbox_uniform_expansion_slater_and_resolve(h_mm, verification):
     """Oracle: a pillbox (R = 100 mm, d = 50 mm) whose side wall moves out by δ has
     Δf/f = −δ/R exactly (f ∝ 1/R). Slater on a tube mesh's inner wall (the side wall, U_r = δ)
     and the re-solve of the mesh moved by u_r = δ r/R both give it within 1e-4."""
@@ -88,10 +88,14 @@ def test_pillbox_uniform_expansion_slater_and_resolve(h_mm):
     fm = resolved_frequency(field, -delta * node_u, "electric")
     resolve = (fp - fm) / (2 * delta) / field.frequency_hz * R
     assert abs(resolve + 1) < 1e-4
+    verification(f"Slater, pillbox uniform expansion, h = {h_mm} mm", "exact df/f = -delta/R",
+                 abs(slater + 1), "< 1e-4 relative")
+    verification(f"direct re-solve, pillbox uniform expansion, h = {h_mm} mm", "exact df/f = -delta/R",
+                 abs(resolve + 1), "< 1e-4 relative")
 
 
 # ---------------------------------------------------------------------------- default cavity
-def test_signs_symmetry_and_published_orders(default_cavity):
+def test_signs_symmetry_and_published_orders(default_cavity, verification):
     """Oracles: stretching raises an elliptical cavity's π frequency (df/dL > 0); the radiation
     pressure lowers it (K_L < 0); the left and right end cells differ only slightly, so clamping
     either end gives the same K_L within 1 %; published TESLA figures (bare shell: orders only):
@@ -112,6 +116,16 @@ def test_signs_symmetry_and_published_orders(default_cavity):
     assert p[np.argmax(rr)] > 0 and p[np.argmin(np.where(rr > 0.03, rr, 1))] < 0
     # helium pressure pushes the wall inwards: the equators move in, the π frequency rises
     assert r.pressure_sensitivity_hz_per_mbar != 0
+    verification("detuning: tuning sensitivity df/dL, TESLA [kHz/mm]", "published TESLA ≈ 300 kHz/mm (bare shell)",
+                 r.tuning_sensitivity_hz_per_m * 1e-6, "> 0; 100 ... 600 kHz/mm")
+    verification("detuning: axial stiffness, TESLA [kN/mm]", "published TESLA 1-3 kN/mm",
+                 r.axial_stiffness_n_per_m * 1e-6, "1 ... 3 kN/mm")
+    verification("detuning: K_L both clamped, TESLA [Hz/(MV/m)^2]", "published TESLA K_L ≈ -1 (stiffened, tuner)",
+                 kl["both-clamped"], "-3 ... -0.3")
+    verification("detuning: K_L one end free / both clamped", "several times the clamped K_L",
+                 kl["one-free"] / kl["both-clamped"], "> 3")
+    verification("detuning: K_L right end free vs left end free", "mirror symmetry of the end cells",
+                 abs(kl["one-free-right"] / kl["one-free"] - 1), "< 1 % relative")
 
 
 def test_lorentz_against_end_stiffness(default_cavity):
@@ -140,7 +154,7 @@ def test_lorentz_against_end_stiffness(default_cavity):
 
 
 @pytest.mark.slow
-def test_slater_against_resolve():
+def test_slater_against_resolve(verification):
     """Oracle: the direct re-solve of the π mode on the vacuum mesh moved by the FE wall
     displacement. Slater agrees within 1 % for the tuner stretch and the Lorentz load; full form
     the default cavity, reduced form one cell on the coarse mesh."""
@@ -151,6 +165,10 @@ def test_slater_against_resolve():
     for name in ("tuner stretch", "Lorentz load"):
         row = r.slater_check["cases"][name]["amplitudes"][0]
         assert abs(row["relative_difference"]) < 0.01, (name, row)
+    for name in ("tuner stretch", "Lorentz load"):
+        verification(f"Slater vs re-solve, {'one cell, 2.8 mm' if REDUCED else 'TESLA'}, {name}",
+                     "pi mode re-solved on the vacuum mesh moved by the FE displacement (central differences)",
+                     abs(r.slater_check["cases"][name]["amplitudes"][0]["relative_difference"]), "< 1 % relative")
 
 
 # ---------------------------------------------------------------------------- modes, ROM
@@ -176,7 +194,7 @@ def test_mode_detuning_per_micrometre_matches_static_stretch(small):
     assert abs(first["detuning_hz_per_um"] / (-r.tuning_sensitivity_hz_per_m * 1e-6) - 1) < 0.1
 
 
-def test_rom_detuning_row_against_full_fe_response(small):
+def test_rom_detuning_row_against_full_fe_response(small, verification):
     """Oracle: the full FE harmonic response (Slater's vector as the output row of the FE
     solve at each frequency). The 3-mode fixed-free ROM's detuning output agrees within 2 % below
     its first anti-resonance, outside ±3 % bands around resonances, with the same damping; the
@@ -191,6 +209,8 @@ def test_rom_detuning_row_against_full_fe_response(small):
     assert check["frequencies_hz"].size > 20 and check["max_error"] < 0.02
     assert check["frequencies_hz"].max() > 0.5 * rom.frequencies_hz[1]
     assert check["max_error_without_static_correction"] > check["max_error"]
+    verification("ROM detuning row, one cell, 3-mode fixed-free", "full FE harmonic response with Slater's vector as output",
+                 check["max_error"], "< 2 % below the first anti-resonance")
 
 
 def test_rom_files_v1_and_v2():
@@ -231,7 +251,7 @@ def test_control_detuning_matches_rom_response(small):
 
 
 # ---------------------------------------------------------------------------- elastic support
-def test_end_spring_rod_frequency():
+def test_end_spring_rod_frequency(verification):
     """Oracle: a rod free at z = 0 with an axial spring k at z = L has tan(βL) = k/(EA β),
     f = β c/(2π), c = sqrt(E/ρ); the fixed-free tube with supports.end_spring (on its right end)
     gives its first longitudinal mode within 1 % (thin tube, Rayleigh-Love within 0.5 %)."""
@@ -254,6 +274,9 @@ def test_end_spring_rod_frequency():
     plain = compute_modes(mesh, facets, mat, [0], ["free-free"], 4, workers=1)
     assert [m.frequency_hz for m in res.select(bc="free-free")] == pytest.approx(
         [m.frequency_hz for m in plain.select(bc="free-free")], rel=1e-10, abs=1e-6)
+    verification("end spring: first longitudinal mode of a 0.5 m tube, k = EA/(2L)",
+                 "rod free at one end on a spring at the other, tan(βL) = k/(EA β)", abs(f_fe / f_rod - 1),
+                 "< 1 % relative")
 
 
 def test_modes_stage_reports_the_end_spring():
@@ -308,7 +331,7 @@ def test_missing_rf_stage_exits_2(tmp_path):
     assert exc.value.parameter == "rf"
 
 
-def test_mid_fixed_detuning_plant_keeps_the_unseen_half():
+def test_mid_fixed_detuning_plant_keeps_the_unseen_half(verification):
     """Oracle: the full FE harmonic response with Slater's vector as output. A mid-fixed cavity's
     right-half modes are driven by the squeeze but unseen by the left-end sensor, so the design
     ROM (keep = driven-observed) leaves them out; the detuning plant (every driven mode up to
@@ -335,3 +358,6 @@ def test_mid_fixed_detuning_plant_keeps_the_unseen_half():
     ref = np.abs(plant.detuning_response(MEASURED_LINES_HZ)) * cfg.control.disturbance_force_n
     assert np.allclose([x["open_peak_hz"] for x in study.detuning["lines"]], ref, rtol=1e-9)
     assert "detuning plant" in study.detuning["model"]
+    verification("ROM detuning row, one cell, mid-fixed detuning plant",
+                 "full FE harmonic response with Slater's vector as output", check["max_error"],
+                 "< 2 % below the first anti-resonance")

@@ -69,7 +69,7 @@ def solid_frequencies(mesh: MeshTet2, count: int) -> np.ndarray:
 
 
 @pytest.mark.slow
-def test_solid_tetrahedra_match_union_of_harmonics():
+def test_solid_tetrahedra_match_union_of_harmonics(verification):
     """Oracle: 3-D P2 tetrahedral model (independent assembly) = union of harmonics n = 0..3,
     n >= 1 counted twice, within 1 % (2 % on the reduced mesh when CAVITYROM_REDUCED is set)."""
     nr, nth, nz, count, rtol = (2, 32, 6, 12, 2e-2) if REDUCED else (2, 48, 12, 24, 1e-2)
@@ -90,3 +90,5 @@ def test_solid_tetrahedra_match_union_of_harmonics():
     error = f3d[:k] / union[:k] - 1
     assert np.all(error > -1e-3), error      # upper bound (2-D error is ~1e-4)
     assert np.all(error < rtol), error
+    verification(f"independent 3-D model, first {k} frequencies of a tube", "scikit-fem P2 tetrahedra vs union of n = 0..3",
+                 np.max(np.abs(error)), f"< {rtol:.0%} relative (> -0.1 %)")

@@ -48,7 +48,7 @@ def test_fixed_free_effective_masses_sum_below_total(coarse):
 
 
 @pytest.mark.slow
-def test_mesh_convergence_halving_size_changes_less_than_0p1_percent():
+def test_mesh_convergence_halving_size_changes_less_than_0p1_percent(verification):
     """Oracle: mesh convergence of P2 elements — at the default size (1.4 mm) halving the
     element size changes the first 10 frequencies of every support and harmonic by < 0.1 %.
     Reduced form (CAVITYROM_REDUCED): fixed-free, n = 0 only."""
@@ -64,3 +64,5 @@ def test_mesh_convergence_halving_size_changes_less_than_0p1_percent():
     change = np.abs(freqs[0] / freqs[1] - 1)
     assert change.max() < 1e-3, change.max()
     assert np.all(freqs[0] >= freqs[1] * (1 - 1e-6))  # conforming P2: converges from above
+    verification(f"mesh convergence, TESLA, first 10 modes ({', '.join(supports)}; n = {harmonics})",
+                 f"halving the mesh size ({h} -> {h / 2} mm)", change.max(), "< 0.1 % relative")

@@ -36,7 +36,7 @@ def test_face_area_is_the_annulus():
 
 
 @pytest.mark.parametrize("n", [0, 1, 2])
-def test_end_mass_on_the_operator_pattern_equals_direct_assembly(n):
+def test_end_mass_on_the_operator_pattern_equals_direct_assembly(n, verification):
     """Cross-check of two assemblies: M(n) of FourierOperators (the face matrix scattered onto the
     volume mass pattern) = the volume mass without end masses + scikit-fem's own assembly of
     the face form with the θ-weight of harmonic n (2π at n = 0, π else), to round-off."""
@@ -48,9 +48,11 @@ def test_end_mass_on_the_operator_pattern_equals_direct_assembly(n):
     direct = bare + end_mass_matrix(loaded.basis, facets, (0.7, 1.9), harmonic=n)
     assert abs(loaded.M - direct).max() < 1e-12 * abs(direct).max()
     assert loaded.M.nnz == bare.nnz          # on the same pattern: the support plans still fit
+    verification(f"end masses on the operator pattern, M(n = {n})", "direct scikit-fem assembly of the face form",
+                 abs(loaded.M - direct).max() / abs(direct).max(), "< 1e-12 of max |M|")
 
 
-def test_rigid_free_free_mass_is_tube_plus_end_masses():
+def test_rigid_free_free_mass_is_tube_plus_end_masses(verification):
     """Oracle: momentum conservation; the axial and lateral rigid mass = tube + m_left + m_right."""
     L, m1, m2 = 0.3, 0.7, 1.9
     mesh, facets = tube_mesh(A_IN, T, L, n_radial=2, n_axial=20)
@@ -64,10 +66,14 @@ def test_rigid_free_free_mass_is_tube_plus_end_masses():
     s1 = assemble(mesh, facets, NIOBIUM, 1, end_mass_kg=(m1, m2))
     lateral = rigid_body_fields(s1)[:, 0]   # U_r = 1, U_θ = −1: a unit translation along x
     assert float(lateral @ s1.M @ lateral) == pytest.approx(total, rel=1e-10)
+    verification("end masses: rigid-body mass, axial", "momentum: tube + both end masses",
+                 abs(float(e @ s0.M @ e) / total - 1), "< 1e-10 relative")
+    verification("end masses: rigid-body mass, lateral", "momentum: tube + both end masses",
+                 abs(float(lateral @ s1.M @ lateral) / total - 1), "< 1e-10 relative")
 
 
 @pytest.mark.parametrize("ratio", [1.0, 4.0])
-def test_fixed_free_rod_with_tip_mass(ratio):
+def test_fixed_free_rod_with_tip_mass(ratio, verification):
     """Oracle: βL tan(βL) = m_rod / m_tip for the first longitudinal mode, within 0.5 %."""
     L = 1.0
     m_tip = tube_mass(L) / ratio
@@ -84,6 +90,8 @@ def test_fixed_free_rod_with_tip_mass(ratio):
     assert f_long == pytest.approx(f_exact, rel=5e-3)
     bare = math.pi / 2 * c / (2 * math.pi * L)  # the tip mass must have lowered it markedly
     assert f_long < 0.9 * bare
+    verification(f"end masses: fixed-free rod with a tip mass m_rod/{ratio:g}, first longitudinal mode",
+                 "Rayleigh: βL tan βL = m_rod/m_tip", abs(f_long / f_exact - 1), "< 0.5 % relative")
 
 
 def test_end_mass_recomputes_the_modes_stage():

@@ -41,7 +41,7 @@ def elastic(system, bc, count, family=None):
 
 # ----------------------------------------------------------------------------- torsion
 @pytest.mark.parametrize("bc", SUPPORTS)
-def test_torsion_equals_shaft_theory(half_metre, bc):
+def test_torsion_equals_shaft_theory(half_metre, bc, verification):
     """Oracle: torsional waves in a circular tube are exact shaft modes, c_T = √(G/ρ):
     free-free and fixed-fixed f_k = k/(2L)·c_T, fixed-free f_k = (2k−1)/(4L)·c_T, mid-fixed two
     fixed-free halves of length L/2 (each frequency twice). Tolerance 1e-4 relative."""
@@ -56,10 +56,12 @@ def test_torsion_equals_shaft_theory(half_metre, bc):
         "mid-fixed": np.array([1, 1, 3]) / (4 * (L / 2)) * c_t,
     }[bc]
     np.testing.assert_allclose(f, expected, rtol=1e-4)
+    verification(f"torsion of a 0.5 m tube, {bc}, first 3 modes", "shaft theory k/(2L) sqrt(G/rho) (per support)",
+                 np.max(np.abs(f / expected - 1)), "< 1e-4 relative")
 
 
 # ----------------------------------------------------------------------------- longitudinal
-def test_longitudinal_free_free_matches_rayleigh_love_rod(one_metre):
+def test_longitudinal_free_free_matches_rayleigh_love_rod(one_metre, verification):
     """Oracle: Rayleigh–Love rod (lateral inertia), ω² = E k² / (ρ (1 + ν² r_p² k²)),
     k = jπ/L, r_p² = (a² + b²)/2 the polar radius of gyration; first three free-free modes of a
     1 m tube (wavelengths >= 0.67 m = 16 diameters, where the rod theory holds) within 0.5 %
@@ -72,6 +74,8 @@ def test_longitudinal_free_free_matches_rayleigh_love_rod(one_metre):
     np.testing.assert_allclose(f, f_love, rtol=5e-3)
     # the correction matters: Love's rod is >= 5x closer than the elementary rod j·c/(2L)
     assert np.all(np.abs(f / f_love - 1) < 0.2 * np.abs(f / (np.arange(1, 4) / (2 * L) * np.sqrt(E / RHO)) - 1))
+    verification("longitudinal modes of a 1 m tube, free-free, first 3", "Rayleigh-Love rod",
+                 np.max(np.abs(f / f_love - 1)), "< 0.5 % relative")
 
 
 def test_fixed_free_effective_axial_mass_is_rod_value(one_metre):
@@ -132,18 +136,20 @@ def timoshenko_frequencies(L, ends, count, f_max=2500.0):
 
 @pytest.mark.parametrize("bc, ends", [("free-free", ("free", "free")),
                                       ("fixed-free", ("free", "clamped"))])
-def test_bending_matches_timoshenko_beam(one_metre, bc, ends):
+def test_bending_matches_timoshenko_beam(one_metre, bc, ends, verification):
     """Oracle: exact Timoshenko beam (shear + rotary inertia, Cowper κ) for a 1 m tube,
     L/D = 12: the first three n = 1 modes within 1 % (issue 3)."""
     L, system = one_metre[0], one_metre[1][1]
     f = elastic(system, bc, 3, "bending")
     f_timo = timoshenko_frequencies(L, ends, 3)
     np.testing.assert_allclose(f, f_timo, rtol=1e-2)
+    verification(f"bending of a 1 m tube, {bc}, first 3 n = 1 modes", "exact Timoshenko beam (Cowper kappa)",
+                 np.max(np.abs(f / f_timo - 1)), "< 1 % relative")
 
 
 # ----------------------------------------------------------------------------- shell / ring
 @pytest.mark.parametrize("n", [2, 3])
-def test_short_ring_modes_match_thin_ring_theory(n):
+def test_short_ring_modes_match_thin_ring_theory(n, verification):
     """Oracle: thin ring of mean radius R, square section t x t (t/R = 0.025).
     In-plane (inextensional): ω² = EI/(ρAR⁴) · n²(n²−1)²/(n²+1).
     Out-of-plane (bending-torsion): ω² = EI/(ρAR⁴) · n²(n²−1)²/(n² + EI/GJ), J = 0.1406 t⁴.
@@ -161,20 +167,25 @@ def test_short_ring_modes_match_thin_ring_theory(n):
     assert in_plane[0].family == out_plane[0].family == "shell"
     assert in_plane[0].frequency_hz == pytest.approx(f_in, rel=2e-2)
     assert out_plane[0].frequency_hz == pytest.approx(f_out, rel=2e-2)
+    verification(f"ring mode n = {n}, in-plane", "thin-ring theory, inextensional",
+                 abs(in_plane[0].frequency_hz / f_in - 1), "< 2 % relative")
+    verification(f"ring mode n = {n}, out-of-plane", "thin-ring theory, bending-torsion",
+                 abs(out_plane[0].frequency_hz / f_out - 1), "< 2 % relative")
 
 
 # ----------------------------------------------------------------------------- rigid modes
 @pytest.mark.parametrize("n, expected", [(0, 2), (1, 2), (2, 0)])
-def test_rigid_mode_counts_are_exact(half_metre, n, expected):
+def test_rigid_mode_counts_are_exact(half_metre, n, expected, verification):
     """Oracle: rigid-body motions of an axisymmetric body per harmonic — free-free 2 at n = 0
     (axial translation, axial rotation), 2 at n = 1 (lateral translation, tilt), none at n >= 2;
     any support removes them. The rigid shapes have zero strain energy, and the n = 0 axial
     translation carries the whole tube mass πρ(b² − a²)L as effective axial mass."""
     L, systems = half_metre
     system = systems[n]
+    counts = {}
     for bc in SUPPORTS:
         sol = solve_modes(system, bc, 4)
-        n_rigid = int(sol.rigid.sum())
+        n_rigid = counts[bc] = int(sol.rigid.sum())
         assert n_rigid == (expected if bc == "free-free" else 0)
         assert np.sum(~sol.rigid) == 4  # count is elastic modes
         if n_rigid:
@@ -186,6 +197,8 @@ def test_rigid_mode_counts_are_exact(half_metre, n, expected):
         sol = solve_modes(system, "free-free", 1)
         m_eff = effective_axial_mass(system, sol.shapes)
         assert m_eff[0] == pytest.approx(np.pi * RHO * (B_OUT**2 - A_IN**2) * L, rel=1e-10)
+    verification(f"rigid modes at n = {n}, free-free (count)", "2 at n = 0, 2 at n = 1, none above; none supported",
+                 counts["free-free"], f"exactly {expected} (and 0 with each support)")
 
 
 def test_shapes_mass_orthonormal_and_clamped(half_metre):

@@ -15,21 +15,26 @@ def tesla():
     return build_geometry(default_config().geometry)
 
 
-def test_active_length_is_sum_of_published_half_cells(tesla):
+def test_active_length_is_sum_of_published_half_cells(tesla, verification):
     """Oracle: issue 2 / TESLA table, 16 x 57.7 + 55.716 + 56.815 = 1035.731 mm."""
     assert tesla.active_length_mm == pytest.approx(1035.731, abs=0.01)
     assert tesla.total_length_mm == pytest.approx(1035.731 + 240.0, abs=0.01)
     # the contour ends exactly there, at the beam-pipe radius
     end = tesla.inner_contour()[-1] * 1e3
     assert end == pytest.approx([39.0, 1275.731], abs=1e-9)
+    verification("geometry: TESLA active length [mm]", "published 16 x 57.7 + 55.716 + 56.815 = 1035.731 mm",
+                 tesla.active_length_mm, "within 0.01 mm")
 
 
-def test_wall_angles_match_published_tesla_values(tesla):
+def test_wall_angles_match_published_tesla_values(tesla, verification):
     """Oracle: TESLA mid-cell wall angle 13.3 deg (bdsim Tesla9Cell), issue 2 figures 13.28 / 16.0 / 17.3."""
     a = tesla.wall_angle_deg
     assert a["mid"] == pytest.approx(13.28, abs=0.05)
     assert a["end_left"] == pytest.approx(16.0, abs=0.1)
     assert a["end_right"] == pytest.approx(17.3, abs=0.1)
+    for key, published, bound in (("mid", 13.28, 0.05), ("end_left", 16.0, 0.1), ("end_right", 17.3, 0.1)):
+        verification(f"geometry: wall angle, {key} [deg]", f"published TESLA {published} deg", a[key],
+                     f"within {bound} deg")
 
 
 @pytest.mark.parametrize("name", ["mid_cell", "end_cell_left", "end_cell_right"])

@@ -34,7 +34,7 @@ def _facet_lengths(skmesh, facets):
     return one.assemble(FacetBasis(skmesh, ElementTriP2(), facets=facets))
 
 
-def test_outer_boundary_nodes_at_wall_thickness(tesla):
+def test_outer_boundary_nodes_at_wall_thickness(tesla, verification):
     """Oracle: exact distance to the analytic inner contour; issue 2 asks for t within 0.5 %."""
     geom, mesh = tesla
     d = geom.distance_to_inner(mesh.nodes[mesh.boundary_nodes("outer")])
@@ -42,14 +42,20 @@ def test_outer_boundary_nodes_at_wall_thickness(tesla):
     assert outer_offset_error(geom, mesh) < 1e-4  # what the exact offset actually achieves
     inner = geom.distance_to_inner(mesh.nodes[mesh.boundary_nodes("inner")])
     assert np.max(inner) < 1e-9  # inner nodes (mid-side ones too) lie on the exact contour
+    verification("wall offset: outer nodes at t, TESLA default mesh", "exact distance to the analytic inner contour",
+                 np.max(np.abs(d / geom.wall_thickness_m - 1)), "< 0.5 % relative")
 
 
-def test_mesh_mass_matches_thin_wall_contour_mass(tesla):
+def test_mesh_mass_matches_thin_wall_contour_mass(tesla, verification):
     """Oracle: 2 pi rho t ∫ r ds on the mid-surface (independent of the mesh); issue 2: within 1 %."""
     geom, mesh = tesla
     m_mesh, m_contour = mesh.mass_kg(RHO), geom.contour_mass_kg(RHO)
     assert m_mesh == pytest.approx(m_contour, rel=1e-2)
     assert m_mesh == pytest.approx(m_contour, rel=1e-5)  # curved P2 elements are that good
+    verification("mesh mass, TESLA default mesh [kg]", f"thin-wall surface-of-revolution mass {m_contour:.4f} kg",
+                 m_mesh, "< 1 % relative (1e-5 asserted too)")
+    verification("mesh mass vs thin-wall contour mass, relative error", "2 pi rho t ∫ r ds on the mid-surface",
+                 abs(m_mesh / m_contour - 1), "< 1 % relative (1e-5 asserted too)")
 
 
 def test_tube_mesh_is_exact(tube):

@@ -28,7 +28,7 @@ def reference():
     return geom, mesh_geometry(geom, 4.0)
 
 
-def test_identity_and_exact_offset_wall(reference):
+def test_identity_and_exact_offset_wall(reference, verification):
     """Oracles: identity to round-off; on the thicker wall every inner-wall node is on the new
     inner contour and every outer-wall node at the new thickness from it, to the 1e-6 to which
     Gmsh's outer spline put it at the old thickness (the relative depth is kept)."""
@@ -41,12 +41,14 @@ def test_identity_and_exact_offset_wall(reference):
     assert inner.max() < 1e-12
     np.testing.assert_allclose(outer, 3.3e-3, rtol=1e-6)
     assert moved.triangles is mesh.triangles or np.array_equal(moved.triangles, mesh.triangles)
+    verification("mesh morphing: outer wall at the new t = 3.3 mm", "exact offset of the new inner contour",
+                 np.max(np.abs(outer / 3.3e-3 - 1)), "< 1e-6 relative")
 
 
 @pytest.mark.parametrize("changes", [{"wall_thickness_mm": 3.1},
                                      {"beam_pipe_length_mm": (150.0, 100.0)},
                                      {"end_cell_left": {"A": 41.0}}])
-def test_moved_mesh_encloses_the_new_body(reference, changes):
+def test_moved_mesh_encloses_the_new_body(reference, changes, verification):
     """Oracle: the mass of the exact body; moved mesh = fresh Gmsh mesh of the new geometry."""
     geom, mesh = reference
     kw = {k: (dataclasses.replace(getattr(ONE_CELL, k), **v) if isinstance(v, dict) else v)
@@ -56,9 +58,11 @@ def test_moved_mesh_encloses_the_new_body(reference, changes):
     fresh = mesh_geometry(new, 4.0)
     assert moved.mass_kg(8570.0) == pytest.approx(fresh.mass_kg(8570.0), rel=1e-6)
     assert abs(moved.mass_kg(8570.0) / mesh.mass_kg(8570.0) - 1) > 1e-4   # it did change
+    verification(f"mesh morphing: mass of the moved mesh, {', '.join(f'{k} = {v}' for k, v in changes.items())}", "a fresh Gmsh mesh of the new geometry",
+                 abs(moved.mass_kg(8570.0) / fresh.mass_kg(8570.0) - 1), "< 1e-6 relative")
 
 
-def test_frequencies_on_moved_meshes_are_smooth_in_the_wall(reference):
+def test_frequencies_on_moved_meshes_are_smooth_in_the_wall(reference, verification):
     """Oracle: smoothness. d ln f / d t of the first fixed-free modes by central differences on
     moved meshes with steps 0.002 and 0.0005 mm agree to 1e-3 (O(h²) and round-off), and lie
     within 2 % of the secant of fresh meshes over ±0.05 mm (a different discretisation)."""
@@ -82,6 +86,8 @@ def test_frequencies_on_moved_meshes_are_smooth_in_the_wall(reference):
     fresh = [freqs(mesh_geometry(build_geometry(dataclasses.replace(ONE_CELL, wall_thickness_mm=t)),
                                  4.0)) for t in (t0 - 0.05, t0 + 0.05)]
     np.testing.assert_allclose(d[0], (fresh[1] - fresh[0]) / 0.1, rtol=0.02, atol=1e-4)
+    verification("mesh morphing: d ln f / d t by central differences at steps 0.002 and 0.0005 mm",
+                 "smoothness: the two steps agree", np.max(np.abs(d[0] / d[1] - 1)), "< 1e-3 relative (atol 1e-6)")
 
 
 def test_rings_cannot_be_morphed():

@@ -57,10 +57,11 @@ def _errors(model, cfg):
     return sol, np.array(errs), np.array(ests)
 
 
-def test_reduced_frequencies_within_tolerance_and_estimates_bound_errors(model):
+def test_reduced_frequencies_within_tolerance_and_estimates_bound_errors(model, verification):
     m, params = model
     rng = np.random.default_rng(7)
     effectivities = []
+    worst, lowest = 0.0, np.inf
     for _ in range(3):
         cfg = config_with(m.config, params, [p.lo + rng.random() * p.span for p in params])
         sol, err, est = _errors(m, cfg)
@@ -71,10 +72,17 @@ def test_reduced_frequencies_within_tolerance_and_estimates_bound_errors(model):
         assert np.all(err >= -TRUTH_FLOOR)
         big = np.abs(err) > 10 * TRUTH_FLOOR
         effectivities += list(est[big] / np.abs(err[big]))
+        worst, lowest = max(worst, np.max(np.abs(err))), min(lowest, err.min())
     assert effectivities and min(effectivities) >= 1.0
+    verification("reduced basis, one cell, 3 samples in the box: frequency error",
+                 "full FE solve (shift-invert Lanczos) on the same moved mesh", worst, f"<= {TOLERANCE:g} relative")
+    verification("reduced basis: smallest effectivity (estimate / error)", "the truth's error", min(effectivities),
+                 ">= 1")
+    verification("reduced basis: smallest signed error (reduced - truth) / truth", "Courant-Fischer: Ritz values >= "
+                 "eigenvalues", lowest, f">= -{TRUTH_FLOOR:g}")
 
 
-def test_leaving_the_box_is_solved_in_full_or_certified(model):
+def test_leaving_the_box_is_solved_in_full_or_certified(model, verification):
     m, params = model
     values = [p.hi + 0.2 * p.span for p in params]
     values[1] = params[1].lo - 0.2 * params[1].span
@@ -88,6 +96,8 @@ def test_leaving_the_box_is_solved_in_full_or_certified(model):
     again, err, est = _errors(m, cfg)
     assert again.method == "reduced" and again.error_estimate <= TOLERANCE
     assert np.max(np.abs(err)) <= TOLERANCE
+    verification("reduced basis: a sample outside the box, frequency error after enrichment",
+                 "full FE solve on the same moved mesh", np.max(np.abs(err)), f"<= {TOLERANCE:g} relative")
 
 
 def test_m_orthonormalise_follows_a_changed_inner_product():
@@ -106,7 +116,7 @@ def test_m_orthonormalise_follows_a_changed_inner_product():
     assert np.abs(P - np.column_stack([V, W])).max() < 1e-10
 
 
-def test_ritz_pairs_recover_the_eigenvalues_of_an_invariant_subspace():
+def test_ritz_pairs_recover_the_eigenvalues_of_an_invariant_subspace(verification):
     import scipy.linalg
 
     rng = np.random.default_rng(3)
@@ -119,6 +129,10 @@ def test_ritz_pairs_recover_the_eigenvalues_of_an_invariant_subspace():
     # the four lowest are exact; the others bound the higher eigenvalues from above
     assert np.allclose(pairs.theta[:4], lam[:4], rtol=1e-10)
     assert np.all(pairs.theta[4:] >= lam[4:7] * (1 - 1e-12))
+    verification("Ritz values of a basis holding 4 eigenvectors", "the exact eigenvalues (scipy.linalg.eigh)",
+                 np.max(np.abs(pairs.theta[:4] / lam[:4] - 1)), "< 1e-10 relative")
+    verification("Ritz values above the invariant subspace: smallest theta / lambda - 1",
+                 "Courant-Fischer: upper bounds", np.min(pairs.theta[4:] / lam[4:7] - 1), ">= -1e-12")
 
 
 @pytest.mark.parametrize("value", [0, -1e-6, float("nan"), float("inf"), 0.1, "x", True])
@@ -165,7 +179,7 @@ def test_box_of_a_sampled_key_is_its_distribution_cut_at_the_quantile():
 
 
 @pytest.mark.slow
-def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path):
+def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path, verification):
     """A 10-point grid (5 moduli x 2 end masses; 2 x 2 in the reduced form): ``--method reduced``
     rows equal the full
     method's within the tolerance. Material and end-mass keys leave the geometry alone, so the
@@ -199,6 +213,11 @@ def test_sweep_grid_gives_the_same_rows_full_and_reduced(tmp_path):
                 assert abs(b / a - 1) <= TOLERANCE, (c, a, b)
     header = (tmp_path / "reduced" / "sweep.csv").read_text().splitlines()[0].split(",")
     assert "method" in header and "rb_error_estimate" in header
+    worst = max(abs(red.records[pr.hash]["outputs"][c] / full.records[pf.hash]["outputs"][c] - 1)
+                for pf, pr in zip(full.points, red.points) for c in columns
+                if full.records[pf.hash]["outputs"][c] is not None)
+    verification(f"sweep rows, reduced vs full method ({2 * moduli}-point grid)", "cavityrom sweep --method full",
+                 worst, f"<= {TOLERANCE:g} relative")
 
 
 def test_reduced_row_statics_are_the_full_statics_of_the_moved_mesh(model):

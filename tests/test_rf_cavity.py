@@ -29,11 +29,13 @@ def tesla():
     return analyse_rf(build_geometry(cfg.geometry), cfg.rf)
 
 
-def test_pi_mode_near_design_frequency(tesla):
+def test_pi_mode_near_design_frequency(tesla, verification):
     assert abs(tesla.pi_mode_frequency_hz / 1.3e9 - 1) < 1e-3
     # the cells were designed for 1300 MHz; cavsim2d on the same contour and closure:
     # 1300.176651 MHz (bench/bench_rf.py: 7e-7 apart on the default meshes of both)
     assert abs(tesla.pi_mode_frequency_hz / 1300.176651e6 - 1) < 1e-5
+    verification("RF, TESLA pi mode frequency vs cavsim2d", "cavsim2d 0.1.1, same contour and closure: 1300.176651 MHz",
+                 abs(tesla.pi_mode_frequency_hz / 1300.176651e6 - 1), "< 1e-5 relative")
 
 
 def test_passband_is_the_tm010_band(tesla):
@@ -46,20 +48,25 @@ def test_passband_is_the_tm010_band(tesla):
     assert tesla.pi_mode_frequency_hz == tesla.passband_hz[-1]
 
 
-def test_cell_coupling(tesla):
+def test_cell_coupling(tesla, verification):
     assert abs(tesla.cell_coupling / 0.0187 - 1) < 0.05
     # the coupled-cell chain model describes the computed passband (oracle: the model itself)
     assert tesla.coupling_fit["rms_relative_residual"] < 1e-4
+    verification("RF, TESLA cell coupling [%]", "DESY: 1.87 %", 100 * tesla.cell_coupling, "within 5 % of 1.87 %")
 
 
-def test_figures_of_merit_against_published(tesla):
+def test_figures_of_merit_against_published(tesla, verification):
     assert abs(tesla.geometry_factor_ohm / 270.0 - 1) < 0.02
     assert abs(tesla.epk_over_eacc / 2.0 - 1) < 0.03
     assert abs(tesla.bpk_over_eacc_mt_per_mv_m / 4.26 - 1) < 0.03
     assert abs(tesla.r_over_q_ohm / 1036.0 - 1) < 0.03
+    verification("RF, TESLA geometry factor G [Ohm]", "DESY: G ≈ 270 Ohm", tesla.geometry_factor_ohm, "within 2 %")
+    verification("RF, TESLA Epk/Eacc", "DESY: 2.0", tesla.epk_over_eacc, "within 3 %")
+    verification("RF, TESLA Bpk/Eacc [mT/(MV/m)]", "DESY: 4.26", tesla.bpk_over_eacc_mt_per_mv_m, "within 3 %")
+    verification("RF, TESLA R/Q vs published [Ohm]", "published 1036 Ohm", tesla.r_over_q_ohm, "within 3 %")
 
 
-def test_r_over_q_against_cavsim2d_bare_contour(tesla):
+def test_r_over_q_against_cavsim2d_bare_contour(tesla, verification):
     """The honest number: the bare contour's R/Q is below the published one, as cavsim2d finds."""
     assert tesla.r_over_q_ohm < 1036.0
     # cavsim2d on the same contour: 1011.868 Ohm (5e-4 apart; 1.2e-4 with both meshes refined)
@@ -68,6 +75,8 @@ def test_r_over_q_against_cavsim2d_bare_contour(tesla):
     assert tesla.r_over_q_iris_to_iris_ohm > tesla.r_over_q_ohm
     text = summary_markdown(tesla)
     assert f"{tesla.r_over_q_ohm:.1f} Ohm, {100 * (tesla.r_over_q_ohm / 1036 - 1):+.2f} %" in text
+    verification("RF, TESLA pi mode R/Q vs cavsim2d", "cavsim2d 0.1.1, same contour and closure: 1011.868 Ohm",
+                 abs(tesla.r_over_q_ohm / 1011.868 - 1), "< 2e-3 relative")
 
 
 def test_field_flatness_and_eacc(tesla):

@@ -18,7 +18,7 @@ REDUCED = bool(os.environ.get("CAVITYROM_REDUCED"))
 
 
 @pytest.mark.slow
-def test_halving_mesh_sizes_converges():
+def test_halving_mesh_sizes_converges(verification):
     cfg = load_config(overrides=["geometry.cells=3"] if REDUCED else [])
     geom = build_geometry(cfg.geometry)
     coarse = analyse_rf(geom, cfg.rf)
@@ -31,3 +31,8 @@ def test_halving_mesh_sizes_converges():
     # the surface peaks converge too (gradients at the wall: looser)
     assert abs(coarse.epk_over_eacc / fine.epk_over_eacc - 1) < 1e-2
     assert abs(coarse.bpk_over_eacc_mt_per_mv_m / fine.bpk_over_eacc_mt_per_mv_m - 1) < 1e-2
+    body = "three TESLA cells (reduced)" if REDUCED else "TESLA nine-cell"
+    verification(f"RF, {body}: pi mode frequency, halving both mesh sizes", "the refined discretisation",
+                 abs(coarse.pi_mode_frequency_hz / fine.pi_mode_frequency_hz - 1), "< 1e-5 relative")
+    verification(f"RF, {body}: R/Q, halving both mesh sizes", "the refined discretisation",
+                 abs(coarse.r_over_q_ohm / fine.r_over_q_ohm - 1), "< 2e-3 relative")

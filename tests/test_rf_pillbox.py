@@ -38,19 +38,25 @@ def test_mesh_boundaries_closed_contour(pillbox):
     assert on.all()
 
 
-def test_tm010_frequency(pillbox):
+def test_tm010_frequency(pillbox, verification):
     f = pillbox.frequencies_hz[0]
     assert abs(f / (X01 * C0 / (2 * np.pi * R)) - 1) < 1e-4
+    verification("RF pillbox: TM010 frequency", "closed form x01 c / (2 pi R)",
+                 abs(f / (X01 * C0 / (2 * np.pi * R)) - 1), "< 1e-4 relative")
 
 
-def test_tm020_and_tm011_against_bessel_roots(pillbox):
+def test_tm020_and_tm011_against_bessel_roots(pillbox, verification):
     # R = 2d: TM020 (x02/R = 55.2 /m) lies below TM011 (sqrt((x01/R)^2 + (pi/d)^2) = 67.3 /m)
     f = pillbox.frequencies_hz
     assert abs(f[1] / _exact(2, 0) - 1) < 1e-4
     assert abs(f[2] / _exact(1, 1) - 1) < 1e-4
+    verification("RF pillbox: TM020 frequency", "closed form (Bessel root x02)", abs(f[1] / _exact(2, 0) - 1),
+                 "< 1e-4 relative")
+    verification("RF pillbox: TM011 frequency", "closed form (x01, p = 1)", abs(f[2] / _exact(1, 1) - 1),
+                 "< 1e-4 relative")
 
 
-def test_tm010_fields_are_bessel(pillbox):
+def test_tm010_fields_are_bessel(pillbox, verification):
     """E_z(r) = E0 J0(kr) and no E_r anywhere inside (TM010 has no z dependence)."""
     field = ModeField.from_modes(pillbox, 0)
     k = 2 * np.pi * field.frequency_hz / C0
@@ -62,9 +68,12 @@ def test_tm010_fields_are_bessel(pillbox):
     assert np.max(np.abs(Er)) < 1e-3 * abs(E0)
     # H_phi = -(E0/eta) J1(kr) in magnitude (Ampère: rH = i omega eps0 ∫ Ez r dr)
     assert np.max(np.abs(np.abs(H) * ETA0 / abs(E0) - j1(k * r))) < 2e-4
+    verification("RF pillbox: TM010 E_z(r) / E0", "J0(kr)", np.max(np.abs(Ez / E0 - j0(k * r))), "< 5e-4")
+    verification("RF pillbox: TM010 eta |H_phi(r)| / E0", "J1(kr)",
+                 np.max(np.abs(np.abs(H) * ETA0 / abs(E0) - j1(k * r))), "< 2e-4")
 
 
-def test_r_over_q_and_geometry_factor_closed_form(pillbox):
+def test_r_over_q_and_geometry_factor_closed_form(pillbox, verification):
     fom = mode_figures(ModeField.from_modes(pillbox, 0))
     k = 2 * np.pi * fom.frequency_hz / C0
     T = np.sin(k * D / 2) / (k * D / 2)
@@ -72,9 +81,13 @@ def test_r_over_q_and_geometry_factor_closed_form(pillbox):
     G = ETA0 * X01 / (2 * (1 + R / D))
     assert abs(fom.r_over_q_ohm / r_over_q - 1) < 1e-4
     assert abs(fom.geometry_factor_ohm / G - 1) < 1e-4
+    verification("RF pillbox: TM010 R/Q", "closed form 2 d T² eta / (pi x01 R J1(x01)²)",
+                 abs(fom.r_over_q_ohm / r_over_q - 1), "< 1e-4 relative")
+    verification("RF pillbox: TM010 geometry factor G", "closed form eta x01 / (2 (1 + R/d))",
+                 abs(fom.geometry_factor_ohm / G - 1), "< 1e-4 relative")
 
 
-def test_energy_equipartition(pillbox):
+def test_energy_equipartition(pillbox, verification):
     """At resonance the electric and magnetic stored energies are equal (Poynting)."""
     from skfem import Functional
 
@@ -91,3 +104,4 @@ def test_energy_equipartition(pillbox):
     We = 0.5 * EPS0 * 2 * np.pi * e2.assemble(field.basis, h=h) / (w * EPS0) ** 2
     Wm = 0.5 * MU0 * field.volume_h2()
     assert abs(We / Wm - 1) < 1e-6
+    verification("RF pillbox: TM010 We/Wm", "energy equipartition at resonance", abs(We / Wm - 1), "< 1e-6")

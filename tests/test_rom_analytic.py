@@ -12,7 +12,7 @@ from cavityrom.rom import UniformRod, fit_wave_speed, paper_input_vectors, rod_r
 ROD = UniformRod(length_m=1.3, mass_kg=21.8, wave_speed_m_s=1100.0)
 
 
-def test_paper_vectors_exactly_as_printed():
+def test_paper_vectors_exactly_as_printed(verification):
     """Oracle: the printed eqs. 26, 27, 28 and 30 of the paper, entry by entry."""
     v = paper_input_vectors(6)
     assert v["b1"].tolist() == [0, 1, 0, 1, 0, 1]
@@ -20,6 +20,10 @@ def test_paper_vectors_exactly_as_printed():
     assert v["b3"].tolist() == [1, -1, 1, -1, 1, -1]
     assert v["C"].tolist() == [1, 1, 1, 1, 1, 1]
     assert v["C_fixed_free"].tolist() == [1, 1, 1, 1, 1, 1]
+    printed = {"b1": [0, 1] * 3, "b2": [1] * 6, "b3": [1, -1] * 3, "C": [1] * 6, "C_fixed_free": [1] * 6}
+    verification("paper's rod model: input and output vectors (6 modes), largest entry difference",
+                 "printed eqs. 26, 27, 28 and 30 of the paper", max(np.abs(v[k] - w).max() for k, w in printed.items()),
+                 "exact (entry by entry)")
 
 
 def test_paper_mid_fixed_residues_alternate_but_true_ones_do_not():
@@ -119,7 +123,7 @@ def test_sensor_and_mass_normalisation_give_the_same_transfer_function():
     assert np.all(rod_rom(ROD, "mid-fixed", 4, normalisation="sensor").c == 1.0)
 
 
-def test_true_virtual_work_of_design_actuation():
+def test_true_virtual_work_of_design_actuation(verification):
     """Oracle: virtual work by hand, 1 N per end face: free-free b = 1 - (-1)^n over n = 1, 3, ...;
     fixed-free b = 1; mid-fixed squeeze member b = 2; and eq. 34 for fixed-free (b = c = 1)."""
     assert rod_rom(ROD, "free-free", 3, normalisation="sensor").b.tolist() == [2, 2, 2]
@@ -130,6 +134,8 @@ def test_true_virtual_work_of_design_actuation():
     s = 2j * np.pi * 50.0
     eq34 = np.sum(1 / (rom.modal_mass_kg * s**2 + rom.modal_stiffness_n_per_m))
     assert rom.frequency_response([50.0])[0] == pytest.approx(eq34, rel=1e-12)
+    verification("paper's rod model: fixed-free transfer function at 50 Hz, 3 modes", "eq. 34 of the paper (b = c = 1)",
+                 abs(rom.frequency_response([50.0])[0] / eq34 - 1), "< 1e-12 relative (exact to round-off)")
 
 
 def test_fit_wave_speed_round_trip_and_bad_input():

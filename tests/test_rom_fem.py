@@ -171,7 +171,7 @@ def test_static_correction_gives_the_full_models_static_gain(tesla):
 
 
 @pytest.mark.parametrize("bc", ["fixed-free", "mid-fixed", "free-free"])
-def test_rom_matches_full_fe_harmonic_response(tesla, bc):
+def test_rom_matches_full_fe_harmonic_response(tesla, bc, verification):
     """Oracle: direct sparse solve of (K - w^2 M + i w alpha M) x = f on the whole n = 0 mesh at
     200 frequencies up to the ROM's top mode; same (mass-proportional) damping in the ROM.
     Within 2 % outside +-3 % bands around resonances and anti-resonances, with the static
@@ -183,9 +183,12 @@ def test_rom_matches_full_fe_harmonic_response(tesla, bc):
     assert check.frequencies_hz[-1] == pytest.approx(rom.frequencies_hz.max())
     assert check.max_error < 0.02
     assert check.max_error_no_static > 2 * check.max_error
+    verification(f"ROM vs full FE harmonic response, {bc}, {rom.frequencies_hz.size} modes to 2.6 kHz (4 mm mesh)",
+                 "full n = 0 FE solves at 200 frequencies, outside +-3 % bands", check.max_error,
+                 "< 2 % up to the top mode")
 
 
-def test_small_rom_is_accurate_only_below_its_first_antiresonances(tesla):
+def test_small_rom_is_accurate_only_below_its_first_antiresonances(tesla, verification):
     """Oracle: direct FE response. The 3-mode mid-fixed ROM (the control design model) meets 2 %
     from 0 Hz past its first resonance, then fails near anti-resonances (the dynamic residual of
     the omitted modes, which a constant feedthrough cannot hold) -- the reported limit."""
@@ -194,9 +197,11 @@ def test_small_rom_is_accurate_only_below_its_first_antiresonances(tesla):
     check = check_response(system, rom, sols["mid-fixed"], n_frequencies=200)
     assert 1.5 * rom.frequencies_hz[0] < check.valid_up_to_hz < rom.frequencies_hz[-1]
     assert check.max_error_no_static > check.max_error
+    verification("3-mode mid-fixed ROM: within 2 % of full FE up to [Hz]", "full n = 0 FE harmonic response",
+                 check.valid_up_to_hz, f"between 1.5 f1 = {1.5 * rom.frequencies_hz[0]:.0f} Hz and the top mode")
 
 
-def test_fixed_free_effective_masses_add_up_to_the_cavity_mass(tesla):
+def test_fixed_free_effective_masses_add_up_to_the_cavity_mass(tesla, verification):
     """Oracle: modal completeness -- for base excitation the effective axial masses of all modes
     sum to the (free part of the) body mass; 150 n = 0 modes reach it within 2 %."""
     system, _ = tesla
@@ -206,6 +211,9 @@ def test_fixed_free_effective_masses_add_up_to_the_cavity_mass(tesla):
     assert res["fraction_reached"] <= 1.0 + 1e-9
     assert 3 <= res["modes_to_90_percent"] <= 10
     assert res["longitudinal_modes_to_90_percent"] >= 2
+    verification(f"effective axial masses, fixed-free, {80 if REDUCED else 150} modes (fraction of the mass)",
+                 "cavity mass (modal completeness)", res["fraction_reached"],
+                 "<= 1 (reduced form)" if REDUCED else "within 2 % of 1")
 
 
 def test_mid_fixed_pairs_of_the_two_half_cavities(tesla):

@@ -10,15 +10,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import nbformat
 import pytest
 from baseline import RTOL
-from nbclient import NotebookClient
+from gallery import execute
 
 import cavityrom as cr
 
 DATA = Path(__file__).parent / "data" / "baseline_default"
-NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "00_scripting.ipynb"
 
 
 def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
@@ -43,16 +41,9 @@ def test_five_calls_on_the_default_config_are_silent_and_equal_the_run(capfd):
     assert len(table.rows) == 24
 
 
-def test_scripting_notebook_runs_and_asserts_its_numbers(tmp_path, monkeypatch):
+def test_scripting_notebook_runs_and_asserts_its_numbers(tmp_path):
     """The notebook's own asserts: ROM frequency = modal frequency (1e-9), attenuation >= target,
-    save/load round trips; here on a coarse one-cell cavity."""
-    monkeypatch.setenv("CAVITYROM_NOTEBOOK_OVERRIDES",
-                       json.dumps(["geometry.cells=1", "mesh.size_mm=2.8", "modes.count=6"]))
-    monkeypatch.setenv("OMP_NUM_THREADS", "1")
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()
-    last = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream")
-    result = json.loads(last.strip().splitlines()[-1])
+    save/load round trips; here on a coarse one-cell cavity (``notebooks/gallery.py``)."""
+    _, result = execute("00_scripting.ipynb", tmp_path)
     assert result["rows"] == 24 and result["gamma"] > 0
     assert min(result["attenuation_db"]) >= cr.load_config().control.target_attenuation_db - 1e-6

@@ -8,24 +8,12 @@ within 10 %.
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
-import nbformat
 import pytest
-from nbclient import NotebookClient
-
-NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "03_sweeps.ipynb"
+from gallery import execute
 
 
-def test_sweeps_notebook_runs_and_asserts_its_numbers(tmp_path, monkeypatch):
-    monkeypatch.setenv("CAVITYROM_NOTEBOOK_OVERRIDES",
-                       json.dumps(["geometry.cells=1", "mesh.size_mm=2.8", "modes.count=3"]))
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()
-    last = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream")
-    res = json.loads(last.strip().splitlines()[-1])
+def test_sweeps_notebook_runs_and_asserts_its_numbers(tmp_path):
+    _, res = execute("03_sweeps.ipynb", tmp_path)
     assert res["grid_walls"] == pytest.approx([2.6, 2.8, 3.0]) and res["n_mc"] == 20
     for name in ("f_longitudinal_free-free_hz", "f_bending_free-free_hz"):
         r = res[name]

@@ -29,13 +29,15 @@ from pathlib import Path
 
 TRUE = {"geometry.wall_thickness_mm": 3.1, "material.youngs_modulus_gpa": 112.0}
 SUPPORTS = ["fixed-free", "mid-fixed"]
+_CACHE = tempfile.mkdtemp(prefix="bench-calibrate-cache-")
 
 
 def _cli(args: list[str]) -> float:
     """Seconds of one `cavityrom ...` subprocess (which must succeed)."""
     t = time.perf_counter()
+    # a stage cache of its own: a cache of earlier runs would serve the targets' modes command
     subprocess.run([sys.executable, "-m", "cavityrom.cli", *args, "--quiet"], check=True,
-                   env=dict(os.environ, MPLBACKEND="Agg"))
+                   env=dict(os.environ, MPLBACKEND="Agg", CAVITYROM_CACHE=_CACHE))
     return time.perf_counter() - t
 
 

@@ -253,14 +253,15 @@ def timing(cfg, size_mm: float, count: int, repeat: int, peer: bool,
 def modes_command(count: int = 12) -> None:
     """``cavityrom modes --harmonics 0,1 --count 12`` in a fresh interpreter, wall seconds."""
     with tempfile.TemporaryDirectory() as tmp:
+        # --no-cache: the command computes (a stage cache of an earlier run would serve it)
         cmd = [sys.executable, "-m", "cavityrom.cli", "modes", "--harmonics", "0,1", "--count",
-               str(count), "--out", tmp, "--quiet"]
+               str(count), "--out", tmp, "--quiet", "--no-cache"]
         t = time.perf_counter()
         subprocess.run(cmd, check=True)
         wall = time.perf_counter() - t
         summary = open(os.path.join(tmp, "summary.md"), encoding="utf-8").read()
-    steps = [line for line in summary.splitlines() if line.startswith("| ") and "(s)" not in line
-             and "---" not in line][:3]
+    timing = summary.split("| step | time (s) |", 1)[1].split("\n\n", 1)[0]   # the stage's timing table
+    steps = [line for line in timing.splitlines() if line.startswith("| ") and "---" not in line]
     print(f"== cavityrom modes --harmonics 0,1 --count {count}: {wall:.2f} s wall, whole command "
           f"(target <= 5 s; load average {os.getloadavg()[0]:.1f})")
     for line in steps:

@@ -68,22 +68,6 @@ def small_run(tmp_path_factory):
         return cfg, out, run_pipeline(cfg, out)
 
 
-# ------------------------------------------------------------------ the order of the files
-#: the longest files (seconds on the 2-core machine, from --durations), handed out first, so that
-#: the two xdist workers (one file each at a time) finish together instead of one waiting for the
-#: other's last long file; the first two alternate a file that computes the shared small run
-#: with one that does not need it
-LONGEST_FIRST = ("test_stage_protocol.py", "test_bad_inputs.py", "test_pipeline.py", "test_graph.py",
-                 "test_sweep_cluster.py", "test_fork.py", "test_control_fe.py", "test_rom_fem.py",
-                 "test_scripting.py")
-
-
-def pytest_collection_modifyitems(config, items):
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    order = {id(item): k for k, item in enumerate(items)}
-    items.sort(key=lambda item: (rank.get(item.path.name, len(rank)), order[id(item)]))
-
-
 # ------------------------------------------------------------------ the verification table
 #: where a session writes the verification rows its passing tests recorded (unset: nowhere);
 #: docs/verification.md renders docs/_data/verification_tests.json, which `.ci/run` refreshes

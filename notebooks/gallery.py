@@ -13,15 +13,15 @@ notebook itself otherwise: in CI (``.ci/run``) each notebook runs once, not twic
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import nbformat
 from nbclient import NotebookClient
+
+from cavityrom._environ import environment
 
 __all__ = ["HERE", "SETTINGS", "NAMES", "execute", "kept_copy", "same_cells"]
 
@@ -42,24 +42,6 @@ _INLINE = "module://matplotlib_inline.backend_inline"
 KEEP_ENV = "CAVITYROM_EXECUTED_NOTEBOOKS"
 
 
-@contextlib.contextmanager
-def _environment(values: dict[str, str | None]) -> Iterator[None]:
-    old = {k: os.environ.get(k) for k in values}
-    try:
-        for k, v in values.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-        yield
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
 def execute(name: str, workdir: Path, timeout_s: int = 300) -> tuple[Any, dict[str, Any]]:
     """Run notebook ``name`` in ``workdir``; returns the executed notebook and its last JSON line.
 
@@ -67,7 +49,7 @@ def execute(name: str, workdir: Path, timeout_s: int = 300) -> tuple[Any, dict[s
     ``$CAVITYROM_EXECUTED_NOTEBOOKS`` set, the executed copy is written there too.
     """
     nb = nbformat.read(HERE / name, as_version=4)
-    with _environment({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": _INLINE,
+    with environment({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": _INLINE,
                        **SETTINGS[name]}):
         NotebookClient(nb, timeout=timeout_s, kernel_name="python3",
                        resources={"metadata": {"path": str(workdir)}}).execute()

@@ -55,7 +55,7 @@ KNOWN_FIGURE_CODE = {
 
 # ------------------------------------------------------------------------------- layers
 #: top-level modules that build on nothing of the package but each other
-BASE = {"_io", "_layout", "_progress", "_version", "api", "cache", "config", "config_schema", "errors",
+BASE = {"_environ", "_io", "_layout", "_progress", "_version", "api", "cache", "config", "config_schema", "errors",
         "executor", "linalg", "lti", "outdir", "paper", "report", "stage", "supports"}
 #: what runs, checks, sweeps and fits stages, and the command line
 ORCHESTRATION = {"cache_command", "calibrate", "cli", "command", "config_command", "graph",

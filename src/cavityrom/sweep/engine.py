@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 from urllib.parse import urlparse
 
+from .._environ import environment
 from ..errors import InputError
 
 __all__ = ["check_scheduler", "check_scheduler_address", "check_workers", "max_workers", "connect",
@@ -160,20 +161,13 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
             yield client
         return
     n = workers or os.cpu_count() or 1
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    os.environ.update({k: "1" for k in _THREAD_VARS})  # inherited by the worker processes
-    try:
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                          dashboard_address=":0", host="127.0.0.1") as cluster, \
-                Client(cluster) as client:
-            logger.info("sweep: local cluster of %d workers (1 thread each)", n)
-            yield client
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    # one BLAS thread per worker: the worker processes inherit the variables
+    with environment({k: "1" for k in _THREAD_VARS}), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                         dashboard_address=":0", host="127.0.0.1") as cluster, \
+            Client(cluster) as client:
+        logger.info("sweep: local cluster of %d workers (1 thread each)", n)
+        yield client
 
 
 class Progress:

@@ -91,7 +91,7 @@ def _cell(value) -> str:
 
 def _verification_page() -> str:
     """The rows the test suite's passing tests recorded (``verification`` fixture in
-    ``tests/conftest.py``), grouped by test file."""
+    ``tests/conftest.py``), in the order of their test ids."""
     import json
 
     path = Path(os.environ.get("CAVITYROM_VERIFICATION_OUT") or HERE / "_data" / "verification_tests.json")

@@ -43,9 +43,9 @@ def model():
     return build_reduced_model(cfg, params, TOLERANCE, training=6, max_snapshots=6, seed=1), params
 
 
-def _errors(model, cfg):
+def _errors(model, cfg, mesh_free=True):
     """(reduced solution, relative errors and estimates of every elastic mode vs the truth)."""
-    sol = model.solve(cfg, enrich=False)
+    sol = model.solve(cfg, enrich=False, mesh_free=mesh_free)
     truth = truncated(model.truth(cfg), model.count)
     errs, ests = [], []
     for key, est in sol.estimates.items():
@@ -62,24 +62,31 @@ def test_reduced_frequencies_within_tolerance_and_estimates_bound_errors(model, 
     rng = np.random.default_rng(7)
     effectivities = []
     worst, lowest = 0.0, np.inf
+    floor = max(m.floor.values())
+    assert 0 < floor < 0.1 * TOLERANCE      # the interpolated operators: measured, and small
     for _ in range(3):
         cfg = config_with(m.config, params, [p.lo + rng.random() * p.span for p in params])
         sol, err, est = _errors(m, cfg)
-        assert sol.method == "reduced"
+        assert sol.method == "reduced" and sol.mesh_free
         assert np.max(np.abs(err)) <= TOLERANCE
         assert np.all(est >= np.abs(err) - TRUTH_FLOOR)
-        # Courant-Fischer: never below the truth (beyond its precision)
-        assert np.all(err >= -TRUTH_FLOOR)
+        # the interpolated pencil may lie below the truth by its interpolation error only
+        assert np.all(err >= -floor - TRUTH_FLOOR)
         big = np.abs(err) > 10 * TRUTH_FLOOR
         effectivities += list(est[big] / np.abs(err[big]))
-        worst, lowest = max(worst, np.max(np.abs(err))), min(lowest, err.min())
+        worst = max(worst, np.max(np.abs(err)))
+        # the moved mesh's exact projection: Courant-Fischer, never below the truth
+        moved, err_m, _ = _errors(m, cfg, mesh_free=False)
+        assert not moved.mesh_free and np.max(np.abs(err_m)) <= TOLERANCE
+        assert np.all(err_m >= -TRUTH_FLOOR)
+        lowest = min(lowest, err_m.min())
     assert effectivities and min(effectivities) >= 1.0
-    verification("reduced basis, one cell, 3 samples in the box: frequency error",
+    verification("reduced basis (mesh-free), one cell, 3 samples in the box: frequency error",
                  "full FE solve (shift-invert Lanczos) on the same moved mesh", worst, f"<= {TOLERANCE:g} relative")
     verification("reduced basis: smallest effectivity (estimate / error)", "the truth's error", min(effectivities),
                  ">= 1")
-    verification("reduced basis: smallest signed error (reduced - truth) / truth", "Courant-Fischer: Ritz values >= "
-                 "eigenvalues", lowest, f">= -{TRUTH_FLOOR:g}")
+    verification("reduced basis on the moved mesh: smallest signed error (reduced - truth) / truth",
+                 "Courant-Fischer: Ritz values >= eigenvalues", lowest, f">= -{TRUTH_FLOOR:g}")
 
 
 def test_leaving_the_box_is_solved_in_full_or_certified(model, verification):
@@ -238,3 +245,98 @@ def test_reduced_row_statics_are_the_full_statics_of_the_moved_mesh(model):
         d.axial_stiffness_n_per_m * 1e-6, rel=1e-9)
     assert row["outputs"]["tuning_sensitivity_khz_per_mm"] == pytest.approx(
         d.tuning_sensitivity_hz_per_m * 1e-6, rel=1e-9)
+
+
+def test_group_operators_sum_to_the_assembled_operators(model, verification):
+    """Oracle: :class:`FourierOperators` of the whole moved mesh. The element groups of the
+    separable decomposition (rest and each pipe) partition the triangles, so their parts sum to
+    the assembled K(n) and M(n) to round-off."""
+    from cavityrom.fem.system import FourierOperators, group_operators
+    from cavityrom.rb.affine import element_groups
+
+    m, params = model
+    cfg = config_with(m.config, params, [p.lo + 0.7 * p.span for p in params])
+    cavity = m.moved_cavity(cfg)
+    mesh, facets = cavity.to_skfem()
+    groups = element_groups(m.morph, m.config)
+    assert sum(g.size for g in groups.values()) == mesh.t.shape[1]
+    assert groups["pipe0"].size and groups["pipe1"].size
+    parts = group_operators(mesh, cfg.material, groups, template=m.nominal_operators)
+    whole = FourierOperators(mesh, facets, cfg.material, template=m.nominal_operators)
+    worst = 0.0
+    for n in (0, 1):
+        K, M = whole.system(n).K.toarray(), whole.system(n).M.toarray()
+        Ks, Ms = np.zeros_like(K), np.zeros_like(M)
+        for op in parts.values():
+            Ks[np.ix_(op.dofs, op.dofs)] += op.stiffness(n).toarray()
+            Ms[np.ix_(op.dofs, op.dofs)] += op.mass(n).toarray()
+        worst = max(worst, np.abs(Ks - K).max() / np.abs(K).max(), np.abs(Ms - M).max() / np.abs(M).max())
+    assert worst < 1e-13
+    verification("element groups of the separable decomposition, summed", "FourierOperators of the whole mesh",
+                 worst, "< 1e-13 relative")
+
+
+def test_strain_gram_is_the_stiffness_gram():
+    """Oracle: XᵀKX with the assembled K, for random vectors (no cancellation to speak of)."""
+    from cavityrom.fem import assemble, tube_mesh
+
+    mesh, facets = tube_mesh(0.039, 0.0028, 0.3, n_radial=2, n_axial=12)
+    system = assemble(mesh, facets, load_config().material, harmonic=2)
+    X = np.random.default_rng(1).standard_normal((system.ndof, 5))
+    W = np.random.default_rng(2).standard_normal((system.ndof, 3))
+    G = system.strain_operator.gram(X, 2)
+    assert np.allclose(G, X.T @ (system.K @ X), rtol=1e-11, atol=1e-11 * np.abs(G).max())
+    assert np.allclose(system.strain_operator.gram(X, 2, W), X.T @ (system.K @ W), rtol=1e-11,
+                       atol=1e-11 * np.abs(G).max())
+    assert np.allclose(np.diag(G), system.stiffness_energy(X), rtol=1e-12)
+
+
+def test_lagrange_weights_reproduce_polynomials_and_whitened_rows_give_the_dual_norm():
+    """Oracles: interpolation on N Chebyshev points is exact for degree < N; with Ω = I the
+    whitened rows give bᵀA⁻¹b exactly (the sketch's expectation)."""
+    from cavityrom.linalg import factorise
+    from cavityrom.rb.affine import chebyshev_points, lagrange_weights
+
+    x = chebyshev_points(2.6, 3.0, 6)
+    for t in (2.55, 2.71, 2.8, 3.0, x[2]):
+        w = lagrange_weights(x, t)
+        assert w.sum() == pytest.approx(1.0, abs=1e-14)
+        assert w @ (x ** 5 - 3 * x ** 2) == pytest.approx(t ** 5 - 3 * t ** 2, rel=1e-12)
+    n = 200
+    A = sp.random(n, n, density=0.03, random_state=4)
+    A = (A + A.T + 10 * sp.eye(n)).tocsr()
+    f = factorise(A)
+    b = np.random.default_rng(5).standard_normal(n)
+    W = f.whitened_rows(np.eye(n))
+    assert float(np.sum((W @ b) ** 2)) == pytest.approx(float(b @ f.solve(b)), rel=1e-12)
+
+
+def test_reduced_statics_within_their_estimates(model, verification):
+    """Oracle: the detuning stage's stretch case on the same moved mesh (one factorisation, the
+    RF mode of the sample's contour). The stiffness is a compliance: its estimate is the
+    Galerkin error itself; df/dL carries the RF mesh's noise, measured into its floor."""
+    from cavityrom.rb.statics import truth_statics
+
+    m, params = model
+    rng = np.random.default_rng(11)
+    pool = [config_with(m.config, params, [p.lo + rng.random() * p.span for p in params]) for _ in range(4)]
+    m.build_statics(pool)
+    try:
+        worst = {"stiffness": 0.0, "tuning": 0.0}
+        for _ in range(2):
+            cfg = config_with(m.config, params, [p.lo + rng.random() * p.span for p in params])
+            red = m.solve_statics(cfg)
+            _, k, t = truth_statics(m, cfg)
+            err = {"stiffness": abs(red.axial_stiffness_n_per_m / k - 1),
+                   "tuning": abs(red.tuning_sensitivity_hz_per_m / t - 1)}
+            for key in err:
+                assert err[key] <= red.estimates[key]
+                worst[key] = max(worst[key], err[key])
+            assert red.galerkin["stiffness"] <= TOLERANCE and err["stiffness"] <= TOLERANCE
+            assert err["tuning"] < 1e-4
+    finally:
+        m.statics = None
+    verification("reduced statics, one cell: axial stiffness", "full static solve on the same moved mesh",
+                 worst["stiffness"], f"<= its estimate and {TOLERANCE:g}")
+    verification("reduced statics, one cell: df/dL", "full static solve and RF mode of the sample",
+                 worst["tuning"], "<= its estimate, < 1e-4 (RF mesh noise)")

@@ -128,6 +128,8 @@ _PTR = ctypes.c_void_p
 #: dpbtrf(uplo, n, kd, ab, ldab, info) and dpbtrs(uplo, n, kd, nrhs, ab, ldab, b, ldb, info)
 _DPBTRF = _lapack("dpbtrf", _CHAR, _INT, _INT, _PTR, _INT, _INT)
 _DPBTRS = _lapack("dpbtrs", _CHAR, _INT, _INT, _INT, _PTR, _INT, _PTR, _INT, _INT)
+#: dtbtrs(uplo, trans, diag, n, kd, nrhs, ab, ldab, b, ldb, info)
+_DTBTRS = _lapack("dtbtrs", _CHAR, _CHAR, _CHAR, _INT, _INT, _INT, _PTR, _INT, _PTR, _INT, _INT)
 
 
 def _ref(value: int):
@@ -168,6 +170,22 @@ class BandedCholesky:
             return x
         out = np.empty_like(x)
         out[self.perm] = x
+        return out
+
+    def whitened_rows(self, omega: np.ndarray) -> np.ndarray:
+        """Ω L⁻¹ P for rows Ω (k, n): with W this, ‖W b‖² = (Ω z)ᵀ(Ω z) for z = L⁻¹Pb, whose
+        norm is bᵀA⁻¹b, so a Gaussian Ω sketches the dual norm (dtbtrs on Lᵀ)."""
+        z = np.array(np.asarray(omega, dtype=float).T, order="F", copy=True)
+        info = ctypes.c_int(0)
+        _DTBTRS(b"L", b"T", b"N", _ref(self.n), _ref(self.kd), _ref(z.shape[1]),
+                self.factor.ctypes.data, _ref(self.kd + 1), z.ctypes.data, _ref(self.n),
+                ctypes.byref(info))
+        if info.value != 0:
+            raise np.linalg.LinAlgError(f"dtbtrs: info = {info.value}")
+        if self.perm is None:
+            return np.ascontiguousarray(z.T)
+        out = np.empty((z.shape[1], self.n))
+        out[:, self.perm] = z.T
         return out
 
 

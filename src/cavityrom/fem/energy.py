@@ -126,6 +126,56 @@ class StrainEnergy:
         #: (E, 18): the dof of each local column (c, a)
         self.dofs = (3 * nodes.T[:, None, :] + np.arange(3)[None, :, None]).reshape(ne, 3 * nloc)
 
+    def _strains(self, block: np.ndarray, part: slice, n: int) -> np.ndarray:
+        """y of eq. (2) at the points of the elements ``part`` for the columns of ``block``:
+        (elements, 6Q, k)."""
+        ne, rows, cols = self.DA.shape
+        nq, nloc = rows // 6, cols // 3
+        k = block.shape[1]
+        Xe = block[self.dofs[part]]                               # (e, 18, k)
+        Y = np.matmul(self.DA[part], Xe)                          # (e, 6Q, k)
+        if n:   # + n Lᵀ B F: U_c / r at the points, (e, 3, Q, k), mixed by Lᵀ B
+            V = np.matmul(self.over_r[part, None], Xe.reshape(-1, 3, nloc, k))
+            Y += np.matmul(n * self.WB, V.reshape(-1, 3, nq * k)).reshape(Y.shape)
+        return Y
+
+    def gram(self, X: np.ndarray, n: int, W: np.ndarray | None = None) -> np.ndarray:
+        """XᵀK(n)X (without springs) as c_n Σ_e Y_eᵀY_e: the Gram matrix of the columns of ``X``
+        in the strain energy, a sum of positive semi-definite element terms (XᵀK(n)W with ``W``).
+
+        The assembled K cancels in XᵀKX as in xᵀKx (module docstring): for a reduced basis of
+        low modes its entries would be fixed only to about 1e-7 of the lowest Ritz value. The
+        strains y of eq. (2) do not cancel, so this Gram gives every Ritz value of the basis to
+        a few ε of itself (:mod:`cavityrom.rb`).
+
+        Parameters
+        ----------
+        X : (ndof, k) array
+        n : int
+            Fourier harmonic of the strains.
+        W : (ndof, l) array, optional
+            Other columns (default ``X``).
+
+        Returns
+        -------
+        (k, l) array
+        """
+        blocks = []
+        for A in (X, X if W is None else W):
+            A = np.asarray(A, dtype=float)
+            if A.ndim != 2 or A.shape[0] != self.ndof:
+                raise ValueError(f"expected an ({self.ndof}, k) block, got shape {A.shape}")
+            blocks.append(np.ascontiguousarray(A))
+        out = np.zeros((blocks[0].shape[1], blocks[1].shape[1]))
+        for e in range(0, self.DA.shape[0], CHUNK):
+            part = slice(e, e + CHUNK)
+            Y = self._strains(blocks[0], part, n).reshape(-1, out.shape[0])
+            Z = Y if W is None else self._strains(blocks[1], part, n).reshape(-1, out.shape[1])
+            out += Y.T @ Z
+        if W is None:
+            out = 0.5 * (out + out.T)
+        return harmonic_weight(n) * out
+
     def __call__(self, X: np.ndarray, n: int) -> np.ndarray:
         """c_n Σ_q w_q r_q ε_qᵀ D ε_q (eq. 1 without the springs) of each column of ``X``.
 
@@ -147,8 +197,7 @@ class StrainEnergy:
             return float(self(X[:, None], n)[0])
         if X.shape[0] != self.ndof:
             raise ValueError(f"vectors of length {X.shape[0]}, not {self.ndof} dofs")
-        ne, rows, cols = self.DA.shape
-        nq, nloc = rows // 6, cols // 3
+        ne = self.DA.shape[0]
         out = np.empty(X.shape[1])
         for start in range(0, X.shape[1], BLOCK):
             block = np.ascontiguousarray(X[:, start:start + BLOCK])
@@ -156,11 +205,7 @@ class StrainEnergy:
             per_element = np.empty((k, ne))
             for e in range(0, ne, CHUNK):      # chunks: the work arrays stay small and reused
                 part = slice(e, e + CHUNK)
-                Xe = block[self.dofs[part]]                               # (e, 18, k)
-                Y = np.matmul(self.DA[part], Xe)                          # (e, 6Q, k)
-                if n:   # + n Lᵀ B F: U_c / r at the points, (e, 3, Q, k), mixed by Lᵀ B
-                    V = np.matmul(self.over_r[part, None], Xe.reshape(-1, 3, nloc, k))
-                    Y += np.matmul(n * self.WB, V.reshape(-1, 3, nq * k)).reshape(Y.shape)
+                Y = self._strains(block, part, n)
                 per_element[:, part] = np.einsum("eqk,eqk->ke", Y, Y)    # squares: >= 0
             out[start:start + k] = per_element.sum(axis=1)                # pairwise over elements
         return harmonic_weight(n) * out

@@ -26,7 +26,8 @@ from .springs import with_end_spring
 from .supports import check_count, check_harmonic, check_support
 from .system import COMPONENTS, FourierOperators, HarmonicSystem
 
-__all__ = ["compute_modes", "assemble_operators", "modes_of", "describe_modes", "available_cores"]
+__all__ = ["compute_modes", "assemble_operators", "modes_of", "describe_modes", "mode_rows",
+           "available_cores"]
 
 logger = logging.getLogger(__name__)
 
@@ -45,10 +46,19 @@ def describe_modes(system: HarmonicSystem, bc: str, sol) -> list[Mode]:
     families, energy shares and effective masses), rigid modes first as solved."""
     n = system.harmonic
     shares = energy_shares(system, sol.shapes)
-    meff = effective_axial_mass(system, sol.shapes) if n == 0 else [None] * len(shares)
+    meff = effective_axial_mass(system, sol.shapes) if n == 0 else None
+    return mode_rows(bc, n, sol.frequencies_hz, sol.rigid, shares, meff, sol.residuals)
+
+
+def mode_rows(bc: str, n: int, frequencies_hz, rigid, shares, meff, residuals) -> list[Mode]:
+    """:class:`Mode` rows from the quantities of one pair's modes: frequencies (Hz), rigidity,
+    kinetic-energy shares (k, 3) in (r, z, θ), effective axial masses (kg; None for n >= 1)
+    and residuals; the family follows from them (:func:`~cavityrom.fem.classify.classify`)."""
+    if meff is None:
+        meff = [None] * len(shares)
     rows = []
     for i, (f, rigid, share, m_eff, res) in enumerate(
-            zip(sol.frequencies_hz, sol.rigid, shares, meff, sol.residuals)):
+            zip(frequencies_hz, rigid, shares, meff, residuals)):
         share_d = {c: float(s) for c, s in zip(COMPONENTS, share)}
         rows.append(Mode(
             bc=bc, harmonic=n, index=i + 1, frequency_hz=float(f),

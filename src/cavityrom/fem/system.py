@@ -20,7 +20,8 @@ from .energy import RankOneStiffness, StrainEnergy
 from .forms import local_mass, local_stiffness_parts, scalar_grams
 from .supports import CLAMPED_BOUNDARIES, check_harmonic, check_support
 
-__all__ = ["HarmonicSystem", "FourierOperators", "assemble", "harmonic_basis", "COMPONENTS"]
+__all__ = ["HarmonicSystem", "FourierOperators", "assemble", "harmonic_basis", "COMPONENTS",
+           "GroupOperators", "group_operators"]
 
 #: displacement components of the vector field, in basis order
 COMPONENTS = ("r", "z", "theta")
@@ -171,13 +172,22 @@ class _Pattern:
         self.mass_scatter = ((3 * start[ia] + offe)[None] + c[:, None, None, None] * le[None]).ravel()
         self.shape = (3 * nn, 3 * nn)
 
-    def sum(self, local: np.ndarray) -> np.ndarray:
-        """CSR data of the K pattern: Σ_e of element matrices (c, d, e, a, b)."""
-        return np.bincount(self.scatter, weights=local.ravel(), minlength=self.indices.size)
+    def sum(self, local: np.ndarray, elements: np.ndarray | None = None) -> np.ndarray:
+        """CSR data of the K pattern: Σ_e of element matrices (c, d, e, a, b) (of the triangles
+        ``elements`` only, when given: ``local`` then holds those)."""
+        scatter = self.scatter
+        if elements is not None:
+            nloc = local.shape[-1]
+            scatter = scatter.reshape(3, 3, -1, nloc, nloc)[:, :, elements].ravel()
+        return np.bincount(scatter, weights=local.ravel(), minlength=self.indices.size)
 
-    def sum_mass(self, local: np.ndarray) -> np.ndarray:
-        """CSR data of the M pattern: Σ_e of element matrices (c, e, a, b)."""
-        return np.bincount(self.mass_scatter, weights=local.ravel(), minlength=self.mass_indices.size)
+    def sum_mass(self, local: np.ndarray, elements: np.ndarray | None = None) -> np.ndarray:
+        """CSR data of the M pattern: Σ_e of element matrices (c, e, a, b) (as :meth:`sum`)."""
+        scatter = self.mass_scatter
+        if elements is not None:
+            nloc = local.shape[-1]
+            scatter = scatter.reshape(3, -1, nloc, nloc)[:, elements].ravel()
+        return np.bincount(scatter, weights=local.ravel(), minlength=self.mass_indices.size)
 
     def mass_data_of(self, A: sp.spmatrix) -> np.ndarray:
         """CSR data of the M pattern holding the entries of ``A`` (which must lie inside it)."""
@@ -308,6 +318,91 @@ class FourierOperators:
                                               material=self.material, _dof_cache=self._dof_cache,
                                               strain_operator=self.strain_energy)
         return self._systems[n]
+
+
+@dataclass
+class GroupOperators:
+    """K0, K1, K2 and M of a set of triangles, on the dofs those triangles touch.
+
+    The parts of :class:`FourierOperators` that one group of elements contributes, so that the
+    operators of a parametrised geometry can be summed group by group (a reduced-basis study
+    moves some groups and not others: :mod:`cavityrom.rb.affine`).
+
+    Attributes
+    ----------
+    dofs : (m,) int array
+        The sorted dofs of the group (3 per scalar node).
+    parts : tuple of csr_matrix
+        K0, K1, K2 (N/m) and M1 (kg) on ``dofs`` × ``dofs``, θ-weight π as in FourierOperators.
+    strain_energy : StrainEnergy
+        The strain energy of the group's elements (:meth:`StrainEnergy.gram` of full-length
+        vectors).
+    """
+
+    dofs: np.ndarray
+    parts: tuple
+    strain_energy: StrainEnergy
+    _harmonics: dict = field(default_factory=dict, repr=False)
+
+    def stiffness(self, n: int) -> sp.csr_matrix:
+        """s_n (K0 + n K1 + n² K2) on :attr:`dofs` (N/m), formed once per n."""
+        if ("K", n) not in self._harmonics:
+            K0, K1, K2, _ = self.parts
+            self._harmonics[("K", n)] = sp.csr_matrix(2.0 * K0 if n == 0 else K0 + n * K1 + (n * n) * K2)
+        return self._harmonics[("K", n)]
+
+    def mass(self, n: int) -> sp.csr_matrix:
+        """s_n M1 on :attr:`dofs` (kg)."""
+        return sp.csr_matrix((2.0 if n == 0 else 1.0) * self.parts[3])
+
+
+def group_operators(mesh: skfem.MeshTri2, material: MaterialConfig,
+                    groups: dict[str, np.ndarray], intorder: int = 4,
+                    template: "FourierOperators | None" = None) -> dict[str, GroupOperators]:
+    """The :class:`GroupOperators` of each group of triangles of ``mesh``.
+
+    Parameters
+    ----------
+    mesh : skfem.MeshTri2
+    material : MaterialConfig
+    groups : dict
+        Name -> triangle indices; together they may cover the mesh or part of it.
+    intorder : int
+        Quadrature order (as :class:`FourierOperators`).
+    template : FourierOperators, optional
+        Operators of a mesh with the same triangles, whose sparsity pattern is reused.
+
+    Returns
+    -------
+    dict
+        Name -> :class:`GroupOperators`; summed over a partition of the triangles, the parts are
+        those of :class:`FourierOperators` without end masses.
+    """
+    _check_material(material)
+    _check_mesh(mesh)
+    same = template is not None and np.array_equal(template.mesh.t, mesh.t) \
+        and intorder == template.intorder
+    out = {}
+    for name, idx in groups.items():
+        idx = np.asarray(idx, dtype=np.int64)
+        b = Basis(mesh, ElementVector(ElementTriP2(), 3), intorder=intorder, elements=idx)
+        nodes, phi, dr, dz, r = _scalar_fields(b)
+        G = scalar_grams(phi, dr, dz, r, b.dx)
+        local = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
+        mass = local_mass(G, material.density_kg_m3)
+        if template is not None and same:
+            pattern = template._pattern
+        else:
+            whole = harmonic_basis(mesh, intorder)
+            pattern = _Pattern(_scalar_fields(whole)[0], np.array(whole.split_indices()))
+        dofs = np.unique(3 * nodes[None] + np.arange(3)[:, None, None])
+        whole_parts = [pattern.matrix(pattern.sum(k, idx)) for k in local]
+        whole_parts.append(pattern.matrix(pattern.sum_mass(mass, idx), mass=True))
+        parts = tuple(sp.csr_matrix(A[dofs][:, dofs]) for A in whole_parts)
+        strain = StrainEnergy(nodes, phi, dr, dz, r, np.asarray(b.dx), material.youngs_modulus_pa,
+                              material.poisson_ratio, ndof=b.N)
+        out[name] = GroupOperators(dofs, parts, strain)
+    return out
 
 
 def _scalar_fields(b: Basis) -> tuple[np.ndarray, ...]:

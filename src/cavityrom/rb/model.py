@@ -20,6 +20,17 @@ differ by the discretisation, not by the reduction (measured in ``bench/bench_rb
 
 Free-free pairs carry the sample's exact rigid-body fields in the trial space, so rigid modes
 are exact (frequency 0) and the elastic Ritz vectors are M-orthogonal to them.
+
+**Mesh-free online phase.** When every parameter of the box separates (:mod:`cavityrom.rb.affine`:
+wall thickness, pipe lengths, end masses, Young's modulus, density), the operators are a weighted
+sum of terms, each projected once on the basis (:mod:`cavityrom.rb.projection`), and a sample
+inside the box costs small dense sums and one eigenproblem of the basis size: no morph, no
+assembly, no product of the mesh size. Its estimate is the same Kato-Temple/linear estimate with
+the residual's dual norm sketched (a probabilistic upper estimate) plus the interpolation error
+of the operators, measured against exactly assembled operators at the corners of the box
+(:meth:`ReducedModel.measure_interpolation_error`). Free-free bases then hold the rigid-body
+fields of every point of the box (they are affine in the node positions, which are affine in
+the coordinates). A sample outside the box, or with another key changed, takes the moved mesh.
 """
 
 from __future__ import annotations
@@ -34,11 +45,11 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
-from .pencil import eigenvalue_estimates, frequency_estimate, m_orthonormalise, ritz_pairs
+from .pencil import eigenvalue_estimates, frequency_estimate, m_orthonormal_extension, ritz_pairs
 
 __all__ = ["ReducedModel", "ReducedSolution", "build_reduced_model", "DEFAULT_TOLERANCE",
            "SNAPSHOT_MARGIN", "MAX_SNAPSHOTS", "TRAINING_POINTS", "check_tolerance",
-           "MAX_TOLERANCE"]
+           "MAX_TOLERANCE", "AFFINE_TRAINING_POINTS", "FLOOR_SAFETY"]
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +68,12 @@ TRAINING_POINTS = 16
 DUAL_SHIFT_HZ = 1.0
 #: the greedy stops when every training estimate is below this fraction of the tolerance
 GREEDY_MARGIN = 0.5
+#: training points of the greedy when the online phase is mesh-free (each costs milliseconds)
+AFFINE_TRAINING_POINTS = 24
+#: the measured interpolation error of the operators enters the estimate times this factor
+FLOOR_SAFETY = 2.0
+#: seed of the residual sketches
+SKETCH_SEED = 22
 
 
 def check_tolerance(value: Any, parameter: str = "--rb-tolerance") -> float:
@@ -87,12 +104,16 @@ class ReducedSolution:
         ``"reduced"``, or ``"full"`` when the estimate exceeded the tolerance and the sample was
         solved in full (its modes then enrich the basis).
     elapsed_s : float
+    mesh_free : bool
+        Solved from the projected terms (:mod:`cavityrom.rb.projection`): ``modal`` then holds
+        the rows only (no shapes, operators or cavity).
     """
 
     modal: Any
     estimates: dict
     method: str
     elapsed_s: float
+    mesh_free: bool = False
 
     @property
     def error_estimate(self) -> float:
@@ -135,6 +156,17 @@ class ReducedModel:
         self.bases: dict[tuple[str, int], np.ndarray] = {}
         self.snapshots: list[dict[str, float]] = []
         self.full_solves = 0
+        from .affine import is_affine
+
+        #: the separable terms (mod:`cavityrom.rb.affine`), built with the first snapshot
+        self.affine: Any = None
+        self._affine_box = affine_box(self.parameters) if is_affine(self.parameters) else None
+        #: (support, harmonic) -> ProjectedPair (mesh-free online phase)
+        self.projected: dict = {}
+        #: (support, harmonic) -> relative frequency error of the operator interpolation
+        self.floor: dict = {}
+        #: the reduced stretch case (:mod:`cavityrom.rb.statics`), when built
+        self.statics: Any = None
 
     # ------------------------------------------------------------------ the moved model
     def values(self, config: Config) -> dict[str, float]:
@@ -202,15 +234,137 @@ class ReducedModel:
         return result
 
     def add_snapshot(self, truth: Any, values: dict[str, float] | None = None) -> None:
-        """Add the elastic modes of a full solve (:meth:`truth`) to every pair's basis."""
+        """Add the elastic modes of a full solve (:meth:`truth`) to every pair's basis (kept
+        M-orthonormal in the nominal mass, old columns unchanged) and to its projections."""
+        self._ensure_affine()
         for bc in self.supports:
             for n in self.harmonics:
                 X = truth.shapes[(bc, n)]
                 rigid = [m.family == "rigid" for m in truth.select(bc=bc, harmonic=n)]
                 X = X[:, [i for i, r in enumerate(rigid) if not r]]
-                V = self.bases.get((bc, n), np.zeros((X.shape[0], 0)))
-                self.bases[(bc, n)] = m_orthonormalise(V, X, truth.system(n).M)
+                M0 = self.nominal_operators.system(n).M
+                pair = self.projected.get((bc, n))
+                if pair is not None:
+                    pair.extend(m_orthonormal_extension(pair.V, X, M0))
+                    self.bases[(bc, n)] = pair.V
+                else:
+                    V = self.bases.get((bc, n), np.zeros((X.shape[0], 0)))
+                    self.bases[(bc, n)] = np.column_stack([V, m_orthonormal_extension(V, X, M0)])
         self.snapshots.append(values or {})
+
+    @property
+    def can_enrich(self) -> bool:
+        """The model holds what an enrichment updates (a Dask worker's copy of a mesh-free model
+        does not hold the terms)."""
+        return all(p.V is not None for p in self.projected.values()) and \
+            (self.affine is None or self.affine.volume_operators_present)
+
+    # ------------------------------------------------------------------ mesh-free terms
+    def _ensure_affine(self) -> None:
+        """Build the separable terms and the projected pairs (once, before the first snapshot)."""
+        if self._affine_box is None or self.affine is not None:
+            return
+        from ..fem.supports import rigid_body_fields, rigid_mode_count
+        from ..fem.system import HarmonicSystem, harmonic_basis
+        from .affine import TARGET_FRACTION, AffineOperators, _moved, _with_geometry
+        from .projection import SKETCH_ROWS, ProjectedPair
+
+        factors = {(bc, n): self._dual(bc, n) for bc in self.supports for n in self.harmonics}
+        if not all(hasattr(f[0], "whitened_rows") for f in factors.values()):
+            logger.info("rb: a nominal factor is not banded; the online phase moves the mesh")
+            self._affine_box = None
+            return
+        t0 = time.perf_counter()
+        nominal = self.nominal_operators
+        self.affine = AffineOperators(self.config, self.cavity, self.morph, self._affine_box,
+                                      TARGET_FRACTION * self.tolerance, nominal)
+        # the rigid fields of every point of the box: affine in the nodes, so in the coordinates
+        from ..geometry import build_geometry
+
+        corners = [self.cavity]
+        base = self.affine.nominal
+        for index, name in enumerate(("wall_thickness_mm", "pipe_left_mm", "pipe_right_mm")):
+            if name in self._affine_box:
+                x = base[:3].copy()
+                x[index] = self._affine_box[name][1]
+                corners.append(_moved(self.morph, build_geometry(
+                    _with_geometry(self.config, x[0], x[1:3]))))
+        rng = np.random.default_rng(SKETCH_SEED)
+        for bc in self.supports:
+            for n in self.harmonics:
+                system = nominal.system(n)
+                factor = factors[(bc, n)][0]
+                free = system.free_dofs(bc)
+                omega = rng.standard_normal((SKETCH_ROWS, free.size))
+                whitened = np.zeros((SKETCH_ROWS, system.ndof))
+                whitened[:, free] = factor.whitened_rows(omega)
+                pair = ProjectedPair(bc, n, self.affine, free, whitened, system.component_dofs,
+                                     system.ndof)
+                if rigid_mode_count(bc, n):
+                    fields = []
+                    for cav in corners:
+                        mesh, facets = cav.to_skfem()
+                        fields.append(rigid_body_fields(HarmonicSystem(
+                            harmonic=n, basis=harmonic_basis(mesh), K=None, M=None, facets=facets)))
+                    R = np.column_stack([fields[0]] + [F - fields[0] for F in fields[1:]])
+                    pair.extend(m_orthonormal_extension(np.zeros((system.ndof, 0)), R, system.M))
+                self.projected[(bc, n)] = pair
+        logger.info("rb: separable terms and sketches built in %.1f s", time.perf_counter() - t0)
+
+    def refresh(self) -> None:
+        """Every projected pair's stiffness blocks from the strain energy
+        (:meth:`cavityrom.rb.projection.ProjectedPair.refresh`); the greedy adds columns with
+        cheaper cross blocks and refreshes once at its end."""
+        t0 = time.perf_counter()
+        for pair in self.projected.values():
+            if not pair.fresh:
+                pair.refresh()
+        logger.info("rb: stiffness blocks from the strain energy in %.1f s", time.perf_counter() - t0)
+
+    def measure_interpolation_error(self) -> dict:
+        """The relative frequency error of the interpolated operators on the current bases, at
+        the corners of the box against operators assembled on the moved mesh (their Rayleigh
+        quotients of the interpolated Ritz vectors); the estimates add :data:`FLOOR_SAFETY`
+        times it (:attr:`floor`).
+
+        Returns
+        -------
+        dict
+            ``"support/n"`` -> the largest relative difference over the corners and modes.
+        """
+        import itertools
+
+        from ..calibrate.parameters import config_with
+        from ..fem.supports import rigid_mode_count
+        from .affine import coordinates
+
+        if self.affine is None:
+            return {}
+        box = self._affine_box or {}
+        axes = [(p, (p.lo, p.hi)) for p in self.parameters
+                if p.key in ("geometry.wall_thickness_mm", "geometry.beam_pipe_length_mm")]
+        worst = {key: 0.0 for key in self.projected}
+        if box and axes:
+            for corner in itertools.product(*[v for _, v in axes]):
+                cfg = config_with(self.config, [p for p, _ in axes], list(corner))
+                cavity = self.moved_cavity(cfg)
+                ops = self.operators(cfg, cavity)
+                wK, wM, wE = self.affine.weights(coordinates(cfg))
+                for (bc, n), pair in self.projected.items():
+                    nr = rigid_mode_count(bc, n)
+                    keep = nr + self.count
+                    rz = pair.ritz(wK, np.r_[wM, wE], keep)
+                    X = pair.V @ rz.Y[:, nr:keep]
+                    system = ops.system(n)
+                    # the assembled operators' Rayleigh quotients of the interpolated Ritz
+                    # vectors (the strain energy for K: no cancellation)
+                    exact = system.stiffness_energy(X) / np.einsum("ik,ik->k", X, system.M @ X)
+                    d = np.max(np.abs(np.sqrt(rz.theta[nr:keep] / exact) - 1.0), initial=0.0)
+                    worst[(bc, n)] = max(worst[(bc, n)], float(d))
+        self.floor = {key: FLOOR_SAFETY * d for key, d in worst.items()}
+        logger.info("rb: interpolation error of the operators at the box corners: largest %.2e",
+                    max(worst.values(), default=0.0))
+        return {f"{bc}/{n}": d for (bc, n), d in worst.items()}
 
     @property
     def basis_sizes(self) -> dict[str, int]:
@@ -218,7 +372,7 @@ class ReducedModel:
         return {f"{bc}/{n}": int(V.shape[1]) for (bc, n), V in self.bases.items()}
 
     # ------------------------------------------------------------------ online
-    def solve(self, config: Config, enrich: bool = True) -> ReducedSolution:
+    def solve(self, config: Config, enrich: bool = True, mesh_free: bool = True) -> ReducedSolution:
         """The modes of ``config`` from the reduced bases, with their error estimates.
 
         Parameters
@@ -229,6 +383,9 @@ class ReducedModel:
         enrich : bool
             Where an estimate exceeds the tolerance, solve in full, add the modes to the basis and
             return the full solve (``method="full"``).
+        mesh_free : bool
+            Use the projected terms where the sample allows it (:meth:`is_mesh_free`); the
+            result then has rows but no shapes (False: always move the mesh).
 
         Returns
         -------
@@ -240,6 +397,11 @@ class ReducedModel:
         t0 = time.perf_counter()
         if not self.bases:
             raise InputError("rb", "the reduced model has no basis yet (build_reduced_model)")
+        if mesh_free and self.is_mesh_free(config):
+            solution = self._solve_projected(config, t0)
+            if solution.error_estimate <= self.tolerance or not enrich:
+                return solution
+            return self._full_instead(config, solution.estimates, solution.error_estimate, t0)
         cavity = self.moved_cavity(config)
         ops = self.operators(config, cavity)
         modes, shapes, estimates = [], {}, {}
@@ -251,19 +413,126 @@ class ReducedModel:
                 estimates[(bc, n)] = est
         worst = max(float(np.max(e, initial=0.0)) for e in estimates.values())
         if worst > self.tolerance and enrich:
-            logger.info("rb: estimate %.2e > tolerance %.1e at %s: full solve, basis enriched",
-                        worst, self.tolerance, self.values(config))
-            truth = self.truth(config)
-            self.add_snapshot(truth, self.values(config))
-            modal = truncated(truth, self.count)
-            return ReducedSolution(modal, {k: np.zeros(len(modal.select(bc=k[0], harmonic=k[1])))
-                                           for k in estimates}, "full", time.perf_counter() - t0)
+            return self._full_instead(config, estimates, worst, t0)
         modal = ModalResult(modes=modes, config=provenance(cavity, config), shapes=shapes,
                             systems={n: ops.system(n) for n in self.harmonics}, operators=ops)
         modal.cavity = cavity
         modal.config["fe_mesh"] = {"triangles": int(ops.mesh.t.shape[1]),
                                    "unknowns_per_harmonic": ops.ndof}
         return ReducedSolution(modal, estimates, "reduced", time.perf_counter() - t0)
+
+    def _full_instead(self, config: Config, estimates: dict, worst: float, t0: float) -> ReducedSolution:
+        """The full solve of a sample whose estimate exceeded the tolerance, its modes added to
+        the bases (where this copy of the model can: :attr:`can_enrich`)."""
+        enrich = self.can_enrich
+        logger.info("rb: estimate %.2e > tolerance %.1e at %s: full solve%s", worst,
+                    self.tolerance, self.values(config), ", basis enriched" if enrich else "")
+        truth = self.truth(config)
+        if enrich:
+            self.add_snapshot(truth, self.values(config))
+            self.refresh()
+        modal = truncated(truth, self.count)
+        return ReducedSolution(modal, {k: np.zeros(len(modal.select(bc=k[0], harmonic=k[1])))
+                                       for k in estimates}, "full", time.perf_counter() - t0)
+
+    def build_statics(self, pool: Sequence[Config] = (), margin: float = GREEDY_MARGIN) -> None:
+        """The reduced stretch case (:class:`cavityrom.rb.statics.ReducedStatics`): static
+        snapshots at the model's snapshot points, then greedily at the worst of ``pool`` until
+        every estimate is below ``margin`` times the tolerance, and the error at the box's
+        corners measured."""
+        from ..calibrate.parameters import config_with
+        from .statics import CHECK_POINTS, STATIC_SNAPSHOT_LIMIT, ReducedStatics, static_solution
+
+        if self.affine is None:
+            raise InputError("--outputs", "reduced statics need a box of wall thickness, pipe "
+                                          "lengths, end masses, modulus and density only")
+        t0 = time.perf_counter()
+        statics = ReducedStatics(self)
+        points = [self.config] + [c for c in pool]
+        for values in self.snapshots:
+            if values:
+                points.insert(1, config_with(self.config, self.parameters,
+                                             [values[p.label] for p in self.parameters]))
+        statics.add(static_solution(self, self.config)[0])
+        todo = list(points[1:])
+        while todo and statics.size < STATIC_SNAPSHOT_LIMIT:
+            est = [max(statics.evaluate(c).estimates.values()) for c in todo]
+            i = int(np.argmax(est))
+            if est[i] <= margin * self.tolerance:
+                break
+            statics.add(static_solution(self, todo.pop(i))[0])
+        params = self.parameters
+        rng = np.random.default_rng(SKETCH_SEED)
+        checks = [config_with(self.config, params, [p.lo for p in params]),
+                  config_with(self.config, params, [p.hi for p in params])] if params else [self.config]
+        checks += [config_with(self.config, params, [p.lo + rng.random() * (p.hi - p.lo) for p in params])
+                   for _ in range(CHECK_POINTS if params else 0)]
+        statics.measure_interpolation_error(self, checks)
+        self.statics = statics
+        logger.info("rb statics: %d static snapshots in %.1f s", statics.size, time.perf_counter() - t0)
+
+    def solve_statics(self, config: Config) -> Any:
+        """The stretch case of ``config`` from :attr:`statics` (None where the sample is not
+        mesh-free or no statics were built)."""
+        if self.statics is None or not self.is_mesh_free(config):
+            return None
+        return self.statics.evaluate(config)
+
+    def is_mesh_free(self, config: Config) -> bool:
+        """``config`` can be solved from the projected terms: the model has them, the sample's
+        geometric coordinates lie in the box and no key outside :data:`~cavityrom.rb.affine.AFFINE_KEYS`
+        differs from the nominal config."""
+        from .affine import AFFINE_KEYS, coordinates
+
+        if self.affine is None or not self.projected:
+            return False
+        if not self.affine.contains(coordinates(config)):
+            return False
+        a, b = self.config.to_dict(), config.to_dict()
+        for section in VARIABLE_SECTIONS + FIXED_SECTIONS + ("supports",):
+            keys = set(a[section]) | set(b[section])
+            for key in keys:
+                if f"{section}.{key}" not in AFFINE_KEYS and a[section].get(key) != b[section].get(key):
+                    return False
+        return True
+
+    def _solve_projected(self, config: Config, t0: float) -> ReducedSolution:
+        """:meth:`solve` from the projected terms (module docstring)."""
+        from ..fem.modal import ModalResult, mode_rows
+        from ..fem.stage import provenance
+        from ..fem.supports import rigid_mode_count
+        from ..stage import section_dict
+        from .affine import coordinates
+
+        wK, wM, wE = self.affine.weights(coordinates(config))
+        wm = np.r_[wM, wE]
+        sigma = -(2 * np.pi * DUAL_SHIFT_HZ) ** 2
+        scale = float(self.config.material.youngs_modulus_gpa) / float(config.material.youngs_modulus_gpa)
+        rows, estimates = [], {}
+        for bc in self.supports:
+            for n in self.harmonics:
+                pair = self.projected[(bc, n)]
+                nr = rigid_mode_count(bc, n)
+                rz = pair.ritz(wK, wm, nr + self.count)
+                k = min(self.count, rz.theta.size - nr)
+                el = slice(nr, nr + k)
+                theta = rz.theta[el]
+                shifted = theta - sigma
+                others = rz.theta_all[nr:] - sigma
+                block = rz.shares_all[nr:, 2] > 0.5 if n == 0 else np.zeros(others.size, dtype=bool)
+                eta, eps = eigenvalue_estimates(rz.dual[el] * scale, shifted, others, block[:k], block)
+                est = frequency_estimate(eta * shifted / theta) + self.floor.get((bc, n), 0.0)
+                freqs = np.r_[np.zeros(nr), np.sqrt(np.clip(theta, 0.0, None)) / (2 * np.pi)]
+                meff = rz.gamma[:nr + k] ** 2 if rz.gamma is not None else None
+                rows += mode_rows(bc, n, freqs, np.r_[np.ones(nr, bool), np.zeros(k, bool)],
+                                  rz.shares[:nr + k], meff, np.r_[np.zeros(nr), eps])
+                estimates[(bc, n)] = np.r_[np.zeros(nr), est]
+        prov = provenance(self.cavity, config)
+        prov["geometry"] = section_dict(config.geometry)
+        prov["fe_mesh"] = {"triangles": int(self.cavity.mesh.n_elements),
+                           "unknowns_per_harmonic": int(3 * self.cavity.mesh.n_nodes)}
+        modal = ModalResult(modes=rows, config=prov)
+        return ReducedSolution(modal, estimates, "reduced", time.perf_counter() - t0, mesh_free=True)
 
     def _dual(self, bc: str, n: int):
         """The factor of the nominal K − σM on the free dofs of (bc, n) (σ = the eigen solver's
@@ -321,6 +590,26 @@ class ReducedModel:
         sol = EigenSolution(freqs, shapes, rigid, np.r_[np.zeros(nr), eps],
                             np.r_[np.zeros(nr), lam], np.r_[np.full(nr, np.nan), eps])
         return describe_modes(system, bc, sol), shapes, np.r_[np.zeros(nr), est]
+
+
+def affine_box(parameters: Sequence[Any]) -> dict[str, tuple[float, float]]:
+    """The box of the geometric coordinates (:mod:`cavityrom.rb.affine`) that ``parameters``
+    vary: wall thickness and each pipe length (a pipe parameter without an item varies both)."""
+    box: dict[str, tuple[float, float]] = {}
+    for p in parameters:
+        if p.hi <= p.lo:
+            continue
+        if p.key == "geometry.wall_thickness_mm":
+            names = ["wall_thickness_mm"]
+        elif p.key == "geometry.beam_pipe_length_mm":
+            names = [("pipe_left_mm", "pipe_right_mm")[p.item]] if p.item is not None \
+                else ["pipe_left_mm", "pipe_right_mm"]
+        else:
+            continue
+        for name in names:
+            lo, hi = box.get(name, (p.lo, p.hi))
+            box[name] = (min(lo, p.lo), max(hi, p.hi))
+    return box
 
 
 def truncated(result: Any, count: int) -> Any:
@@ -381,7 +670,7 @@ def check_same_model(nominal: Config, config: Config, parameter: str = "--method
 def build_reduced_model(config: Config, parameters: Sequence[Any],
                         tolerance: float = DEFAULT_TOLERANCE, training: int = TRAINING_POINTS,
                         max_snapshots: int = MAX_SNAPSHOTS, seed: int = 0,
-                        cavity: Any = None) -> ReducedModel:
+                        cavity: Any = None, statics: bool = False) -> ReducedModel:
     """The offline phase: a :class:`ReducedModel` of the box ``parameters`` around ``config``.
 
     Parameters
@@ -400,6 +689,9 @@ def build_reduced_model(config: Config, parameters: Sequence[Any],
         Seed of the training points.
     cavity : Cavity, optional
         The geometry artifact of the centre config, if already meshed.
+    statics : bool
+        Also build the reduced stretch case (axial stiffness and df/dL:
+        :meth:`ReducedModel.build_statics`); needs a box of separable keys only.
 
     Returns
     -------
@@ -413,6 +705,8 @@ def build_reduced_model(config: Config, parameters: Sequence[Any],
     t0 = time.perf_counter()
     model = ReducedModel(centre, params, tolerance, cavity=cavity)
     model.add_snapshot(model.truth(centre), model.values(centre))
+    if model.affine is not None:
+        training = max(training, AFFINE_TRAINING_POINTS)
     rng = np.random.default_rng(seed)
     d = len(params)
     u = (rng.permuted(np.tile(np.arange(training), (d, 1)), axis=1).T + rng.random((training, d))) / training
@@ -427,6 +721,11 @@ def build_reduced_model(config: Config, parameters: Sequence[Any],
             break
         chosen = pool.pop(i)
         model.add_snapshot(model.truth(chosen), model.values(chosen))
+    if model.affine is not None:
+        model.refresh()
+        model.measure_interpolation_error()
+    if statics:
+        model.build_statics(pool)
     model.offline_s = time.perf_counter() - t0
     logger.info("rb offline: %d snapshots (full solves) in %.1f s; bases %s", len(model.snapshots),
                 model.offline_s, model.basis_sizes)

@@ -19,7 +19,11 @@ basis converges), not a bound: K̃⁻¹ is the *nominal* factor scaled by E_nom/
 change of E, approximate for a change of geometry), and δ is taken from the neighbouring Ritz
 values of the same decoupled block (at n = 0 the torsional and the longitudinal/radial fields
 do not couple). The estimate is min(ε, ε²/δ) on λ̃; on the frequency f ∝ √λ it is
-1/√(1 − η) − 1 ≈ η/2 (:func:`frequency_estimate`).
+1/√(1 − η) − 1 ≈ η/2 (:func:`frequency_estimate`). Ritz values closer to each other than their
+residuals resolve (the longitudinal passband of a nine-cell cavity) form a cluster C whose
+members share the quadratic bound Σ_C ε²/δ_C with the gap δ_C to the rest of the spectrum
+(Mathias 1998, *Quadratic residual bounds for the Hermitian eigenvalue problem*, SIAM J. Matrix
+Anal. Appl. 19), instead of falling back to the linear ε.
 
 A basis that misses an eigenvector entirely (a mode that none of its snapshots resembles) is
 not detected by residuals: the Ritz values then skip that eigenvalue. The offline greedy and
@@ -31,9 +35,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-__all__ = ["m_orthonormalise", "RitzPairs", "ritz_pairs", "eigenvalue_estimates",
+__all__ = ["m_orthonormalise", "m_orthonormal_extension", "RitzPairs", "ritz_pairs", "eigenvalue_estimates",
            "frequency_estimate", "ORTHO_DROP", "GRAM_DROP"]
 
+#: Ritz values closer (relatively) than this many times their linear estimates form a cluster
+#: with one quadratic bound (:func:`eigenvalue_estimates`)
+CLUSTER_FACTOR = 10.0
 #: eigenvalues of the projected mass below this fraction of the largest are left out (Ritz)
 GRAM_DROP = 1e-13
 #: a new direction whose M-norm after orthogonalisation is below this fraction of its own is
@@ -87,6 +94,38 @@ def m_orthonormalise(V: np.ndarray, W: np.ndarray, M) -> np.ndarray:
         L = np.linalg.cholesky(W.T @ (M @ W))
         W = scipy.linalg.solve_triangular(L, W.T, lower=True).T
     return np.column_stack([V, W]) if V.shape[1] else W
+
+
+def m_orthonormal_extension(V: np.ndarray, W: np.ndarray, M) -> np.ndarray:
+    """New columns that extend the M-orthonormal ``V`` by the span of ``W``, ``V`` unchanged.
+
+    As :func:`m_orthonormalise` for a ``V`` already orthonormal in M (the nominal mass of a
+    reduced model, whose projections are kept term by term and so must not change): ``W``
+    M-orthogonalised against ``V`` twice, then made M-orthonormal, leaving out directions whose
+    M-norm fell below :data:`ORTHO_DROP` of the column's own.
+
+    Returns
+    -------
+    (n, k') array
+    """
+    W = np.array(W, dtype=float)
+    norms0 = np.sqrt(np.clip(np.einsum("ik,ik->k", W, M @ W), 0.0, None))
+    W = W[:, norms0 > 0] / norms0[norms0 > 0]
+    if W.shape[1] == 0:
+        return W
+    MV = M @ V if V.shape[1] else None
+    for _ in range(2):
+        if MV is not None:
+            W = W - V @ (MV.T @ W)
+    MW = M @ W
+    lam, Q = np.linalg.eigh(0.5 * (W.T @ MW + (W.T @ MW).T))
+    keep = lam > ORTHO_DROP ** 2
+    W = W @ (Q[:, keep] / np.sqrt(lam[keep]))
+    if MV is not None and W.shape[1]:     # a last pass: the Gram step may reintroduce round-off
+        W = W - V @ (MV.T @ W)
+        L = np.linalg.cholesky(W.T @ (M @ W))
+        W = scipy.linalg.solve_triangular(L, W.T, lower=True).T
+    return W
 
 
 class RitzPairs:
@@ -148,13 +187,33 @@ def eigenvalue_estimates(dual: np.ndarray, shifted: np.ndarray, others: np.ndarr
         ε = ‖r‖_{K̃⁻¹}/√θ̃, the relative residual (the linear bound).
     """
     eps = np.sqrt(np.clip(dual, 0.0, None) / shifted)
-    gap = np.full(shifted.size, np.inf)
-    for j in range(shifted.size):
-        same = np.flatnonzero(others_block == block[j])
-        same = same[same != j]
-        if same.size:
-            gap[j] = np.min(np.abs(1.0 - shifted[j] / others[same]))
-    return np.minimum(eps, eps**2 / gap), eps
+    eta = eps.copy()
+    k = shifted.size
+    for b in np.unique(block):
+        mine = np.flatnonzero(block == b)                 # the kept pairs of this block, ascending
+        rest = np.flatnonzero(others_block == b)
+        # clusters: neighbours closer than their residuals resolve share one quadratic bound
+        # (Mathias 1998): every Ritz value of a cluster C is within Σ_C ε² / δ_C of an
+        # eigenvalue, δ_C the relative gap from C to the nearest Ritz value outside it
+        groups, current = [], [mine[0]] if mine.size else []
+        for i, j in zip(mine[:-1], mine[1:]):
+            if abs(1.0 - shifted[i] / shifted[j]) < CLUSTER_FACTOR * max(eps[i], eps[j]):
+                current.append(j)
+            else:
+                groups.append(current)
+                current = [j]
+        if current:
+            groups.append(current)
+        for group in groups:
+            inside = set(group)
+            outside = [o for o in rest if o not in inside or o >= k]
+            if not outside:
+                continue
+            lo, hi = shifted[group[0]], shifted[group[-1]]
+            gap = min(min(abs(1.0 - lo / others[o]), abs(1.0 - hi / others[o])) for o in outside)
+            if gap > 0:
+                eta[group] = np.minimum(eps[group], np.sum(eps[group] ** 2) / gap)
+    return eta, eps
 
 
 def frequency_estimate(eta: np.ndarray) -> np.ndarray:

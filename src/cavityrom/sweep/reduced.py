@@ -4,8 +4,10 @@
 the spec's box: a grid axis spans its values, a sampled key its distribution cut at the
 :data:`BOX_QUANTILE` quantiles (uniform: its bounds). :func:`evaluate_reduced` is the task of one
 sample: the modes from the model (:meth:`cavityrom.rb.ReducedModel.solve`, with its error
-estimate; a full solve where the estimate exceeds the tolerance), then every other stage the
-outputs need through the stage graph on the moved mesh, exactly as a full sample: the static
+estimate; a full solve where the estimate exceeds the tolerance). Outputs that need the modes'
+rows alone (:data:`MESH_FREE_OUTPUTS`) come from the mesh-free online phase; for the others,
+every other stage the outputs need runs through the stage graph on the moved mesh, exactly as a
+full sample: the static
 figures (stiffness, df/dL, K_L, df/dp) are full FE static solves on the moved mesh (one
 factorisation per clamp set and sample), and the RF π mode a full solve per distinct inner
 contour (kept per worker: wall thickness, material and end masses do not change it).
@@ -25,7 +27,7 @@ from ..config import Config
 from ..errors import InputError
 from .task import LRUCache
 
-__all__ = ["BOX_QUANTILE", "box_parameters", "check_reduced_spec", "reduced_model",
+__all__ = ["MESH_FREE_OUTPUTS", "BOX_QUANTILE", "box_parameters", "check_reduced_spec", "reduced_model",
            "evaluate_reduced", "METHODS", "check_method"]
 
 logger = logging.getLogger(__name__)
@@ -34,6 +36,9 @@ logger = logging.getLogger(__name__)
 BOX_QUANTILE = 0.0005
 #: ``--method`` values
 METHODS = ("full", "reduced")
+#: outputs a sample computes from the reduced rows alone (the mesh-free online phase of
+#: :mod:`cavityrom.rb.model`; ``mass`` moves the mesh, which costs no assembly)
+MESH_FREE_OUTPUTS = ("lowest", "mass")
 #: RF results kept per worker process, by inner contour
 RF_CACHE_SIZE = 8
 _RF = LRUCache(RF_CACHE_SIZE)
@@ -102,17 +107,23 @@ def reduced_model(spec: Any, base: Config, tolerance: float | None = None, **opt
     tolerance : float, optional
         Relative frequency error (default :data:`cavityrom.rb.DEFAULT_TOLERANCE`).
     **options
-        ``training``, ``max_snapshots``, ``seed`` of :func:`cavityrom.rb.build_reduced_model`.
+        ``training``, ``max_snapshots``, ``seed``, ``statics`` of
+        :func:`cavityrom.rb.build_reduced_model` (``statics`` by default when the outputs hold
+        ``stiffness`` or ``tuning`` and the box separates: :mod:`cavityrom.rb.statics`).
 
     Returns
     -------
     ReducedModel
     """
     from ..rb import DEFAULT_TOLERANCE, build_reduced_model
+    from ..rb.affine import is_affine
+    from ..rb.statics import STATIC_OUTPUTS
 
     check_reduced_spec(spec, base)
-    return build_reduced_model(base, box_parameters(spec, base),
-                               DEFAULT_TOLERANCE if tolerance is None else tolerance, **options)
+    params = box_parameters(spec, base)
+    options.setdefault("statics", bool(set(spec.outputs) & set(STATIC_OUTPUTS)) and is_affine(params))
+    return build_reduced_model(base, params, DEFAULT_TOLERANCE if tolerance is None else tolerance,
+                               **options)
 
 
 def _inner_contour_key(config: Config) -> str:
@@ -129,11 +140,32 @@ def evaluate_reduced(model: Any, config: dict[str, Any], outputs: Sequence[str])
     :func:`cavityrom.sweep.task.evaluate` (:func:`~cavityrom.sweep.task.sample_row`), plus
     ``method`` and ``error_estimate``."""
     from ..graph import evaluate as evaluate_stages
+    from ..rb.statics import STATIC_OUTPUTS
     from .outputs import stage_wants, stages_needed
     from .task import sample_row
 
     def artifacts_of(cfg):
-        solution = model.solve(cfg)
+        wanted = set(outputs)
+        statics = wanted & set(STATIC_OUTPUTS)
+        free = set(MESH_FREE_OUTPUTS) | (set(STATIC_OUTPUTS) if model.statics is not None else set())
+        solution = model.solve(cfg, mesh_free=wanted <= free)
+        found = {"method": solution.method, "error_estimate": solution.error_estimate}
+        if solution.mesh_free:
+            artifacts = {"modes": solution.modal}
+            if "mass" in wanted:
+                artifacts["geometry"] = model.moved_cavity(cfg)
+            figures = model.solve_statics(cfg) if statics else None
+            galerkin = max((figures.galerkin[o] for o in statics), default=0.0) if figures else 0.0
+            if not statics or (figures is not None and galerkin <= model.tolerance):
+                if figures is not None:
+                    artifacts["detuning"] = figures
+                    found["error_estimate"] = max([found["error_estimate"]] +
+                                                  [figures.estimates[o] for o in statics])
+                return artifacts, found
+            logger.info("reduced statics: estimate %.2e > tolerance %.1e: the full statics on "
+                        "the moved mesh", galerkin, model.tolerance)
+            solution = model.solve(cfg, mesh_free=False)
+            found = {"method": solution.method, "error_estimate": solution.error_estimate}
         given = {"geometry": solution.modal.cavity, "modes": solution.modal}
         if "rf" in stages_needed(outputs):
             key = _inner_contour_key(cfg)
@@ -142,7 +174,7 @@ def evaluate_reduced(model: Any, config: dict[str, Any], outputs: Sequence[str])
                                            given={"geometry": given["geometry"]})[0]["rf"]
             given["rf"] = _RF[key]
         artifacts, _ = evaluate_stages(cfg, stage_wants(outputs), given=given)
-        return artifacts, {"method": solution.method, "error_estimate": solution.error_estimate}
+        return artifacts, found
 
     return sample_row(config, outputs, artifacts_of,
                       {"mesh_reused": True, "method": "reduced", "error_estimate": None})

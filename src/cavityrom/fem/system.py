@@ -266,20 +266,16 @@ class FourierOperators:
         self.basis = harmonic_basis(mesh, intorder)
         self.intorder = intorder
         b = self.basis
-        nodes, phi, dr, dz, r = _scalar_fields(b)
-        G = scalar_grams(phi, dr, dz, r, b.dx)
-        K0, K1, K2 = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
+        nodes, local_k, local_m, strain = _element_operators(b, material)
         #: eq. (1) of :mod:`cavityrom.fem.energy` at the same points: the frequencies' numerator
-        self.strain_energy = StrainEnergy(nodes, phi, dr, dz, r, b.dx, material.youngs_modulus_pa,
-                                          material.poisson_ratio, ndof=b.N)
+        self.strain_energy = strain
         # a moved mesh (same topology: cavityrom.geometry.morph) shares its template's patterns
         # and dof sets
-        same = template is not None and np.array_equal(template.mesh.t, mesh.t) \
-            and intorder == template.intorder
+        same = _same_triangles(template, mesh, intorder)
         self._pattern = template._pattern if template is not None and same \
             else _Pattern(nodes, np.array(b.split_indices()))
-        self._K = tuple(self._pattern.sum(k) for k in (K0, K1, K2))
-        self._M = self._pattern.sum_mass(local_mass(G, material.density_kg_m3))
+        self._K = tuple(self._pattern.sum(k) for k in local_k)
+        self._M = self._pattern.sum_mass(local_m)
         self.end_mass_kg = check_end_mass(end_mass_kg)
         if any(self.end_mass_kg):   # θ-weight π, as M1 (harmonic 1 of the face form)
             face = end_mass_matrix(self.basis, self.facets, self.end_mass_kg, harmonic=1)
@@ -380,29 +376,42 @@ def group_operators(mesh: skfem.MeshTri2, material: MaterialConfig,
     """
     _check_material(material)
     _check_mesh(mesh)
-    same = template is not None and np.array_equal(template.mesh.t, mesh.t) \
-        and intorder == template.intorder
+    if template is not None and _same_triangles(template, mesh, intorder):
+        pattern = template._pattern
+    else:
+        whole = harmonic_basis(mesh, intorder)
+        pattern = _Pattern(_scalar_fields(whole)[0], np.array(whole.split_indices()))
     out = {}
     for name, idx in groups.items():
         idx = np.asarray(idx, dtype=np.int64)
         b = Basis(mesh, ElementVector(ElementTriP2(), 3), intorder=intorder, elements=idx)
-        nodes, phi, dr, dz, r = _scalar_fields(b)
-        G = scalar_grams(phi, dr, dz, r, b.dx)
-        local = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
-        mass = local_mass(G, material.density_kg_m3)
-        if template is not None and same:
-            pattern = template._pattern
-        else:
-            whole = harmonic_basis(mesh, intorder)
-            pattern = _Pattern(_scalar_fields(whole)[0], np.array(whole.split_indices()))
+        nodes, local_k, local_m, strain = _element_operators(b, material)
         dofs = np.unique(3 * nodes[None] + np.arange(3)[:, None, None])
-        whole_parts = [pattern.matrix(pattern.sum(k, idx)) for k in local]
-        whole_parts.append(pattern.matrix(pattern.sum_mass(mass, idx), mass=True))
+        whole_parts = [pattern.matrix(pattern.sum(k, idx)) for k in local_k]
+        whole_parts.append(pattern.matrix(pattern.sum_mass(local_m, idx), mass=True))
         parts = tuple(sp.csr_matrix(A[dofs][:, dofs]) for A in whole_parts)
-        strain = StrainEnergy(nodes, phi, dr, dz, r, np.asarray(b.dx), material.youngs_modulus_pa,
-                              material.poisson_ratio, ndof=b.N)
         out[name] = GroupOperators(dofs, parts, strain)
     return out
+
+
+def _same_triangles(template: "FourierOperators | None", mesh: skfem.MeshTri2, intorder: int) -> bool:
+    """``mesh`` has the triangles and quadrature of ``template`` (a moved mesh): its pattern and
+    dof sets serve."""
+    return template is not None and np.array_equal(template.mesh.t, mesh.t) \
+        and intorder == template.intorder
+
+
+def _element_operators(b: Basis, material: MaterialConfig) -> tuple:
+    """The element arrays of the basis ``b`` (all its elements, or the subset it was built on):
+    the scalar node of each local function (nloc, E), the local K0, K1, K2 (c, d, e, a, b), the
+    local M1 (c, e, a, b) and the :class:`StrainEnergy` at the same points."""
+    nodes, phi, dr, dz, r = _scalar_fields(b)
+    G = scalar_grams(phi, dr, dz, r, b.dx)
+    local_k = local_stiffness_parts(G, material.youngs_modulus_pa, material.poisson_ratio)
+    local_m = local_mass(G, material.density_kg_m3)
+    strain = StrainEnergy(nodes, phi, dr, dz, r, np.asarray(b.dx), material.youngs_modulus_pa,
+                          material.poisson_ratio, ndof=b.N)
+    return nodes, local_k, local_m, strain
 
 
 def _scalar_fields(b: Basis) -> tuple[np.ndarray, ...]:

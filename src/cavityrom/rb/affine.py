@@ -91,9 +91,13 @@ def _with_geometry(config: Config, tau_mm: float, pipes_mm: Sequence[float]) -> 
 
 
 def chebyshev_points(lo: float, hi: float, count: int) -> np.ndarray:
-    """``count`` Chebyshev points of the first kind on [lo, hi], ascending."""
+    """``count`` Chebyshev points of the first kind on [lo, hi], ascending; an odd count has the
+    centre itself as its middle point (cos(π/2) is 6e-17 in float64, not 0)."""
     k = np.arange(count)
-    return 0.5 * (lo + hi) - 0.5 * (hi - lo) * np.cos((2 * k + 1) * np.pi / (2 * count))
+    x = 0.5 * (lo + hi) - 0.5 * (hi - lo) * np.cos((2 * k + 1) * np.pi / (2 * count))
+    if count % 2:
+        x[count // 2] = 0.5 * (lo + hi)
+    return x
 
 
 def lagrange_weights(points: np.ndarray, x: float) -> np.ndarray:

@@ -66,6 +66,7 @@ TRAINING_POINTS = 16
 #: the shift of the nominal K − σM whose dual norm measures residuals: σ = −(2π·1 Hz)², the
 #: eigen solver's, so that free-free is definite
 DUAL_SHIFT_HZ = 1.0
+_SIGMA = -(2 * np.pi * DUAL_SHIFT_HZ) ** 2
 #: the greedy stops when every training estimate is below this fraction of the tolerance
 GREEDY_MARGIN = 0.5
 #: training points of the greedy when the online phase is mesh-free (each costs milliseconds)
@@ -289,6 +290,8 @@ class ReducedModel:
                 x[index] = self._affine_box[name][1]
                 corners.append(_moved(self.morph, build_geometry(
                     _with_geometry(self.config, x[0], x[1:3]))))
+        corner_bases = [(harmonic_basis(mesh), facets) for mesh, facets in
+                        (cav.to_skfem() for cav in corners)] if "free-free" in self.supports else []
         rng = np.random.default_rng(SKETCH_SEED)
         for bc in self.supports:
             for n in self.harmonics:
@@ -301,11 +304,9 @@ class ReducedModel:
                 pair = ProjectedPair(bc, n, self.affine, free, whitened, system.component_dofs,
                                      system.ndof)
                 if rigid_mode_count(bc, n):
-                    fields = []
-                    for cav in corners:
-                        mesh, facets = cav.to_skfem()
-                        fields.append(rigid_body_fields(HarmonicSystem(
-                            harmonic=n, basis=harmonic_basis(mesh), K=None, M=None, facets=facets)))
+                    fields = [rigid_body_fields(HarmonicSystem(harmonic=n, basis=basis, K=None, M=None,
+                                                               facets=facets))
+                              for basis, facets in corner_bases]
                     R = np.column_stack([fields[0]] + [F - fields[0] for F in fields[1:]])
                     pair.extend(m_orthonormal_extension(np.zeros((system.ndof, 0)), R, system.M))
                 self.projected[(bc, n)] = pair
@@ -448,13 +449,10 @@ class ReducedModel:
                                           "lengths, end masses, modulus and density only")
         t0 = time.perf_counter()
         statics = ReducedStatics(self)
-        points = [self.config] + [c for c in pool]
-        for values in self.snapshots:
-            if values:
-                points.insert(1, config_with(self.config, self.parameters,
-                                             [values[p.label] for p in self.parameters]))
         statics.add(static_solution(self, self.config)[0])
-        todo = list(points[1:])
+        # the other snapshot points first (the first snapshot is the centre, added above)
+        todo = [config_with(self.config, self.parameters, [values[p.label] for p in self.parameters])
+                for values in self.snapshots[1:] if values] + list(pool)
         while todo and statics.size < STATIC_SNAPSHOT_LIMIT:
             est = [max(statics.evaluate(c).estimates.values()) for c in todo]
             i = int(np.argmax(est))
@@ -506,7 +504,6 @@ class ReducedModel:
 
         wK, wM, wE = self.affine.weights(coordinates(config))
         wm = np.r_[wM, wE]
-        sigma = -(2 * np.pi * DUAL_SHIFT_HZ) ** 2
         scale = float(self.config.material.youngs_modulus_gpa) / float(config.material.youngs_modulus_gpa)
         rows, estimates = [], {}
         for bc in self.supports:
@@ -517,11 +514,9 @@ class ReducedModel:
                 k = min(self.count, rz.theta.size - nr)
                 el = slice(nr, nr + k)
                 theta = rz.theta[el]
-                shifted = theta - sigma
-                others = rz.theta_all[nr:] - sigma
-                block = rz.shares_all[nr:, 2] > 0.5 if n == 0 else np.zeros(others.size, dtype=bool)
-                eta, eps = eigenvalue_estimates(rz.dual[el] * scale, shifted, others, block[:k], block)
-                est = frequency_estimate(eta * shifted / theta) + self.floor.get((bc, n), 0.0)
+                est, eps = _frequency_estimates(theta, rz.theta_all[nr:], rz.dual[el] * scale,
+                                                rz.shares_all[nr:, 2] if n == 0 else None)
+                est = est + self.floor.get((bc, n), 0.0)
                 freqs = np.r_[np.zeros(nr), np.sqrt(np.clip(theta, 0.0, None)) / (2 * np.pi)]
                 meff = rz.gamma[:nr + k] ** 2 if rz.gamma is not None else None
                 rows += mode_rows(bc, n, freqs, np.r_[np.ones(nr, bool), np.zeros(k, bool)],
@@ -544,9 +539,8 @@ class ReducedModel:
             nominal = self.nominal_operators
             system = nominal.system(n)
             free = system.free_dofs(bc)
-            sigma = -(2 * np.pi * DUAL_SHIFT_HZ) ** 2
-            A = (system.K - sigma * system.M)[free][:, free]
-            self._factors[key] = (factorise(A.tocsr()), sigma,
+            A = (system.K - _SIGMA * system.M)[free][:, free]
+            self._factors[key] = (factorise(A.tocsr()), _SIGMA,
                                   float(nominal.material.youngs_modulus_gpa))
         return self._factors[key]
 
@@ -565,18 +559,12 @@ class ReducedModel:
         k = min(self.count, pairs.theta.size - nr)
         el = slice(nr, nr + k)
         theta, X = pairs.theta[el], pairs.X[:, el]
-        factor, sigma, e_nom = self._dual(bc, n)
+        factor, _, e_nom = self._dual(bc, n)
         res = (pairs.KX[:, el] - pairs.MX[:, el] * theta)[free]
         # ‖r‖² in the dual norm of the nominal K − σM, scaled by the modulus (K ∝ E exactly)
         dual = np.einsum("ik,ik->k", res, factor.solve(res)) * (e_nom / modulus_gpa)
-        shifted = theta - sigma
-        others = pairs.theta[nr:] - sigma
-        if n == 0:   # the torsional and the longitudinal/radial fields do not couple at n = 0
-            block = pairs.component_share(system.component_dofs["theta"])[nr:] > 0.5
-        else:
-            block = np.zeros(others.size, dtype=bool)
-        eta, eps = eigenvalue_estimates(dual, shifted, others, block[:k], block)
-        est = frequency_estimate(eta * shifted / theta)
+        theta_share = pairs.component_share(system.component_dofs["theta"])[nr:] if n == 0 else None
+        est, eps = _frequency_estimates(theta, pairs.theta[nr:], dual, theta_share)
         Rn = R / np.sqrt(np.einsum("ik,ik->k", R, system.M @ R)) if nr else R
         shapes = np.column_stack([Rn, X])
         rigid = np.r_[np.ones(nr, bool), np.zeros(k, bool)]
@@ -590,6 +578,19 @@ class ReducedModel:
         sol = EigenSolution(freqs, shapes, rigid, np.r_[np.zeros(nr), eps],
                             np.r_[np.zeros(nr), lam], np.r_[np.full(nr, np.nan), eps])
         return describe_modes(system, bc, sol), shapes, np.r_[np.zeros(nr), est]
+
+
+def _frequency_estimates(theta: np.ndarray, elastic: np.ndarray, dual: np.ndarray,
+                         theta_share: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Relative frequency error estimates of the kept elastic Ritz values ``theta`` (ω²) among
+    all the basis's elastic Ritz values ``elastic``, from the residuals' squared dual norms
+    ``dual`` in the nominal K − σM (:func:`~cavityrom.rb.pencil.eigenvalue_estimates`), and the
+    linear bounds ε. At n = 0 (``theta_share`` given: the θ share of every elastic Ritz pair) the
+    torsional and the longitudinal/radial fields do not couple, so gaps are taken per block."""
+    shifted, others = theta - _SIGMA, elastic - _SIGMA
+    block = theta_share > 0.5 if theta_share is not None else np.zeros(others.size, dtype=bool)
+    eta, eps = eigenvalue_estimates(dual, shifted, others, block[:theta.size], block)
+    return frequency_estimate(eta * shifted / theta), eps
 
 
 def affine_box(parameters: Sequence[Any]) -> dict[str, tuple[float, float]]:

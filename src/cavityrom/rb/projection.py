@@ -23,6 +23,7 @@ of the basis size: nothing of the mesh size (:meth:`ProjectedPair.ritz`).
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,7 @@ SKETCH_ROWS = 128
 SKETCH_RISK = 1e-6
 
 
+@functools.lru_cache(maxsize=None)
 def sketch_factor(rows: int = SKETCH_ROWS, risk: float = SKETCH_RISK) -> float:
     """k / χ²_k⁻¹(risk): the factor that makes a sketched squared dual norm an upper estimate
     except with probability ``risk``."""

@@ -168,16 +168,15 @@ class ReducedStatics:
         grid = [(None, pipes0)] + [(side, [x if i == side else pipes0[i] for i in (0, 1)])
                                    for side in (0, 1) for x in self.slater_points[side]]
         self.slater_terms = [side for side, _ in grid]
-        self.slater = []
-        rf_cache: dict = {}
+        # an odd count's middle point is the centre: one RF solve serves all three
+        slater: dict = {}
         for _, pipes in grid:
-            cfg = dataclasses.replace(config, geometry=_with_geometry(config, affine.nominal[0], pipes))
-            cavity = model.moved_cavity(cfg)
-            mesh, facets = cavity.to_skfem()
             key = tuple(float(x) for x in pipes)
-            if key not in rf_cache:
-                rf_cache[key] = _rf(cfg, cavity)
-            self.slater.append(wall_operators(_system(mesh, facets), rf_cache[key]).g)
+            if key not in slater:
+                cfg = dataclasses.replace(config, geometry=_with_geometry(config, affine.nominal[0], pipes))
+                cavity = model.moved_cavity(cfg)
+                slater[key] = wall_operators(_system(*cavity.to_skfem()), _rf(cfg, cavity)).g
+        self.slater = [slater[tuple(float(x) for x in pipes)] for _, pipes in grid]
         self.U = np.zeros((self.ndof, 0))
         self.KU = np.zeros((len(affine.volume), 0, 0))
         self.aU = np.zeros((len(self.loads), 0))
@@ -187,7 +186,7 @@ class ReducedStatics:
         self.Sg = np.array([self.whitened @ g for g in self.slater])         # (G, k)
         self.floor = {"stiffness": 0.0, "tuning": 0.0}
         logger.info("rb statics: %d load and %d Slater terms (%d RF solves) in %.1f s",
-                    len(self.loads), len(self.slater), len(self.slater), time.perf_counter() - t0)
+                    len(self.loads), len(self.slater), len(slater), time.perf_counter() - t0)
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)

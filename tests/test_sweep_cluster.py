@@ -51,6 +51,12 @@ def _env() -> dict[str, str]:
     return env
 
 
+def _finished(samples: Path) -> list[Path]:
+    """Finished sample files: ``<hash>.json``; a dot name is a write in progress (or a killed one's)."""
+    return sorted(p for p in samples.glob("*.json") if not p.name.startswith(".")) \
+        if samples.is_dir() else []
+
+
 def _rows(out: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO((out / "sweep.csv").read_text())))
 
@@ -163,7 +169,7 @@ def test_real_cluster_gives_the_same_table(local_run, cluster, tmp_path):
     out = tmp_path / "remote"
     assert main(_args(out, "--scheduler", address, "--quiet")) == 0
     assert (out / "sweep.csv").read_text() == (local_run / "sweep.csv").read_text()
-    workers = {json.loads(p.read_text())["worker"] for p in (out / "samples").glob("*.json")}
+    workers = {json.loads(p.read_text())["worker"] for p in _finished(out / "samples")}
     assert len(workers) == 2  # both workers of the cluster did samples
 
 
@@ -178,9 +184,9 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_no_row(local_run, cluster,
                              start_new_session=True)
     try:
         samples = out / "samples"
-        _wait(lambda: samples.is_dir() and any(samples.glob("*.json")), 120, "a first sample", sweep)
+        _wait(lambda: samples.is_dir() and any(_finished(samples)), 120, "a first sample", sweep)
         os.killpg(workers[0].pid, signal.SIGKILL)
-        done_at_kill = len(list(samples.glob("*.json")))
+        done_at_kill = len(list(_finished(samples)))
         assert done_at_kill < N_POINTS  # the kill happened mid-sweep
         _, err = sweep.communicate(timeout=300)
         assert sweep.returncode == 0, err.decode()[-2000:]
@@ -189,31 +195,33 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_no_row(local_run, cluster,
     assert workers[0].wait(timeout=30) is not None
     rows = _rows(out)
     assert sorted(int(r["sample"]) for r in rows) == list(range(N_POINTS))  # each exactly once
-    assert len(list((out / "samples").glob("*.json"))) == N_POINTS
+    assert len(list(_finished(out / "samples"))) == N_POINTS
     assert (out / "sweep.csv").read_text() == (local_run / "sweep.csv").read_text()
 
 
 @pytest.mark.slow
 def test_killed_sweep_resumes_with_only_the_missing_samples(local_run, tmp_path, caplog):
     """The whole sweep (with its LocalCluster) killed, then rerun: the samples done before the kill
-    are not recomputed (their files untouched), the log says how many were skipped, and the table
-    equals the undisturbed run."""
+    are not recomputed (their files untouched), the log says how many were skipped, a torn write is
+    neither counted nor left behind, and the table equals the undisturbed run."""
     out = tmp_path / "resumed"
     sweep = subprocess.Popen([sys.executable, "-m", "cavityrom.cli", *_args(out, "--workers", "2")],
                              env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                              start_new_session=True)
     samples = out / "samples"
     try:
-        _wait(lambda: samples.is_dir() and any(samples.glob("*.json")), 120, "a first sample", sweep)
+        _wait(lambda: samples.is_dir() and any(_finished(samples)), 120, "a first sample", sweep)
     finally:
         _kill(sweep)
-    before = {p.name: p.stat().st_mtime_ns for p in samples.glob("*.json")}
+    before = {p.name: p.stat().st_mtime_ns for p in _finished(samples)}
     k = len(before)
     assert 0 < k < N_POINTS
+    (samples / f".{'0' * 64}.x1y2.tmp.json").write_text('{"schema": "cavityrom.sw')  # a torn write
     with caplog.at_level(logging.INFO, logger="cavityrom"):
         assert main(_args(out, "--workers", "2")) == 0
     assert f"{k} of {N_POINTS} samples already done (skipped), {N_POINTS - k} to run" in caplog.text
     assert f"{N_POINTS - k} samples computed, {k} skipped" in caplog.text
     assert {n: (samples / n).stat().st_mtime_ns for n in before} == before
-    assert len(list(samples.glob("*.json"))) == N_POINTS
+    assert len(list(_finished(samples))) == N_POINTS
+    assert not list(samples.glob(".*"))  # the torn write (and any the kill left) is gone
     assert (out / "sweep.csv").read_text() == (local_run / "sweep.csv").read_text()

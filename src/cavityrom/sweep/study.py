@@ -136,6 +136,8 @@ def run_sweep(spec: SweepSpec, base: Config, out: str | Path, workers: int | Non
         check_scheduler(scheduler)  # fail before the lock file is written
     store = ResultsStore(out)
     with output_lock(out):
+        if (partial := store.discard_partial()):
+            logger.info("sweep: removed %d half-written sample file(s) of a killed run", partial)
         records = {p.hash: r for p in points if (r := store.load(p)) is not None}
         todo = [p for p in points if p.hash not in records]
         write_json(out / "sweep.json", {"schema": "cavityrom.sweep/1", "spec": spec.to_dict(),

@@ -9,8 +9,9 @@ solves, Gmsh meshes, moved meshes), the time per iteration and per FE solve, the
 modes call (issue 16: within 20x), and the recovered values. ``--workers N`` runs the
 calibration a second time with the Jacobian's solves on a Dask LocalCluster of N workers.
 Last, ``--method reduced`` (issue 22: a certified reduced-basis model of the bounds, offline phase
-included), with its time against the serial full calibration (target: at most a fifth) and
-the difference of the recovered values.
+included, corrected onto the full model by a fresh-mesh solve at each fitted point), with its
+time against the serial full calibration (target: at most a fifth) and the difference of the
+recovered values.
 
 Usage: ``python bench/bench_calibrate.py [--small] [--workers 2]`` (``--small``: one cell on a
 2.8 mm mesh, seconds instead of minutes).
@@ -77,6 +78,11 @@ def main() -> None:
                   f"{it} iterations, {data['function_evaluations']} residual evaluations, "
                   f"{w['evaluations']} model evaluations: {w['solves']} FE solves, "
                   f"{w['meshes']} Gmsh meshes, {w['morphs']} moved meshes")
+            if "corrections" in w:
+                print(f"  {w['corrections']} corrections onto the full model (one fresh-mesh solve "
+                      f"each; largest |f_full/f_reduced - 1| {w['correction_max']:.2e}), "
+                      f"{w['reduced']} reduced evaluations, largest estimate "
+                      f"{w['error_estimate_max']:.2e}")
             print(f"  {data['elapsed_s'] / it:.2f} s per iteration, "
                   f"{data['elapsed_s'] / max(w['solves'], 1):.2f} s per FE solve (fit alone "
                   f"{data['elapsed_s']:.1f} s)")

@@ -148,6 +148,36 @@ def test_synthetic_recovery_of_wall_thickness_and_modulus(truth, verification):
     verification("synthetic recovery (one cell): Jacobian evaluations", "-", res.njev, "<= 15")
 
 
+def test_reduced_method_recovers_the_synthetic_values(truth, verification):
+    """Oracle: the synthetic case's own parameters, and the full method's fit. ``--method
+    reduced`` fits on the moved mesh (which differs from the targets' fresh mesh by the
+    discretisation) and then corrects onto the full model at the fitted point (output space
+    mapping, one fresh-mesh solve per correction): the corrected fit recovers t = 3.1 mm and
+    E = 112 GPa to 1e-5, as the full method does, where the uncorrected first fit is off by the
+    discretisation."""
+    from cavityrom.calibrate.model import ReducedEvaluator
+    from cavityrom.calibrate.reduced import calibrate_reduced
+    from cavityrom.rb import build_reduced_model
+
+    cfg, _, targets = truth
+    ps = [parse_vary(k, cfg) for k in TRUE]
+    model = build_reduced_model(cfg, ps, 1e-6)
+    res = calibrate_reduced(cfg, targets, ps, model)
+    errors = [abs(v / TRUE[p.key] - 1) for p, v in zip(ps, res.values)]
+    assert max(errors) < 1e-5
+    assert max(abs(r) for r in res.residuals_after) < 1e-5
+    assert 1 <= res.work["corrections"] <= 4 and res.work["correction_max"] > 1e-7  # meshes differ
+    assert res.work["meshes"] == res.work["corrections"]  # one fresh mesh per correction
+    # the first (uncorrected) fit: the moved mesh's answer, off by its discretisation
+    first = calibrate(cfg, targets, ps, evaluator=ReducedEvaluator(model))
+    first_error = max(abs(v / TRUE[p.key] - 1) for p, v in zip(ps, first.values))
+    assert first_error > 10 * max(errors)
+    verification("calibrate --method reduced: synthetic recovery (one cell), corrected onto the "
+                 "full model", "the targets' own parameters", max(errors), "< 1e-5 relative")
+    verification("calibrate --method reduced: the uncorrected fit on the moved mesh",
+                 "the targets' own parameters", first_error, "the discretisation (reported)")
+
+
 def test_modulus_and_density_are_reported_unidentifiable_in_their_ratio(verification):
     """Oracle: f ∝ sqrt(E/ρ). Varying E and ρ together, the scaled Jacobian has a zero singular
     value (below 1e-12 of the other) whose direction is d ln E = d ln ρ; neither gets an error,

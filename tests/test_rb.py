@@ -89,6 +89,29 @@ def test_reduced_frequencies_within_tolerance_and_estimates_bound_errors(model, 
                  "Courant-Fischer: Ritz values >= eigenvalues", lowest, f">= -{TRUTH_FLOOR:g}")
 
 
+def test_mesh_free_estimate_above_tolerance_tries_the_moved_mesh_before_a_full_solve(model, verification):
+    """Oracle: the full FE solve on the same moved mesh. With the interpolation floor raised to
+    twice the tolerance every mesh-free estimate exceeds it; :meth:`solve` then takes the same
+    basis on the moved mesh (exact residuals, no floor), which certifies the sample: no full
+    solve, no enrichment, and the frequencies within the tolerance of the truth."""
+    m, params = model
+    cfg = config_with(m.config, params, [p.lo + 0.37 * p.span for p in params])
+    floor, solves, snapshots = dict(m.floor), m.full_solves, len(m.snapshots)
+    try:
+        m.floor = {key: 2 * TOLERANCE for key in m.projected}
+        assert m.solve(cfg, enrich=False).error_estimate > TOLERANCE  # mesh-free: over
+        sol = m.solve(cfg)
+    finally:
+        m.floor = floor
+    assert sol.method == "reduced" and not sol.mesh_free and sol.error_estimate <= TOLERANCE
+    assert m.full_solves == solves and len(m.snapshots) == snapshots
+    _, err, est = _errors(m, cfg, mesh_free=False)
+    assert np.max(np.abs(err)) <= TOLERANCE and np.all(est >= np.abs(err) - TRUTH_FLOOR)
+    verification("reduced basis: a mesh-free estimate over the tolerance, certified on the moved "
+                 "mesh instead of a full solve", "full FE solve on the same moved mesh",
+                 np.max(np.abs(err)), f"<= {TOLERANCE:g} relative")
+
+
 def test_leaving_the_box_is_solved_in_full_or_certified(model, verification):
     m, params = model
     values = [p.hi + 0.2 * p.span for p in params]

@@ -71,6 +71,31 @@ def test_spec_file_gives_the_same_points_as_the_command_line(tmp_path):
                   samples=5, seed=2).points()
 
 
+def test_many_points_are_checked_on_every_core_with_the_serial_result():
+    """Oracle: the same spec prepared in turn (SerialExecutor). From PARALLEL_CHECKS points on,
+    the checks run on forked processes: the same points in the same order with the same hashes,
+    and a point whose wall self-intersects is refused naming it, as in turn."""
+    from cavityrom.executor import ProcessExecutor, SerialExecutor, use
+    from cavityrom.sweep.points import PARALLEL_CHECKS
+
+    base = load_config(overrides=SMALL)
+    spec = SweepSpec(distributions=(parse_sample("geometry.wall_thickness_mm=uniform(2.6,3.0)"),),
+                     samples=PARALLEL_CHECKS + 6, seed=3, outputs=("lowest",))
+    with use(SerialExecutor()):
+        serial = prepare(spec, base, ("lowest",))
+    with use(ProcessExecutor(2)):
+        forked = prepare(spec, base, ("lowest",))
+    assert [(p.index, p.values, p.hash) for p in forked] == [(p.index, p.values, p.hash) for p in serial]
+    bad = SweepSpec(distributions=(parse_sample("geometry.wall_thickness_mm=uniform(2.6,7.0)"),),
+                    samples=PARALLEL_CHECKS + 6, seed=3, outputs=("lowest",))
+    messages = []
+    for executor in (SerialExecutor(), ProcessExecutor(2)):
+        with use(executor), pytest.raises(InputError) as err:
+            prepare(bad, base, ("lowest",))
+        messages.append(str(err.value))
+    assert all("geometry.wall_thickness_mm" in m and "at sweep point" in m for m in messages)
+
+
 def test_point_hash_covers_the_read_parts_only():
     """The hash of a point is that of its needed stages' config parts: a key no needed stage reads
     (rom.damping_ratio for the lowest frequencies) is refused as a varied key, and the same point

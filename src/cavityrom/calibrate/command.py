@@ -43,7 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="most Gauss-Newton iterations (default 30)")
     parser.add_argument("--method", default="full", metavar="full|reduced",
                         help="full (default): FE solves; reduced: a certified reduced-basis model "
-                             "of the bounds (geometry and material keys)")
+                             "of the bounds (geometry and material keys), corrected onto the full "
+                             "model by a fresh-mesh solve at each fitted point")
     parser.add_argument("--rb-tolerance", default=None, metavar="TOL",
                         help="relative frequency error of --method reduced, in (0, 0.1) "
                              "(default 1e-6)")

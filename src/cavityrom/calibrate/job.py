@@ -87,7 +87,8 @@ def prepare_job(config: Config, targets: str, vary: Sequence[str], workers: Any 
         Most Gauss-Newton iterations, 1 to :data:`MAX_ITERATIONS`.
     method : {"full", "reduced"}
         ``reduced``: every evaluation from a certified reduced-basis model of the bounds
-        (geometry and material parameters only; :mod:`cavityrom.rb`).
+        (geometry and material parameters only; :mod:`cavityrom.rb`), corrected onto the full
+        model (:mod:`cavityrom.calibrate.reduced`).
     rb_tolerance : float or str, optional
         Relative frequency error of the reduced method, in (0, 0.1) (default 1e-6).
 
@@ -164,11 +165,10 @@ def run_job(job: CalibrationJob):
     kw = dict(step=job.step, max_iterations=job.max_iterations)
     if job.method == "reduced":
         from ..rb import build_reduced_model
-        from .model import ReducedEvaluator
+        from .reduced import calibrate_reduced
 
         model = build_reduced_model(job.config, job.parameters, job.rb_tolerance)
-        return calibrate(job.config, job.targets, job.parameters,
-                         evaluator=ReducedEvaluator(model), **kw)
+        return calibrate_reduced(job.config, job.targets, job.parameters, model, **kw)
     if job.workers or job.scheduler:
         with DaskEvaluator.connect(job.workers or None, job.scheduler) as ev:
             return calibrate(job.config, job.targets, job.parameters, evaluator=ev, **kw)

@@ -130,6 +130,17 @@ def toml_text(data: dict[str, Any], header: str = "") -> str:
     return "\n".join(lines).lstrip("\n") + "\n"
 
 
+def _reduced_sentence(work: dict) -> str:
+    """What ``--method reduced`` did, from its work counters (empty for the full method)."""
+    if "corrections" not in work:
+        return ""
+    return (f" Reduced-basis model: {work.get('reduced', 0)} reduced evaluations (largest "
+            f"frequency error estimate {work.get('error_estimate_max', 0.0):.2g}), corrected onto "
+            f"the full model {work['corrections']} times (one fresh-mesh solve each; the fresh "
+            f"and the moved mesh differed by up to {work.get('correction_max', 0.0):.2g} in "
+            "frequency).")
+
+
 def summary_markdown(result: CalibrationResult, heading: bool = True) -> str:
     """The calibration report: values ± errors, identifiability, residuals, iterations."""
     ident = result.identifiability
@@ -141,7 +152,7 @@ def summary_markdown(result: CalibrationResult, heading: bool = True) -> str:
         f"{result.work.get('solves', 0)} FE solves and {result.work.get('meshes', 0)} meshes (the "
         "other evaluations reused a cached solve: E, and ρ without end masses, scale the "
         f"frequencies exactly), {result.elapsed_s:.1f} s. "
-        f"Optimiser: {result.message}", "",
+        f"Optimiser: {result.message}" + _reduced_sentence(result.work), "",
         f"RMS of the weighted log residuals: {np.sqrt(np.mean(rb ** 2)):.4g} before, "
         f"{np.sqrt(np.mean(ra ** 2)):.4g} after (≈ the RMS relative frequency error). "
         + verdict(result), "",

@@ -315,7 +315,7 @@ class ReducedModel:
     def refresh(self) -> None:
         """Every projected pair's stiffness blocks from the strain energy
         (:meth:`cavityrom.rb.projection.ProjectedPair.refresh`); the greedy adds columns with
-        cheaper cross blocks and refreshes once at its end."""
+        blocks from the assembled K and refreshes once at its end."""
         t0 = time.perf_counter()
         for pair in self.projected.values():
             if not pair.fresh:
@@ -383,7 +383,8 @@ class ReducedModel:
             topology: :func:`check_same_model`) changed.
         enrich : bool
             Where an estimate exceeds the tolerance, solve in full, add the modes to the basis and
-            return the full solve (``method="full"``).
+            return the full solve (``method="full"``); False: return the reduced solution with
+            its estimate (the mesh-free one where the sample is mesh-free).
         mesh_free : bool
             Use the projected terms where the sample allows it (:meth:`is_mesh_free`); the
             result then has rows but no shapes (False: always move the mesh).
@@ -391,10 +392,13 @@ class ReducedModel:
         Returns
         -------
         ReducedSolution
-        """
-        from ..fem.modal import ModalResult
-        from ..fem.stage import provenance
 
+        Notes
+        -----
+        A mesh-free estimate above the tolerance is not yet a full solve: the same basis on the
+        moved mesh has the exact residual (no sketch factor, no interpolation floor), and only
+        where that estimate too exceeds the tolerance is the sample solved in full.
+        """
         t0 = time.perf_counter()
         if not self.bases:
             raise InputError("rb", "the reduced model has no basis yet (build_reduced_model)")
@@ -402,7 +406,17 @@ class ReducedModel:
             solution = self._solve_projected(config, t0)
             if solution.error_estimate <= self.tolerance or not enrich:
                 return solution
-            return self._full_instead(config, solution.estimates, solution.error_estimate, t0)
+            # the sketch's factor and the interpolation floor are what a mesh-free estimate
+            # adds: the same basis on the moved mesh, with the exact residual, first
+            logger.debug("rb: mesh-free estimate %.2e > tolerance %.1e: the basis on the moved "
+                         "mesh", solution.error_estimate, self.tolerance)
+        return self._solve_moved(config, enrich, t0)
+
+    def _solve_moved(self, config: Config, enrich: bool, t0: float) -> ReducedSolution:
+        """:meth:`solve` on the moved mesh: assembled operators, exact residuals."""
+        from ..fem.modal import ModalResult
+        from ..fem.stage import provenance
+
         cavity = self.moved_cavity(config)
         ops = self.operators(config, cavity)
         modes, shapes, estimates = [], {}, {}

@@ -165,13 +165,12 @@ class ProjectedPair:
         for q, (op, (_, side, _)) in enumerate(self.affine.volume):
             Vd, _, _, Wh, _, Wd = group(side, op.dofs)
             KW = op.stiffness(n) @ Wd
-            # the new block from the strains (no cancellation); the cross block from the
-            # assembled K, whose round-off (ε‖K‖, 1e-7 of the lowest Ritz value and more) a
-            # :meth:`refresh` removes
-            cross = Vd[:, :r].T @ KW
-            K[q, :r, r:] = cross
-            K[q, r:, :r] = cross.T
-            K[q, r:, r:] = op.strain_energy.gram(W, n)
+            # the new blocks from the assembled K, whose round-off (ε‖K‖, 1e-7 of the lowest
+            # Ritz value and more) a :meth:`refresh` removes: cheap while the greedy adds columns
+            block = Vd.T @ KW                                   # (r + w, w)
+            K[q, :, r:] = block
+            K[q, r:, :r] = block[:r].T
+            K[q, r:, r:] = 0.5 * (block[r:] + block[r:].T)
             SK[q, :, r:] = Wh @ KW
         M = np.zeros((self.M.shape[0], r + w, r + w))
         M[:, :r, :r] = self.M

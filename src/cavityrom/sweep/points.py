@@ -135,6 +135,10 @@ def check_point_budget(config: Config, stages: Sequence[str], checked: set | Non
     checked.add(tag)
 
 
+#: from this many points on, :func:`prepare` checks them on the executor's processes
+PARALLEL_CHECKS = 64
+
+
 def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str],
             method: dict[str, Any] | None = None) -> list[SamplePoint]:
     """Every point of ``spec`` over ``base``, validated and checked (see the module docstring).
@@ -159,13 +163,15 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str],
         An unknown key, an invalid value, an infeasible geometry at some point (naming the key
         and the point), or a varied key that none of the needed stages reads.
     """
+    from ..executor import current
     from ..registry import stage_named
 
     stages = stages_needed(outputs)
     _check_keys_read(spec.keys, stages, base)
     base_dict = base.to_dict()
-    points, checked = [], set()
-    for index, values in enumerate(spec.points()):
+    checked: set = set()
+
+    def point(index: int, values: dict[str, Any]) -> SamplePoint:
         data = copy.deepcopy(base_dict)
         label = "point " + str(index) + " (" + ", ".join(f"{k}={v!r}" for k, v in values.items()) + ")"
         try:
@@ -184,8 +190,16 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str],
             check_point_budget(config, stages, checked, stage_wants(outputs))
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None
-        points.append(SamplePoint(index, values, config,
-                                  point_hash(config, stages, outputs, method)))
+        return SamplePoint(index, values, config, point_hash(config, stages, outputs, method))
+
+    todo = list(enumerate(spec.points()))
+    # a Monte Carlo's checks (a geometry's offset check is some 60 ms) run on every core: the
+    # executor's processes take every k-th chunk; the first failure is raised, in turn
+    size = max(1, -(-len(todo) // (4 * max(1, current().threads)))) if len(todo) >= PARALLEL_CHECKS \
+        else len(todo) or 1
+    chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
+    points = [p for part in current().map([lambda c=c: [point(i, v) for i, v in c] for c in chunks],
+                                          "sweep point checks") for p in part]
     seen: dict[str, SamplePoint] = {}
     for p in points:
         if p.hash in seen:

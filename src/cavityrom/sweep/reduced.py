@@ -150,10 +150,13 @@ def evaluate_reduced(model: Any, config: dict[str, Any], outputs: Sequence[str])
         free = set(MESH_FREE_OUTPUTS) | (set(STATIC_OUTPUTS) if model.statics is not None else set())
         solution = model.solve(cfg, mesh_free=wanted <= free)
         found = {"method": solution.method, "error_estimate": solution.error_estimate}
-        if solution.mesh_free:
+        # rows alone (mesh-free, or the basis on the moved mesh where the mesh-free estimate
+        # was too large): the statics from the reduced static basis where it holds
+        if wanted <= free and solution.method == "reduced":
             artifacts = {"modes": solution.modal}
             if "mass" in wanted:
-                artifacts["geometry"] = model.moved_cavity(cfg)
+                artifacts["geometry"] = model.moved_cavity(cfg) if solution.mesh_free \
+                    else solution.modal.cavity
             figures = model.solve_statics(cfg) if statics else None
             galerkin = max((figures.galerkin[o] for o in statics), default=0.0) if figures else 0.0
             if not statics or (figures is not None and galerkin <= model.tolerance):
@@ -164,8 +167,9 @@ def evaluate_reduced(model: Any, config: dict[str, Any], outputs: Sequence[str])
                 return artifacts, found
             logger.info("reduced statics: estimate %.2e > tolerance %.1e: the full statics on "
                         "the moved mesh", galerkin, model.tolerance)
-            solution = model.solve(cfg, mesh_free=False)
-            found = {"method": solution.method, "error_estimate": solution.error_estimate}
+            if solution.mesh_free:
+                solution = model.solve(cfg, mesh_free=False)
+                found = {"method": solution.method, "error_estimate": solution.error_estimate}
         given = {"geometry": solution.modal.cavity, "modes": solution.modal}
         if "rf" in stages_needed(outputs):
             key = _inner_contour_key(cfg)

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+import cavityrom.rb.model as rbm
 from cavityrom import load_config
 from cavityrom.calibrate.parameters import config_with, parse_vary
 from cavityrom.errors import InputError
@@ -110,6 +111,38 @@ def test_mesh_free_estimate_above_tolerance_tries_the_moved_mesh_before_a_full_s
     verification("reduced basis: a mesh-free estimate over the tolerance, certified on the moved "
                  "mesh instead of a full solve", "full FE solve on the same moved mesh",
                  np.max(np.abs(err)), f"<= {TOLERANCE:g} relative")
+
+
+def test_refined_interpolation_lowers_the_floor_and_keeps_the_basis(monkeypatch, verification):
+    """Oracles: Chebyshev interpolation of an analytic function converges (2N + 1 points give a
+    far smaller measured error than N), the rebuilt terms are projected on the same bases (the
+    moved-mesh Ritz values, which use no term, are unchanged to round-off), and the mesh-free
+    frequencies then equal the moved mesh's (the interpolated operators the assembled ones)."""
+    import cavityrom.rb.affine as rba
+
+    cfg = load_config(overrides=OVERRIDES)
+    params = [parse_vary("geometry.wall_thickness_mm=2.3:3.3", cfg)]
+    with monkeypatch.context() as patch:
+        patch.setattr(rba, "REFINED_MAX_POINTS", 5)  # too few points: a floor above the limit
+        m = build_reduced_model(cfg, params, TOLERANCE, training=4, max_snapshots=3, seed=2)
+    assert m.affine.points["wall_thickness_mm"].size == 5
+    before_floor = max(m.floor.values())
+    assert before_floor > rbm.FLOOR_LIMIT * TOLERANCE
+    sample = config_with(m.config, params, [2.45])
+    moved_before = np.array([r.frequency_hz for r in m.solve(sample, enrich=False, mesh_free=False).modal.modes])
+    assert m.refine_interpolation(rounds=1)
+    assert m.affine.points["wall_thickness_mm"].size == 11
+    after_floor = max(m.floor.values())
+    assert after_floor < 1e-3 * before_floor
+    moved = m.solve(sample, enrich=False, mesh_free=False)
+    assert np.allclose([r.frequency_hz for r in moved.modal.modes], moved_before, rtol=1e-9, atol=0)
+    free = m.solve(sample, enrich=False)
+    assert free.mesh_free
+    f_free = np.array([r.frequency_hz for r in free.modal.modes])
+    elastic = moved_before > 0
+    assert np.max(np.abs(f_free[elastic] / moved_before[elastic] - 1)) <= after_floor + 1e-9
+    verification("reduced basis: interpolation error of the operators, 11 against 5 Chebyshev points",
+                 "Chebyshev convergence", after_floor / before_floor, "< 1e-3")
 
 
 def test_leaving_the_box_is_solved_in_full_or_certified(model, verification):

@@ -59,8 +59,12 @@ COORDINATES = ("wall_thickness_mm", "pipe_left_mm", "pipe_right_mm", "youngs_mod
                "density_kg_m3", "end_mass_left_kg", "end_mass_right_kg")
 #: the geometric coordinates (interpolated) and the pipe side each moves
 GEOMETRIC = {"wall_thickness_mm": None, "pipe_left_mm": 0, "pipe_right_mm": 1}
-#: most and fewest Chebyshev points per varied geometric coordinate
+#: most and fewest Chebyshev points per varied geometric coordinate (:func:`node_count`) where
+#: more than one varies (the terms multiply)
 MAX_POINTS, MIN_POINTS = 9, 3
+#: most points of one coordinate varied alone, and after
+#: :meth:`cavityrom.rb.ReducedModel.refine_interpolation`
+REFINED_MAX_POINTS = 25
 #: interpolation error aimed at by :func:`node_count`, relative to the frequency tolerance
 TARGET_FRACTION = 1e-3
 #: a node moved by a pipe length is in that pipe's group when its element deforms by more than
@@ -119,18 +123,19 @@ def lagrange_weights(points: np.ndarray, x: float) -> np.ndarray:
     return terms / terms.sum()
 
 
-def node_count(lo: float, hi: float, target: float) -> int:
+def node_count(lo: float, hi: float, target: float, most: int = MAX_POINTS) -> int:
     """Chebyshev points for an interpolation error ``target`` of a function of x ∈ [lo, hi]
     analytic except at x = 0: Cρ⁻ᴺ ≤ target, with ρ the Bernstein parameter of the pole and
     C = :data:`INTERPOLATION_CONSTANT` (measured on one cell: the frequencies' interpolation
-    error falls as ρ⁻ᴺ with C of 20 for the wall thickness and 55 for a pipe length)."""
+    error falls as ρ⁻ᴺ with C of 20 for the wall thickness and 55 for a pipe length), between
+    :data:`MIN_POINTS` and ``most``."""
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     if half <= 0:
         return 1
     t = abs(centre) / half
     rho = t + np.sqrt(t * t - 1.0)
     n = int(np.ceil(np.log(INTERPOLATION_CONSTANT / target) / np.log(rho)))
-    return int(min(max(n, MIN_POINTS), MAX_POINTS))
+    return int(min(max(n, MIN_POINTS), most))
 
 
 def element_groups(morph: Any, config: Config) -> dict[str, np.ndarray]:
@@ -196,6 +201,8 @@ class AffineOperators:
         Relative interpolation error aimed at (:func:`node_count`).
     template : FourierOperators
         The nominal operators (their sparsity pattern is reused).
+    counts : dict, optional
+        Coordinate name -> Chebyshev points, instead of :func:`node_count`'s.
 
     Attributes
     ----------
@@ -212,7 +219,7 @@ class AffineOperators:
     """
 
     def __init__(self, config: Config, cavity: Any, morph: Any, box: dict[str, tuple[float, float]],
-                 target: float, template: Any):
+                 target: float, template: Any, counts: dict[str, int] | None = None):
         from ..fem.endmass import end_mass_matrix
         from ..fem.system import group_operators, harmonic_basis
         from ..geometry import build_geometry
@@ -221,10 +228,13 @@ class AffineOperators:
         self.material = config.material
         self.box = dict(box)
         self.points = {}
+        # the terms multiply over the coordinates: fewer points each where several vary
+        most = MAX_POINTS if sum(name in self.box for name in GEOMETRIC) > 1 else REFINED_MAX_POINTS
         for name, index in zip(COORDINATES[:3], range(3)):
             if name in self.box:
                 lo, hi = self.box[name]
-                self.points[name] = chebyshev_points(lo, hi, node_count(lo, hi, target))
+                count = (counts or {}).get(name) or node_count(lo, hi, target, most)
+                self.points[name] = chebyshev_points(lo, hi, count)
             else:
                 self.points[name] = np.array([self.nominal[index]])
         groups = element_groups(morph, config)

@@ -49,7 +49,7 @@ from .pencil import eigenvalue_estimates, frequency_estimate, m_orthonormal_exte
 
 __all__ = ["ReducedModel", "ReducedSolution", "build_reduced_model", "DEFAULT_TOLERANCE",
            "SNAPSHOT_MARGIN", "MAX_SNAPSHOTS", "TRAINING_POINTS", "check_tolerance",
-           "MAX_TOLERANCE", "AFFINE_TRAINING_POINTS", "FLOOR_SAFETY"]
+           "MAX_TOLERANCE", "AFFINE_TRAINING_POINTS", "FLOOR_SAFETY", "FLOOR_LIMIT"]
 
 logger = logging.getLogger(__name__)
 
@@ -75,6 +75,11 @@ AFFINE_TRAINING_POINTS = 24
 FLOOR_SAFETY = 2.0
 #: seed of the residual sketches
 SKETCH_SEED = 22
+#: :meth:`ReducedModel.refine_interpolation` rebuilds the terms where the interpolation floor
+#: (FLOOR_SAFETY times the measured error) exceeds this fraction of the tolerance
+FLOOR_LIMIT = 0.3
+#: most rebuilds of the terms
+REFINE_ROUNDS = 2
 
 
 def check_tolerance(value: Any, parameter: str = "--rb-tolerance") -> float:
@@ -168,6 +173,9 @@ class ReducedModel:
         self.floor: dict = {}
         #: the reduced stretch case (:mod:`cavityrom.rb.statics`), when built
         self.statics: Any = None
+        #: Chebyshev points per coordinate chosen by :meth:`refine_interpolation` (None: the
+        #: a-priori :func:`~cavityrom.rb.affine.node_count`)
+        self._point_counts: dict[str, int] | None = None
 
     # ------------------------------------------------------------------ the moved model
     def values(self, config: Config) -> dict[str, float]:
@@ -278,7 +286,7 @@ class ReducedModel:
         t0 = time.perf_counter()
         nominal = self.nominal_operators
         self.affine = AffineOperators(self.config, self.cavity, self.morph, self._affine_box,
-                                      TARGET_FRACTION * self.tolerance, nominal)
+                                      TARGET_FRACTION * self.tolerance, nominal, self._point_counts)
         # the rigid fields of every point of the box: affine in the nodes, so in the coordinates
         from ..geometry import build_geometry
 
@@ -366,6 +374,46 @@ class ReducedModel:
         logger.info("rb: interpolation error of the operators at the box corners: largest %.2e",
                     max(worst.values(), default=0.0))
         return {f"{bc}/{n}": d for (bc, n), d in worst.items()}
+
+    def refine_interpolation(self, rounds: int = REFINE_ROUNDS) -> bool:
+        """Where the measured interpolation error (:attr:`floor`) exceeds
+        :data:`FLOOR_LIMIT` times the tolerance, rebuild the separable terms on 2N + 1 Chebyshev
+        points per coordinate (at most :data:`~cavityrom.rb.affine.REFINED_MAX_POINTS`), project
+        the bases on them again and measure again, up to ``rounds`` times.
+
+        The a-priori count (:func:`~cavityrom.rb.affine.node_count`) assumes the element
+        matrices' nearest pole at zero thickness; on a wide box of the nine-cell cavity (the
+        calibration's ±20 % of the wall) the measured error is 1e-5 with 9 points, far above it.
+
+        Returns
+        -------
+        bool
+            Whether the terms were rebuilt.
+        """
+        from .affine import REFINED_MAX_POINTS
+
+        rebuilt = False
+        for _ in range(rounds):
+            if self.affine is None or max(self.floor.values(), default=0.0) <= FLOOR_LIMIT * self.tolerance:
+                break
+            counts = {name: int(self.affine.points[name].size) for name in self._affine_box or {}}
+            new = {name: min(2 * c + 1, REFINED_MAX_POINTS) for name, c in counts.items()}
+            if new == counts:
+                break
+            logger.info("rb: interpolation error %.2e above %.0e of the tolerance: the terms on %s "
+                        "Chebyshev points", max(self.floor.values()) / FLOOR_SAFETY, FLOOR_LIMIT, new)
+            old = dict(self.bases)
+            self.affine, self.projected, self.floor = None, {}, {}
+            self._point_counts = new
+            self._ensure_affine()
+            for key, pair in self.projected.items():
+                M0 = self.nominal_operators.system(key[1]).M
+                pair.extend(m_orthonormal_extension(pair.V, old[key], M0))
+                self.bases[key] = pair.V
+            self.refresh()
+            self.measure_interpolation_error()
+            rebuilt = True
+        return rebuilt
 
     @property
     def basis_sizes(self) -> dict[str, int]:
@@ -739,6 +787,7 @@ def build_reduced_model(config: Config, parameters: Sequence[Any],
     if model.affine is not None:
         model.refresh()
         model.measure_interpolation_error()
+        model.refine_interpolation()
     if statics:
         model.build_statics(pool)
     model.offline_s = time.perf_counter() - t0

@@ -284,10 +284,10 @@ class DaskEvaluator(_Counting):
 
 class ReducedEvaluator(_Counting):
     """Evaluate configs on a certified reduced-basis model of the calibration box
-    (:func:`cavityrom.rb.build_reduced_model`): each evaluation moves the nominal mesh onto the
-    config's geometry and solves the projected eigenproblems; a config whose error estimate
-    exceeds the model's tolerance is solved in full and enriches the basis (counted in
-    ``solves``). ``reference`` is not needed: every evaluation is on the one moved mesh, so the
+    (:func:`cavityrom.rb.build_reduced_model`): each evaluation solves the projected
+    eigenproblems (mesh-free inside a separable box, else on the nominal mesh moved onto the
+    config's geometry, counted in ``morphs``); a config whose error estimate exceeds the model's
+    tolerance is solved in full and enriches the basis (counted in ``solves``). ``reference`` is not needed: every evaluation is on the one moved mesh, so the
     finite differences are those of one discrete model already."""
 
     workers = 1
@@ -309,7 +309,7 @@ class ReducedEvaluator(_Counting):
             before = self.model.full_solves
             sol = self.model.solve(config_from_dict(data))
             self.work["evaluations"] += 1
-            self.work["morphs"] += 1
+            self.work["morphs"] += not sol.mesh_free  # a mesh-free solve moves no mesh
             self.work["solves"] += self.model.full_solves - before
             self.work["reduced"] += sol.method == "reduced"
             self.work["error_estimate_max"] = max(self.work["error_estimate_max"],

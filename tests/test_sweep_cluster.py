@@ -26,6 +26,7 @@ import pytest
 
 import cavityrom
 from cavityrom.cli import main
+from cavityrom.sweep.store import ResultsStore
 
 REDUCED = os.environ.get("CAVITYROM_REDUCED") == "1"
 SMALL = ["geometry.cells=1", "mesh.size_mm=2.8", "modes.count=3"]
@@ -49,12 +50,6 @@ def _env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = SRC + os.pathsep + env.get("PYTHONPATH", "")
     return env
-
-
-def _finished(samples: Path) -> list[Path]:
-    """Finished sample files: ``<hash>.json``; a dot name is a write in progress (or a killed one's)."""
-    return sorted(p for p in samples.glob("*.json") if not p.name.startswith(".")) \
-        if samples.is_dir() else []
 
 
 def _rows(out: Path) -> list[dict[str, str]]:
@@ -169,7 +164,7 @@ def test_real_cluster_gives_the_same_table(local_run, cluster, tmp_path):
     out = tmp_path / "remote"
     assert main(_args(out, "--scheduler", address, "--quiet")) == 0
     assert (out / "sweep.csv").read_text() == (local_run / "sweep.csv").read_text()
-    workers = {json.loads(p.read_text())["worker"] for p in _finished(out / "samples")}
+    workers = {json.loads(p.read_text())["worker"] for p in ResultsStore(out).finished()}
     assert len(workers) == 2  # both workers of the cluster did samples
 
 
@@ -183,10 +178,9 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_no_row(local_run, cluster,
                              env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                              start_new_session=True)
     try:
-        samples = out / "samples"
-        _wait(lambda: samples.is_dir() and any(_finished(samples)), 120, "a first sample", sweep)
+        _wait(lambda: any(ResultsStore(out).finished()), 120, "a first sample", sweep)
         os.killpg(workers[0].pid, signal.SIGKILL)
-        done_at_kill = len(list(_finished(samples)))
+        done_at_kill = len(ResultsStore(out).finished())
         assert done_at_kill < N_POINTS  # the kill happened mid-sweep
         _, err = sweep.communicate(timeout=300)
         assert sweep.returncode == 0, err.decode()[-2000:]
@@ -195,7 +189,7 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_no_row(local_run, cluster,
     assert workers[0].wait(timeout=30) is not None
     rows = _rows(out)
     assert sorted(int(r["sample"]) for r in rows) == list(range(N_POINTS))  # each exactly once
-    assert len(list(_finished(out / "samples"))) == N_POINTS
+    assert len(ResultsStore(out).finished()) == N_POINTS
     assert (out / "sweep.csv").read_text() == (local_run / "sweep.csv").read_text()
 
 
@@ -210,10 +204,10 @@ def test_killed_sweep_resumes_with_only_the_missing_samples(local_run, tmp_path,
                              start_new_session=True)
     samples = out / "samples"
     try:
-        _wait(lambda: samples.is_dir() and any(_finished(samples)), 120, "a first sample", sweep)
+        _wait(lambda: any(ResultsStore(out).finished()), 120, "a first sample", sweep)
     finally:
         _kill(sweep)
-    before = {p.name: p.stat().st_mtime_ns for p in _finished(samples)}
+    before = {p.name: p.stat().st_mtime_ns for p in ResultsStore(out).finished()}
     k = len(before)
     assert 0 < k < N_POINTS
     (samples / f".{'0' * 64}.x1y2.tmp.json").write_text('{"schema": "cavityrom.sw')  # a torn write
@@ -222,6 +216,6 @@ def test_killed_sweep_resumes_with_only_the_missing_samples(local_run, tmp_path,
     assert f"{k} of {N_POINTS} samples already done (skipped), {N_POINTS - k} to run" in caplog.text
     assert f"{N_POINTS - k} samples computed, {k} skipped" in caplog.text
     assert {n: (samples / n).stat().st_mtime_ns for n in before} == before
-    assert len(list(_finished(samples))) == N_POINTS
+    assert len(ResultsStore(out).finished()) == N_POINTS
     assert not list(samples.glob(".*"))  # the torn write (and any the kill left) is gone
     assert (out / "sweep.csv").read_text() == (local_run / "sweep.csv").read_text()

@@ -23,12 +23,25 @@ import numpy as np
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
-__all__ = ["atomic_path", "write_text", "write_json", "read_json", "to_jsonable", "save_figure",
+__all__ = ["atomic_path", "partial_files", "write_text", "write_json", "read_json", "to_jsonable", "save_figure",
            "MAX_JSON_BYTES", "NPZ_ERRORS"]
 
 #: what reading a damaged ``.npz`` raises (zip, deflate or array format errors): a loader
 #: turns these into an InputError naming the file
 NPZ_ERRORS = (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error)
+
+
+#: what :func:`atomic_path` puts before the suffix of its temporary file's name
+_PARTIAL = ".tmp"
+
+
+def partial_files(folder: str | Path, suffix: str) -> list[Path]:
+    """The temporary files of :func:`atomic_path` for names ending in ``suffix`` in ``folder``:
+    writes in progress, or the remains of a process killed during one (sorted)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.glob(f".*{_PARTIAL}{suffix}") if p.is_file())
 
 
 @contextlib.contextmanager
@@ -46,7 +59,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f"{_PARTIAL}{path.suffix}",
+                                dir=path.parent)
     os.close(fd)
     tmp = Path(name)
     os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are ordinary readable files

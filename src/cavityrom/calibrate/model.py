@@ -287,8 +287,9 @@ class ReducedEvaluator(_Counting):
     (:func:`cavityrom.rb.build_reduced_model`): each evaluation solves the projected
     eigenproblems (mesh-free inside a separable box, else on the nominal mesh moved onto the
     config's geometry, counted in ``morphs``); a config whose error estimate exceeds the model's
-    tolerance is solved in full and enriches the basis (counted in ``solves``). ``reference`` is not needed: every evaluation is on the one moved mesh, so the
-    finite differences are those of one discrete model already."""
+    tolerance is solved in full and enriches the basis (counted in ``solves``). ``reference`` is
+    not needed: every evaluation is on the one moved mesh, so the finite differences are those
+    of one discrete model already."""
 
     workers = 1
 

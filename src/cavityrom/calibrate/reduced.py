@@ -114,9 +114,7 @@ def calibrate_reduced(config: Config, targets: Sequence[Target], parameters: Seq
     for done in range(1, corrections + 1):
         data = apply_values(config, parameters, result.values)
         (full,) = fresh.map([copy.deepcopy(data)], supports)
-        ratio, evaluator.ratio = evaluator.ratio, {}
-        (reduced,) = evaluator.map([data], supports)
-        evaluator.ratio = ratio
+        (reduced,) = ReducedEvaluator.map(evaluator, [data], supports)  # uncorrected
         largest = evaluator.correct(full, reduced)
         start = [dataclasses.replace(p, start=v) for p, v in zip(parameters, result.values)]
         new = calibrate(config, targets, start, evaluator=evaluator, **kw)

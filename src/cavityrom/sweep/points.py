@@ -169,6 +169,7 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str],
     stages = stages_needed(outputs)
     _check_keys_read(spec.keys, stages, base)
     base_dict = base.to_dict()
+    wants = stage_wants(outputs)
     checked: set = set()
 
     def point(index: int, values: dict[str, Any]) -> SamplePoint:
@@ -187,19 +188,20 @@ def prepare(spec: SweepSpec, base: Config, outputs: Sequence[str],
                 if tag not in checked:  # e.g. one geometry check per distinct geometry
                     st.check(config, {})
                     checked.add(tag)
-            check_point_budget(config, stages, checked, stage_wants(outputs))
+            check_point_budget(config, stages, checked, wants)
         except InputError as exc:
             raise InputError(exc.parameter, f"{exc.message} (at sweep {label})") from None
         return SamplePoint(index, values, config, point_hash(config, stages, outputs, method))
 
     todo = list(enumerate(spec.points()))
-    # a Monte Carlo's checks (a geometry's offset check is some 60 ms) run on every core: the
-    # executor's processes take every k-th chunk; the first failure is raised, in turn
-    size = max(1, -(-len(todo) // (4 * max(1, current().threads)))) if len(todo) >= PARALLEL_CHECKS \
-        else len(todo) or 1
+    # a Monte Carlo's checks (a geometry's offset check is some 60 ms) run on every core: a few
+    # chunks per process of the executor; a failure names its point either way
+    executor = current()
+    parts = 4 * executor.threads if len(todo) >= PARALLEL_CHECKS else 1
+    size = max(1, -(-len(todo) // parts))
     chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
-    points = [p for part in current().map([lambda c=c: [point(i, v) for i, v in c] for c in chunks],
-                                          "sweep point checks") for p in part]
+    points = [p for part in executor.map([lambda c=c: [point(i, v) for i, v in c] for c in chunks],
+                                         "sweep point checks") for p in part]
     seen: dict[str, SamplePoint] = {}
     for p in points:
         if p.hash in seen:

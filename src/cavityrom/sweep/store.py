@@ -7,8 +7,9 @@ finished twice (a task rerun after a worker died) is one file, and a refined spe
 it shares with an earlier one. ``DIR/sweep.csv`` is merged from the files of the current spec's
 points only: one row per point in spec order, the varied keys first, then the output columns.
 Floats are written with ``repr`` (round-trip exact); an empty cell is a missing value.
-A file whose name starts with a dot (``.<hash>.*.tmp.json``) is a sample being written, or the
-remains of a run killed while writing one; :meth:`ResultsStore.discard_partial` removes the remains.
+A temporary file of :func:`cavityrom._io.atomic_path` (``.<hash>.*.tmp.json``) is a sample being
+written, or the remains of a run killed while writing one; :meth:`ResultsStore.discard_partial`
+removes the remains.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .._io import write_json, write_text
+from .._io import partial_files, write_json, write_text
 from .points import SamplePoint
 
 __all__ = ["ResultsStore", "SAMPLE_SCHEMA", "csv_rows"]
@@ -40,16 +41,14 @@ class ResultsStore:
 
     def finished(self) -> list[Path]:
         """The files of finished samples (any spec), sorted; partial writes are not among them."""
-        if not self.samples.is_dir():
-            return []
-        return sorted(p for p in self.samples.glob("*.json") if not p.name.startswith("."))
+        partial = set(partial_files(self.samples, ".json"))
+        return sorted(p for p in self.samples.glob("*.json") if p not in partial) \
+            if self.samples.is_dir() else []
 
     def discard_partial(self) -> int:
         """Remove what a killed run left half-written; returns how many files. Call it only under
         :func:`~cavityrom.outdir.output_lock`, which guarantees no live writer."""
-        if not self.samples.is_dir():
-            return 0
-        partial = [p for p in self.samples.glob(".*.tmp.json") if p.is_file()]
+        partial = partial_files(self.samples, ".json")
         for path in partial:
             path.unlink(missing_ok=True)
         return len(partial)

@@ -98,8 +98,9 @@ def calibrate_reduced(config: Config, targets: Sequence[Target], parameters: Seq
     CalibrationResult
         The last fit, its ``start`` the first fit's, ``iterations`` of every fit, ``elapsed_s``
         the whole, and ``work`` with the fresh-mesh solves (``meshes``, ``solves``) and
-        ``corrections`` (the fits after the first) and ``correction_max`` (the largest
-        |f_full/f_reduced − 1| of the last correction).
+        ``corrections`` (the fits after the first), ``correction_max`` (the largest
+        |f_full/f_reduced − 1| of the last correction) and ``offline_s`` (the model's offline
+        phase, not in ``elapsed_s``).
     """
     t0 = time.perf_counter()
     parameters = list(parameters)
@@ -133,7 +134,7 @@ def calibrate_reduced(config: Config, targets: Sequence[Target], parameters: Seq
     work = dict(evaluator.work)
     for k in ("evaluations", "meshes", "solves"):
         work[k] = work.get(k, 0) + fresh.work[k]
-    work.update(corrections=done, correction_max=float(largest))
+    work.update(corrections=done, correction_max=float(largest), offline_s=float(model.offline_s))
     return dataclasses.replace(
         result, start=first.start, model_before_hz=first.model_before_hz,
         residuals_before=first.residuals_before, assignment_before=first.assignment_before,

@@ -134,7 +134,8 @@ def _reduced_sentence(work: dict) -> str:
     """What ``--method reduced`` did, from its work counters (empty for the full method)."""
     if "corrections" not in work:
         return ""
-    return (f" Reduced-basis model: {work.get('reduced', 0)} reduced evaluations (largest "
+    return (f" Reduced-basis model (offline phase {work.get('offline_s', 0.0):.1f} s, not in the "
+            f"time above): {work.get('reduced', 0)} reduced evaluations (largest "
             f"frequency error estimate {work.get('error_estimate_max', 0.0):.2g}), corrected onto "
             f"the full model {work['corrections']} times (one fresh-mesh solve each; the fresh "
             f"and the moved mesh differed by up to {work.get('correction_max', 0.0):.2g} in "
@@ -150,8 +151,9 @@ def summary_markdown(result: CalibrationResult, heading: bool = True) -> str:
         f"{result.njev} iterations (Jacobian evaluations), {result.nfev} residual evaluations, "
         f"{result.work.get('evaluations', 0)} model evaluations with "
         f"{result.work.get('solves', 0)} FE solves and {result.work.get('meshes', 0)} meshes (the "
-        "other evaluations reused a cached solve: E, and ρ without end masses, scale the "
-        f"frequencies exactly), {result.elapsed_s:.1f} s. "
+        + ("other evaluations were reduced solves" if "corrections" in result.work else
+           "other evaluations reused a cached solve: E, and ρ without end masses, scale the "
+           "frequencies exactly") + f"), {result.elapsed_s:.1f} s. "
         f"Optimiser: {result.message}" + _reduced_sentence(result.work), "",
         f"RMS of the weighted log residuals: {np.sqrt(np.mean(rb ** 2)):.4g} before, "
         f"{np.sqrt(np.mean(ra ** 2)):.4g} after (≈ the RMS relative frequency error). "
